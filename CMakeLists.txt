@@ -1,0 +1,62 @@
+cmake_minimum_required(VERSION 3.22)
+project(pfollow VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Header-only algorithms for person-following mobile robots")
+
+option(PFOLLOW_BUILD_TESTS "Build pfollow's tests" ${PROJECT_IS_TOP_LEVEL})
+option(PFOLLOW_BUILD_EXAMPLES "Build pfollow's example executables" ${PROJECT_IS_TOP_LEVEL})
+option(PFOLLOW_BUILD_BENCHMARKS "Build pfollow's benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(PFOLLOW_WITH_OPENCV "Provide the pfollow::opencv adapter target" ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
+include(PfollowWarnings)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+# Core: Eigen + the standard library, no I/O.
+add_library(pfollow INTERFACE)
+add_library(pfollow::pfollow ALIAS pfollow)
+target_include_directories(pfollow INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(pfollow INTERFACE Eigen3::Eigen)
+target_compile_features(pfollow INTERFACE cxx_std_17)
+
+set(pfollow_export_targets pfollow)
+if(PFOLLOW_WITH_OPENCV)
+  find_package(OpenCV 4 QUIET COMPONENTS core imgproc)
+  if(OpenCV_FOUND)
+    # Adapters (include/pfollow/opencv/): cv::Mat <-> ImageView, cv::FileStorage I/O.
+    add_library(pfollow_opencv INTERFACE)
+    add_library(pfollow::opencv ALIAS pfollow_opencv)
+    set_target_properties(pfollow_opencv PROPERTIES EXPORT_NAME opencv)
+    target_link_libraries(pfollow_opencv INTERFACE pfollow opencv_core opencv_imgproc)
+    list(APPEND pfollow_export_targets pfollow_opencv)
+  else()
+    message(STATUS "pfollow: OpenCV not found, pfollow::opencv not provided")
+  endif()
+endif()
+
+# Install + export.
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS ${pfollow_export_targets} EXPORT pfollowTargets)
+set(pfollow_cmake_dir ${CMAKE_INSTALL_DATADIR}/cmake/pfollow)
+install(EXPORT pfollowTargets NAMESPACE pfollow:: DESTINATION ${pfollow_cmake_dir})
+configure_package_config_file(cmake/pfollowConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/pfollowConfig.cmake INSTALL_DESTINATION ${pfollow_cmake_dir})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/pfollowConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/pfollowConfig.cmake ${PROJECT_BINARY_DIR}/pfollowConfigVersion.cmake
+  DESTINATION ${pfollow_cmake_dir})
+
+if(PFOLLOW_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PFOLLOW_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(PFOLLOW_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

@@ -1,0 +1,10 @@
+# Thin example executables: one per examples/<name>.cpp, binding pfollow to OpenCV and drivers.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+file(GLOB pfollow_example_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src IN LISTS pfollow_example_sources)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE pfollow::opencv opencv_imgcodecs opencv_videoio)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  pfollow_project_warnings(${name})
+endforeach()

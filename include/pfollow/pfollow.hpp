@@ -1,0 +1,6 @@
+/// @file
+/// Umbrella header: every core component (Eigen + the standard library only, no I/O).
+/// OpenCV adapters are not included; see include/pfollow/opencv/.
+#pragma once
+
+#include "pfollow/image_view.hpp"

@@ -1,0 +1,31 @@
+# One executable per tests/test_<component>.cpp, discovered into CTest.
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+
+add_library(pfollow_test_main OBJECT test_main.cpp)
+target_link_libraries(pfollow_test_main PUBLIC Catch2::Catch2)
+
+file(GLOB pfollow_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
+foreach(src IN LISTS pfollow_test_sources)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE pfollow_test_main pfollow::pfollow pfollow::opencv
+                        opencv_imgcodecs Catch2::Catch2)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples)
+  pfollow_project_warnings(${name})
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_MODE PRE_TEST)
+endforeach()
+
+# Packaging: the installed package and add_subdirectory both work for a consumer.
+add_test(NAME package:find_package
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_find
+          -DMODE=find_package -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run_consumer.cmake)
+add_test(NAME package:add_subdirectory
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_subdir
+          -DMODE=add_subdirectory -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run_consumer.cmake)
+set_tests_properties(package:find_package package:add_subdirectory PROPERTIES
+  LABELS package ENVIRONMENT "CXXFLAGS=;LDFLAGS=")
