@@ -1,0 +1,385 @@
+/// @file
+/// PTU look-up table of paper 1 (Sec. III, Fig. 1-2): per camera, over the whole image, the
+/// (delta pan, delta tilt) that brings a pixel to the image centre. Measured at the nodes of a
+/// data-collection grid (default every 10 px, the paper's footnote 1) and interpolated bilinearly
+/// in between, so a query is continuous and sub-pixel.
+///
+/// Signs (REP-103): positive pan turns the camera left, positive tilt looks down. A pixel right of
+/// the centre (u > cu) therefore needs a negative delta pan, a pixel below it (v > cv) a positive
+/// delta tilt.
+///
+/// Note on the paper: it states that the LUT is independent of the target's distance. That holds
+/// only when the optical centre lies on both PTU axes; with an offset e (typically 1-3 cm) a target at
+/// distance D is off by about e * (1/D - 1/D_cal) rad from a LUT measured at D_cal. Calibrate at the
+/// working distance.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Cholesky>
+
+#include "pfollow/detail/assert.hpp"
+
+namespace pfollow {
+
+/// A pan/tilt pair, or a difference of two, in radians.
+template <typename Scalar = double>
+struct PanTilt {
+  Scalar pan_rad = 0;
+  Scalar tilt_rad = 0;
+
+  friend constexpr PanTilt operator+(PanTilt a, PanTilt b) noexcept { return {a.pan_rad + b.pan_rad, a.tilt_rad + b.tilt_rad}; }
+  friend constexpr PanTilt operator-(PanTilt a, PanTilt b) noexcept { return {a.pan_rad - b.pan_rad, a.tilt_rad - b.tilt_rad}; }
+  [[nodiscard]] bool finite() const noexcept { return std::isfinite(pan_rad) && std::isfinite(tilt_rad); }
+};
+using PanTiltd = PanTilt<double>;
+using PanTiltf = PanTilt<float>;
+
+/// Why a LUT configuration or its data is invalid (Ok when valid).
+enum class LutError : std::uint8_t {
+  Ok,
+  InvalidImageSize,  ///< width or height < 2 (or huge)
+  InvalidGridStep,   ///< step < 1 px
+  SizeMismatch,      ///< value arrays do not hold node_count() entries
+  NonFiniteValue,    ///< a node value is NaN or infinite
+  NoMeasuredNode,    ///< nothing was measured, nothing can be filled
+};
+[[nodiscard]] constexpr const char* to_string(LutError e) noexcept {
+  switch (e) {
+    case LutError::Ok: return "ok";
+    case LutError::InvalidImageSize: return "image width and height must be in [2, 65536]";
+    case LutError::InvalidGridStep: return "grid step must be >= 1 px";
+    case LutError::SizeMismatch: return "node arrays do not match the grid's node count";
+    case LutError::NonFiniteValue: return "a node value is not finite";
+    case LutError::NoMeasuredNode: return "no node was measured";
+  }
+  return "unknown";
+}
+
+/// The data-collection grid: nodes at u = 0, s, 2s, ... and a last column at width - 1 (likewise in v),
+/// so that the grid covers the whole image [0, width-1] x [0, height-1].
+struct LutGrid {
+  int image_width = 640;
+  int image_height = 480;
+  int step_px = 10;  ///< paper 1, footnote 1
+
+  [[nodiscard]] constexpr LutError validate() const noexcept {
+    if (image_width < 2 || image_height < 2 || image_width > 65536 || image_height > 65536)
+      return LutError::InvalidImageSize;
+    if (step_px < 1) return LutError::InvalidGridStep;
+    return LutError::Ok;
+  }
+  /// Nodes along u (>= 2 when valid).
+  [[nodiscard]] constexpr int nodes_u() const noexcept { return (image_width - 2) / step_px + 2; }
+  [[nodiscard]] constexpr int nodes_v() const noexcept { return (image_height - 2) / step_px + 2; }
+  [[nodiscard]] constexpr int node_count() const noexcept { return nodes_u() * nodes_v(); }
+  /// Pixel column of node column i (0 <= i < nodes_u()).
+  [[nodiscard]] constexpr int node_u(int i) const noexcept { return std::min(i * step_px, image_width - 1); }
+  [[nodiscard]] constexpr int node_v(int j) const noexcept { return std::min(j * step_px, image_height - 1); }
+  /// Row-major index of node (i, j).
+  [[nodiscard]] constexpr int index(int i, int j) const noexcept { return j * nodes_u() + i; }
+  [[nodiscard]] constexpr double centre_u() const noexcept { return (image_width - 1) * 0.5; }
+  [[nodiscard]] constexpr double centre_v() const noexcept { return (image_height - 1) * 0.5; }
+  friend constexpr bool operator==(const LutGrid& a, const LutGrid& b) noexcept {
+    return a.image_width == b.image_width && a.image_height == b.image_height && a.step_px == b.step_px;
+  }
+};
+
+/// Plain-data state of a LUT, for serialisation by an I/O layer (see pfollow/opencv/ptu_lut_io.hpp).
+template <typename Scalar = double>
+struct PtuLutData {
+  LutGrid grid;
+  std::vector<Scalar> delta_pan_rad;   ///< node_count() values, row-major (index(i, j))
+  std::vector<Scalar> delta_tilt_rad;  ///< node_count() values, row-major
+  std::vector<std::uint8_t> measured;  ///< 1 = measured, 0 = filled from neighbours
+
+  [[nodiscard]] LutError validate() const noexcept {
+    if (const LutError e = grid.validate(); e != LutError::Ok) return e;
+    const auto n = static_cast<std::size_t>(grid.node_count());
+    if (delta_pan_rad.size() != n || delta_tilt_rad.size() != n || measured.size() != n) return LutError::SizeMismatch;
+    for (std::size_t k = 0; k < n; ++k)
+      if (!std::isfinite(delta_pan_rad[k]) || !std::isfinite(delta_tilt_rad[k])) return LutError::NonFiniteValue;
+    if (std::none_of(measured.begin(), measured.end(), [](std::uint8_t m) { return m != 0; }))
+      return LutError::NoMeasuredNode;
+    return LutError::Ok;
+  }
+};
+
+/// Outcome of a LUT query.
+enum class LutStatus : std::uint8_t {
+  Ok,
+  NonFinite,     ///< a query coordinate or move is NaN or infinite
+  OutsideGrid,   ///< the pixel (or, for predict_pixel, the predicted pixel) is outside [0, W-1] x [0, H-1]
+  NotConverged,  ///< predict_pixel found no pixel with that LUT value (the LUT is not invertible there)
+};
+[[nodiscard]] constexpr const char* to_string(LutStatus s) noexcept {
+  switch (s) {
+    case LutStatus::Ok: return "ok";
+    case LutStatus::NonFinite: return "non-finite input";
+    case LutStatus::OutsideGrid: return "outside the LUT grid";
+    case LutStatus::NotConverged: return "no pixel has that LUT value";
+  }
+  return "unknown";
+}
+
+/// delta = the move that brings the queried pixel to the image centre (valid when ok()).
+template <typename Scalar>
+struct LutQuery {
+  LutStatus status = LutStatus::NonFinite;
+  PanTilt<Scalar> delta;
+  [[nodiscard]] bool ok() const noexcept { return status == LutStatus::Ok; }
+};
+
+/// A pixel position (valid when ok()).
+template <typename Scalar>
+struct PixelPrediction {
+  LutStatus status = LutStatus::NonFinite;
+  Scalar u = 0;
+  Scalar v = 0;
+  [[nodiscard]] bool ok() const noexcept { return status == LutStatus::Ok; }
+};
+
+/// A complete (every node valued) PTU look-up table. Queries are noexcept and allocation-free.
+template <typename Scalar = double>
+class PtuLut {
+ public:
+  /// A LUT over valid data (see PtuLutData::validate for the reason when this gives nullopt).
+  [[nodiscard]] static std::optional<PtuLut> create(PtuLutData<Scalar> data) {
+    if (data.validate() != LutError::Ok) return std::nullopt;
+    return PtuLut(std::move(data));
+  }
+
+  [[nodiscard]] const PtuLutData<Scalar>& data() const noexcept { return data_; }
+  [[nodiscard]] const LutGrid& grid() const noexcept { return data_.grid; }
+
+  /// Node value (i, j). Precondition: 0 <= i < nodes_u(), 0 <= j < nodes_v().
+  [[nodiscard]] PanTilt<Scalar> node(int i, int j) const noexcept {
+    PFOLLOW_ASSERT(i >= 0 && i < grid().nodes_u() && j >= 0 && j < grid().nodes_v());
+    const auto k = static_cast<std::size_t>(grid().index(i, j));
+    return {data_.delta_pan_rad[k], data_.delta_tilt_rad[k]};
+  }
+
+  /// The move that brings pixel (u, v) to the image centre: bilinear between the four nodes around
+  /// it. Pixels outside [0, W-1] x [0, H-1] give OutsideGrid (never extrapolated).
+  [[nodiscard]] LutQuery<Scalar> lookup(Scalar u, Scalar v) const noexcept {
+    Cell c;
+    const LutStatus s = locate(u, v, c);
+    if (s != LutStatus::Ok) return {s, {}};
+    return {LutStatus::Ok, interpolate(c)};
+  }
+
+  /// Where pixel (u, v) lands after the camera moves by `move` (delta pan, delta tilt): the pixel p'
+  /// with lookup(p') = lookup(p) - move, found by Newton's method on the bilinear cells. For the
+  /// prediction of a saccade: the target at p is expected at p' after the move. Pan/tilt deltas compose
+  /// additively only approximately (exactly for pan alone with a level camera); this is the LUT's view.
+  [[nodiscard]] PixelPrediction<Scalar> predict_pixel(Scalar u, Scalar v, PanTilt<Scalar> move) const noexcept {
+    if (!move.finite()) return {LutStatus::NonFinite, 0, 0};
+    const LutQuery<Scalar> here = lookup(u, v);
+    if (!here.ok()) return {here.status, 0, 0};
+    const PanTilt<Scalar> target = here.delta - move;
+    const Scalar max_u = static_cast<Scalar>(grid().image_width - 1);
+    const Scalar max_v = static_cast<Scalar>(grid().image_height - 1);
+    Scalar pu = u;
+    Scalar pv = v;
+    bool clamped_last = false;
+    for (int it = 0; it < 30; ++it) {
+      Cell c;
+      locate(pu, pv, c);
+      const PanTilt<Scalar> value = interpolate(c);
+      const Scalar ru = value.pan_rad - target.pan_rad;
+      const Scalar rv = value.tilt_rad - target.tilt_rad;
+      // Jacobian of the bilinear patch at (pu, pv), rad per px.
+      const Scalar a = c.du_pan(), b = c.dv_pan(), d = c.du_tilt(), e = c.dv_tilt();
+      const Scalar det = a * e - b * d;
+      const Scalar scale = std::abs(a * e) + std::abs(b * d);
+      if (!(std::abs(det) > scale * Scalar(1e-6)) || !(scale > 0)) return {LutStatus::NotConverged, 0, 0};
+      const Scalar step_u = (e * ru - b * rv) / det;
+      const Scalar step_v = (a * rv - d * ru) / det;
+      const Scalar nu = pu - step_u;
+      const Scalar nv = pv - step_v;
+      if (!std::isfinite(nu) || !std::isfinite(nv)) return {LutStatus::NotConverged, 0, 0};
+      const bool outside = nu < 0 || nv < 0 || nu > max_u || nv > max_v;
+      if (outside && clamped_last) return {LutStatus::OutsideGrid, 0, 0};
+      clamped_last = outside;
+      pu = std::clamp(nu, Scalar(0), max_u);
+      pv = std::clamp(nv, Scalar(0), max_v);
+      if (!outside && std::abs(step_u) + std::abs(step_v) < tolerance_px()) return {LutStatus::Ok, pu, pv};
+    }
+    return {LutStatus::NotConverged, 0, 0};
+  }
+
+ private:
+  explicit PtuLut(PtuLutData<Scalar> d) : data_(std::move(d)) {}
+
+  static constexpr Scalar tolerance_px() noexcept { return std::is_same_v<Scalar, float> ? Scalar(1e-3) : Scalar(1e-7); }
+
+  /// The cell around a pixel: its four corner values and local coordinates.
+  struct Cell {
+    Scalar t = 0, s = 0;          // local coordinates in [0, 1]
+    Scalar width = 1, height = 1;  // cell size, px
+    Scalar p00 = 0, p10 = 0, p01 = 0, p11 = 0;
+    Scalar q00 = 0, q10 = 0, q01 = 0, q11 = 0;
+    Scalar du_pan() const noexcept { return ((p10 - p00) * (1 - s) + (p11 - p01) * s) / width; }
+    Scalar dv_pan() const noexcept { return ((p01 - p00) * (1 - t) + (p11 - p10) * t) / height; }
+    Scalar du_tilt() const noexcept { return ((q10 - q00) * (1 - s) + (q11 - q01) * s) / width; }
+    Scalar dv_tilt() const noexcept { return ((q01 - q00) * (1 - t) + (q11 - q10) * t) / height; }
+  };
+
+  LutStatus locate(Scalar u, Scalar v, Cell& c) const noexcept {
+    if (!std::isfinite(u) || !std::isfinite(v)) return LutStatus::NonFinite;
+    const LutGrid& g = grid();
+    if (u < 0 || v < 0 || u > Scalar(g.image_width - 1) || v > Scalar(g.image_height - 1))
+      return LutStatus::OutsideGrid;
+    const int i = std::min(static_cast<int>(u) / g.step_px, g.nodes_u() - 2);
+    const int j = std::min(static_cast<int>(v) / g.step_px, g.nodes_v() - 2);
+    const int u0 = g.node_u(i), u1 = g.node_u(i + 1);
+    const int v0 = g.node_v(j), v1 = g.node_v(j + 1);
+    c.width = static_cast<Scalar>(u1 - u0);
+    c.height = static_cast<Scalar>(v1 - v0);
+    c.t = (u - static_cast<Scalar>(u0)) / c.width;
+    c.s = (v - static_cast<Scalar>(v0)) / c.height;
+    const auto k00 = static_cast<std::size_t>(g.index(i, j));
+    const auto k01 = static_cast<std::size_t>(g.index(i, j + 1));
+    const Scalar* P = data_.delta_pan_rad.data();
+    const Scalar* Q = data_.delta_tilt_rad.data();
+    c.p00 = P[k00], c.p10 = P[k00 + 1], c.p01 = P[k01], c.p11 = P[k01 + 1];
+    c.q00 = Q[k00], c.q10 = Q[k00 + 1], c.q01 = Q[k01], c.q11 = Q[k01 + 1];
+    return LutStatus::Ok;
+  }
+
+  static PanTilt<Scalar> interpolate(const Cell& c) noexcept {
+    const Scalar w00 = (1 - c.t) * (1 - c.s), w10 = c.t * (1 - c.s), w01 = (1 - c.t) * c.s, w11 = c.t * c.s;
+    return {w00 * c.p00 + w10 * c.p10 + w01 * c.p01 + w11 * c.p11,
+            w00 * c.q00 + w10 * c.q10 + w01 * c.q01 + w11 * c.q11};
+  }
+
+  PtuLutData<Scalar> data_;
+};
+
+/// Collects node measurements and fills the nodes that could not be measured.
+///
+/// Filling: each unmeasured node gets, per component, a plane a + b u + c v fitted by weighted least
+/// squares (weights 1 / distance^2) to the measured nodes in the smallest square neighbourhood that
+/// holds at least 6 of them, not all on one line; the neighbourhood grows up to the whole grid. With
+/// fewer than 3 non-collinear measured nodes the nearest measured value is copied. A plane, unlike
+/// averaging, extrapolates the LUT's slope to unreachable border nodes.
+template <typename Scalar = double>
+class PtuLutBuilder {
+ public:
+  /// Precondition: grid.validate() == LutError::Ok.
+  explicit PtuLutBuilder(const LutGrid& grid) : grid_(grid) {
+    PFOLLOW_ASSERT(grid.validate() == LutError::Ok);
+    const auto n = static_cast<std::size_t>(grid.node_count());
+    pan_.assign(n, Scalar(0));
+    tilt_.assign(n, Scalar(0));
+    measured_.assign(n, 0);
+  }
+
+  [[nodiscard]] const LutGrid& grid() const noexcept { return grid_; }
+
+  /// Records the measured delta at node (i, j). Returns false (and records nothing) when the node is
+  /// outside the grid or the value is not finite.
+  bool set_node(int i, int j, PanTilt<Scalar> delta) noexcept {
+    if (i < 0 || j < 0 || i >= grid_.nodes_u() || j >= grid_.nodes_v() || !delta.finite()) return false;
+    const auto k = static_cast<std::size_t>(grid_.index(i, j));
+    pan_[k] = delta.pan_rad;
+    tilt_[k] = delta.tilt_rad;
+    measured_[k] = 1;
+    return true;
+  }
+  [[nodiscard]] bool is_measured(int i, int j) const noexcept {
+    if (i < 0 || j < 0 || i >= grid_.nodes_u() || j >= grid_.nodes_v()) return false;
+    return measured_[static_cast<std::size_t>(grid_.index(i, j))] != 0;
+  }
+  [[nodiscard]] int measured_count() const noexcept {
+    return static_cast<int>(std::count(measured_.begin(), measured_.end(), std::uint8_t{1}));
+  }
+
+  /// The complete LUT data, unmeasured nodes filled (see the class comment).
+  /// nullopt with `error` = NoMeasuredNode when nothing was measured.
+  [[nodiscard]] std::optional<PtuLutData<Scalar>> build(LutError* error = nullptr) const {
+    if (error) *error = LutError::Ok;
+    if (measured_count() == 0) {
+      if (error) *error = LutError::NoMeasuredNode;
+      return std::nullopt;
+    }
+    PtuLutData<Scalar> out{grid_, pan_, tilt_, measured_};
+    const int nu = grid_.nodes_u(), nv = grid_.nodes_v();
+    for (int j = 0; j < nv; ++j)
+      for (int i = 0; i < nu; ++i)
+        if (!is_measured(i, j)) fill(i, j, out);
+    return out;
+  }
+
+  /// build() and create() in one step.
+  [[nodiscard]] std::optional<PtuLut<Scalar>> build_lut(LutError* error = nullptr) const {
+    auto d = build(error);
+    if (!d) return std::nullopt;
+    return PtuLut<Scalar>::create(std::move(*d));
+  }
+
+ private:
+  void fill(int i0, int j0, PtuLutData<Scalar>& out) const {
+    const int nu = grid_.nodes_u(), nv = grid_.nodes_v();
+    const int max_radius = std::max(nu, nv);
+    const double x0 = grid_.node_u(i0), y0 = grid_.node_v(j0);
+    for (int radius = 1; radius <= max_radius; ++radius) {
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d bp = Eigen::Vector3d::Zero(), bt = Eigen::Vector3d::Zero();
+      int count = 0;
+      double nearest_d2 = 1e300;
+      std::size_t nearest = 0;
+      for (int j = std::max(0, j0 - radius); j <= std::min(nv - 1, j0 + radius); ++j)
+        for (int i = std::max(0, i0 - radius); i <= std::min(nu - 1, i0 + radius); ++i) {
+          if (!is_measured(i, j)) continue;
+          const auto k = static_cast<std::size_t>(grid_.index(i, j));
+          // Centred, step-scaled coordinates keep the normal equations well conditioned.
+          const double du = (grid_.node_u(i) - x0) / grid_.step_px, dv = (grid_.node_v(j) - y0) / grid_.step_px;
+          const double d2 = du * du + dv * dv;
+          const double w = 1.0 / d2;
+          const Eigen::Vector3d x(1.0, du, dv);
+          A += w * x * x.transpose();
+          bp += w * static_cast<double>(pan_[k]) * x;
+          bt += w * static_cast<double>(tilt_[k]) * x;
+          ++count;
+          if (d2 < nearest_d2) nearest_d2 = d2, nearest = k;
+        }
+      const bool last = radius == max_radius;
+      if (count < 6 && !last) continue;
+      const auto k0 = static_cast<std::size_t>(grid_.index(i0, j0));
+      // Well-posed plane: the weighted covariance of the node positions is not (near) singular.
+      const double mu = A(0, 1) / A(0, 0), mv = A(0, 2) / A(0, 0);
+      const double cuu = A(1, 1) / A(0, 0) - mu * mu, cvv = A(2, 2) / A(0, 0) - mv * mv;
+      const double cuv = A(1, 2) / A(0, 0) - mu * mv;
+      const double spatial_det = cuu * cvv - cuv * cuv;
+      if (count >= 3 && spatial_det > 1e-6) {
+        const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
+        out.delta_pan_rad[k0] = static_cast<Scalar>(ldlt.solve(bp)(0));
+        out.delta_tilt_rad[k0] = static_cast<Scalar>(ldlt.solve(bt)(0));
+        return;
+      }
+      if (last) {
+        out.delta_pan_rad[k0] = pan_[nearest];
+        out.delta_tilt_rad[k0] = tilt_[nearest];
+        return;
+      }
+    }
+  }
+
+  LutGrid grid_;
+  std::vector<Scalar> pan_;
+  std::vector<Scalar> tilt_;
+  std::vector<std::uint8_t> measured_;
+};
+
+using PtuLutd = PtuLut<double>;
+using PtuLutf = PtuLut<float>;
+using PtuLutBuilderd = PtuLutBuilder<double>;
+using PtuLutBuilderf = PtuLutBuilder<float>;
+
+}  // namespace pfollow
