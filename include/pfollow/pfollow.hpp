@@ -3,4 +3,7 @@
 /// OpenCV adapters are not included; see include/pfollow/opencv/.
 #pragma once
 
+#include "pfollow/clut_tracker.hpp"
 #include "pfollow/image_view.hpp"
+#include "pfollow/ptu_lut.hpp"
+#include "pfollow/triangulation.hpp"

@@ -1,0 +1,248 @@
+// CLUT segmentation + centre of mass (paper 1, Sec. V): pfollow::segment_clut beside the obvious
+// OpenCV pipelines, on a 160 x 240 search window inside a 640 x 480 frame and on the whole frame.
+//   A1: split -> convertTo 32F -> R + G + B -> divide -> convertTo 8U (x255) -> two cv::LUT ->
+//       bitwise_and (and the background test S >= min_intensity_sum) -> cv::moments(mask, true)
+//   B1: as A1 up to r8 / g8, then cv::calcBackProject on a 256 x 256 (r8, g8) table -> moments.
+// Single-threaded OpenCV. Before timing, main() checks that all three give the same pixel count and
+// coordinate sums. Counters: Mpx_per_s, and on ours speedup_vs_A1 / speedup_vs_B1 (ratio of the
+// mean thread-CPU times per iteration measured in this run; the OpenCV benchmarks run first). The
+// one-pixel-at-a-time reference kernel (detail::ClutKernel::Scalar) is timed too.
+#include <benchmark/benchmark.h>
+
+#include <ctime>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pfollow/clut_tracker.hpp"
+#include "pfollow/opencv/image_view.hpp"
+
+namespace {
+
+struct Sums {
+  std::int64_t count = 0;
+  std::int64_t sum_u = 0;
+  std::int64_t sum_v = 0;
+};
+
+struct Fixture {
+  cv::Mat frame;  // 640 x 480, BGR
+  pfollow::ImageView view;
+  pfollow::Clut clut;
+  cv::Mat lut_r;  // 1 x 256 CV_8U, 0 / 255
+  cv::Mat lut_g;
+  cv::Mat hist2d;  // 256 x 256 CV_32F, 255 where both r8 and g8 are selected
+  cv::Rect window{240, 120, 160, 240};
+  cv::Rect full{0, 0, 640, 480};
+
+  Fixture() : frame(480, 640, CV_8UC3) {
+    std::mt19937 rng(42u);
+    std::uniform_int_distribution<int> pick(0, 5);
+    std::uniform_int_distribution<int> noise(-10, 10);
+    const cv::Vec3b palette[] = {{90, 90, 90}, {160, 60, 40}, {60, 140, 50}, {170, 160, 160}, {80, 100, 120},
+                                 {150, 150, 70}};  // BGR
+    for (int v = 0; v < frame.rows; ++v)
+      for (int u = 0; u < frame.cols; ++u) {
+        const cv::Vec3b c = palette[((u / 16) * 7 + (v / 16) * 3) % 6];
+        cv::Vec3b& px = frame.at<cv::Vec3b>(v, u);
+        for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<std::uint8_t>(c[k] + noise(rng));
+      }
+    // A dark band (background pixels) and a red shirt.
+    frame(cv::Rect(0, 400, 640, 30)).setTo(cv::Scalar(5, 4, 6));
+    cv::Mat shirt(480, 640, CV_8U, cv::Scalar(0));
+    cv::ellipse(shirt, cv::Point(320, 240), cv::Size(60, 100), 0.0, 0.0, 360.0, cv::Scalar(255), cv::FILLED);
+    for (int v = 0; v < frame.rows; ++v)
+      for (int u = 0; u < frame.cols; ++u)
+        if (shirt.at<std::uint8_t>(v, u) != 0) {
+          const int base[3] = {40, 50, 190};
+          cv::Vec3b& px = frame.at<cv::Vec3b>(v, u);
+          for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<std::uint8_t>(base[k] + noise(rng));
+        }
+    view = *pfollow::opencv::to_view(frame, pfollow::PixelFormat::Bgr8);
+    const auto learned = pfollow::learn_clut(view, pfollow::Rect{280, 180, 80, 120});
+    if (!learned.ok()) {
+      std::fprintf(stderr, "learning failed: %s\n", pfollow::to_string(learned.status));
+      std::exit(1);
+    }
+    clut = learned.clut;
+    lut_r = cv::Mat(1, 256, CV_8U);
+    lut_g = cv::Mat(1, 256, CV_8U);
+    hist2d = cv::Mat(256, 256, CV_32F, cv::Scalar(0));
+    for (int i = 0; i < 256; ++i) {
+      lut_r.at<std::uint8_t>(i) = clut.r[static_cast<std::size_t>(i)] != 0 ? 255 : 0;
+      lut_g.at<std::uint8_t>(i) = clut.g[static_cast<std::size_t>(i)] != 0 ? 255 : 0;
+    }
+    for (int r = 0; r < 256; ++r)
+      for (int g = 0; g < 256; ++g)
+        if (clut.r[static_cast<std::size_t>(r)] != 0 && clut.g[static_cast<std::size_t>(g)] != 0)
+          hist2d.at<float>(r, g) = 255.0f;
+  }
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+// Scratch buffers reused across iterations (OpenCV reallocates only on size changes).
+struct OpenCvScratch {
+  std::vector<cv::Mat> ch;
+  cv::Mat bf, gf, rf, sum, rq, gq, r8, g8, mr, mg, mask, bg;
+};
+
+void opencv_chroma(const cv::Mat& roi, OpenCvScratch& s, int min_sum) {
+  cv::split(roi, s.ch);  // BGR
+  s.ch[0].convertTo(s.bf, CV_32F);
+  s.ch[1].convertTo(s.gf, CV_32F);
+  s.ch[2].convertTo(s.rf, CV_32F);
+  cv::add(s.rf, s.gf, s.sum);
+  cv::add(s.sum, s.bf, s.sum);
+  cv::divide(s.rf, s.sum, s.rq);
+  cv::divide(s.gf, s.sum, s.gq);
+  s.rq.convertTo(s.r8, CV_8U, 255.0);
+  s.gq.convertTo(s.g8, CV_8U, 255.0);
+  cv::compare(s.sum, static_cast<double>(std::max(1, min_sum)), s.bg, cv::CMP_GE);  // not background
+}
+
+Sums moments_sums(const cv::Mat& mask, const cv::Rect& roi) {
+  const cv::Moments m = cv::moments(mask, true);
+  Sums out;
+  out.count = static_cast<std::int64_t>(m.m00);
+  out.sum_u = static_cast<std::int64_t>(m.m10) + out.count * roi.x;
+  out.sum_v = static_cast<std::int64_t>(m.m01) + out.count * roi.y;
+  return out;
+}
+
+Sums run_a1(const cv::Rect& roi, OpenCvScratch& s) {
+  Fixture& f = fixture();
+  opencv_chroma(f.frame(roi), s, f.clut.min_intensity_sum);
+  cv::LUT(s.r8, f.lut_r, s.mr);
+  cv::LUT(s.g8, f.lut_g, s.mg);
+  cv::bitwise_and(s.mr, s.mg, s.mask);
+  cv::bitwise_and(s.mask, s.bg, s.mask);
+  return moments_sums(s.mask, roi);
+}
+
+Sums run_b1(const cv::Rect& roi, OpenCvScratch& s) {
+  Fixture& f = fixture();
+  opencv_chroma(f.frame(roi), s, f.clut.min_intensity_sum);
+  const cv::Mat images[] = {s.r8, s.g8};
+  const int channels[] = {0, 1};
+  const float range[] = {0.0f, 256.0f};
+  const float* ranges[] = {range, range};
+  cv::calcBackProject(images, 2, channels, f.hist2d, s.mask, ranges, 1.0, true);
+  cv::bitwise_and(s.mask, s.bg, s.mask);
+  return moments_sums(s.mask, roi);
+}
+
+Sums run_ours(const cv::Rect& roi) {
+  Fixture& f = fixture();
+  const auto seg = pfollow::segment_clut(f.view, pfollow::opencv::from_cv(roi), f.clut);
+  return {seg.pixel_count, seg.sum_u, seg.sum_v};
+}
+
+Sums run_ours_scalar(const cv::Rect& roi) {  // the one-pixel-at-a-time reference loop
+  Fixture& f = fixture();
+  const auto s = pfollow::detail::clut_scan_view<pfollow::detail::ClutKernel::Scalar>(
+      f.view, pfollow::opencv::from_cv(roi), f.clut.r.data(), f.clut.g.data(), std::max(1, f.clut.min_intensity_sum),
+      nullptr, 0);
+  return {s.count, s.sum_u, s.sum_v};
+}
+
+std::map<std::string, double>& mean_ns() {
+  static std::map<std::string, double> m;
+  return m;
+}
+
+// This thread's CPU time (ns): robust against other processes on a shared machine.
+double thread_cpu_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
+}
+
+template <typename Fn>
+void timed_loop(benchmark::State& state, const std::string& key, const cv::Rect& roi, Fn&& fn) {
+  const double t0 = thread_cpu_ns();
+  for (auto _ : state) {
+    Sums s = fn();
+    benchmark::DoNotOptimize(s);
+  }
+  const double ns = (thread_cpu_ns() - t0) /
+                    static_cast<double>(std::max<benchmark::IterationCount>(1, state.iterations()));
+  mean_ns()[key] = ns;
+  state.counters["Mpx_per_s"] = static_cast<double>(roi.area()) / ns * 1e3;
+}
+
+const cv::Rect& roi_of(int which) { return which == 0 ? fixture().window : fixture().full; }
+std::string name_of(int which) { return which == 0 ? "window" : "full"; }
+
+void BM_OpenCV_A1(benchmark::State& state) {
+  const int which = static_cast<int>(state.range(0));
+  OpenCvScratch s;
+  timed_loop(state, "A1_" + name_of(which), roi_of(which), [&] { return run_a1(roi_of(which), s); });
+}
+
+void BM_OpenCV_B1_BackProject(benchmark::State& state) {
+  const int which = static_cast<int>(state.range(0));
+  OpenCvScratch s;
+  timed_loop(state, "B1_" + name_of(which), roi_of(which), [&] { return run_b1(roi_of(which), s); });
+}
+
+void BM_Pfollow_SegmentClut(benchmark::State& state) {
+  const int which = static_cast<int>(state.range(0));
+  const std::string key = name_of(which);
+  timed_loop(state, "ours_" + key, roi_of(which), [&] { return run_ours(roi_of(which)); });
+  const double ours = mean_ns()["ours_" + key];
+  if (mean_ns().count("A1_" + key)) state.counters["speedup_vs_A1"] = mean_ns()["A1_" + key] / ours;
+  if (mean_ns().count("B1_" + key)) state.counters["speedup_vs_B1"] = mean_ns()["B1_" + key] / ours;
+}
+
+void BM_Pfollow_SegmentClut_ScalarKernel(benchmark::State& state) {
+  const int which = static_cast<int>(state.range(0));
+  const std::string key = name_of(which);
+  timed_loop(state, "scalar_" + key, roi_of(which), [&] { return run_ours_scalar(roi_of(which)); });
+  if (mean_ns().count("A1_" + key)) state.counters["speedup_vs_A1"] = mean_ns()["A1_" + key] / mean_ns()["scalar_" + key];
+}
+
+// range(0): 0 = 160 x 240 search window, 1 = whole 640 x 480 frame.
+BENCHMARK(BM_OpenCV_A1)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_OpenCV_B1_BackProject)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Pfollow_SegmentClut)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Pfollow_SegmentClut_ScalarKernel)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+bool same(const Sums& a, const Sums& b) { return a.count == b.count && a.sum_u == b.sum_u && a.sum_v == b.sum_v; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);
+  for (int which = 0; which < 2; ++which) {
+    OpenCvScratch s;
+    const Sums ours = run_ours(roi_of(which));
+    const Sums a1 = run_a1(roi_of(which), s);
+    const Sums b1 = run_b1(roi_of(which), s);
+    const Sums scalar = run_ours_scalar(roi_of(which));
+    std::printf("%s: ours count %lld sum_u %lld sum_v %lld | A1 %lld %lld %lld | B1 %lld %lld %lld\n",
+                name_of(which).c_str(), static_cast<long long>(ours.count), static_cast<long long>(ours.sum_u),
+                static_cast<long long>(ours.sum_v), static_cast<long long>(a1.count),
+                static_cast<long long>(a1.sum_u), static_cast<long long>(a1.sum_v),
+                static_cast<long long>(b1.count), static_cast<long long>(b1.sum_u),
+                static_cast<long long>(b1.sum_v));
+    if (!same(ours, a1) || !same(ours, b1) || !same(ours, scalar) || ours.count == 0) {
+      std::fprintf(stderr, "MISMATCH between pfollow and OpenCV on %s\n", name_of(which).c_str());
+      return 1;
+    }
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

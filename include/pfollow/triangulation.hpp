@@ -1,0 +1,357 @@
+/// @file
+/// Distance to a target from the two pan bearings of independently moving cameras: the law-of-sines
+/// triangulation of paper 1 (Sec. IV, Eq. (1) and (2)), its first-order uncertainty, and the inverse
+/// (the bearings at which both cameras see a given point).
+///
+/// Frame (REP-103, floor plane): x forward, y left, angles CCW positive, origin O at the midpoint of
+/// the baseline. The left camera's pan axis is at Lc = (0, +w/2), the right camera's at Rc = (0, -w/2).
+/// A camera's bearing beta is the direction, from its pan axis, in which it sees the target's centre
+/// (CCW from +x): with paper 1's LUT, beta = current pan + the LUT's delta pan to centre the target.
+/// This assumes pan 0 looks along +x (add the mounting yaw otherwise) and pan is positive to the left.
+///
+///                        T = (x, y)        d = |OT|,  bearing = atan2(y, x)
+///                       / \.
+///                   l  /   \  r            h = x: height of T over the baseline
+///                     /     \.
+///                    / L   R \.
+///    y (left) <----Lc----O----Rc           x (forward) points up the page, from O
+///               (0, +w/2)  (0, -w/2)
+///
+/// Mapping to the paper's interior angles (decided here; paper 1 only says "pan + delta pan"):
+///   L = pi/2 + beta_left,   R = pi/2 - beta_right,   apex angle at T: pi - L - R = beta_right - beta_left.
+/// Eq. (1): l = w sin R / sin(pi - L - R),  r = w sin L / sin(pi - L - R),  h = l sin L = r sin R.
+/// Eq. (2): d = sqrt((w/2 - l cos L)^2 + h^2) = sqrt((w/2 - r cos R)^2 + h^2).
+/// Target: x = h = w sin L sin R / sin(L + R),  y = w/2 - l cos L = r cos R - w/2.
+///
+/// Numerics (equivalent to Eq. (1)-(2), chosen for accuracy): sin L = cos(beta_left),
+/// cos L = -sin(beta_left), sin R = cos(beta_right), cos R = sin(beta_right), and the apex angle is
+/// the difference beta_right - beta_left (no cancellation against pi). y is the mean of Eq. (2)'s two
+/// forms, (r cos R - l cos L) / 2, so mirrored bearings give exactly mirrored targets.
+#pragma once
+
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
+namespace pfollow {
+
+/// Why a TriangulationConfig is invalid (Ok = valid).
+enum class TriangulationError {
+  Ok,
+  InvalidBaseline,  ///< baseline_m is not finite or not > 0
+  InvalidMaxRange,  ///< max_range_m is NaN or not > 0 (+inf is valid: no limit)
+};
+
+[[nodiscard]] constexpr const char* to_string(TriangulationError e) noexcept {
+  switch (e) {
+    case TriangulationError::Ok: return "Ok";
+    case TriangulationError::InvalidBaseline: return "InvalidBaseline";
+    case TriangulationError::InvalidMaxRange: return "InvalidMaxRange";
+  }
+  return "Unknown";
+}
+
+/// Geometry of the camera pair.
+template <typename Scalar = double>
+struct TriangulationConfig {
+  static_assert(std::is_floating_point_v<Scalar>, "Scalar must be a floating-point type");
+  /// Distance between the two pan axes (m). Must be set: the default 0 is invalid. Paper 1: 0.30 m.
+  Scalar baseline_m = 0;
+  /// Targets farther than this from O (m) are rejected with BeyondMaxRange, so that near-parallel
+  /// rays give a status instead of an absurd distance. +inf disables the limit.
+  Scalar max_range_m = 100;
+
+  [[nodiscard]] constexpr TriangulationError validate() const noexcept {
+    if (!(baseline_m > 0 && baseline_m <= std::numeric_limits<Scalar>::max()))
+      return TriangulationError::InvalidBaseline;
+    if (!(max_range_m > 0)) return TriangulationError::InvalidMaxRange;
+    return TriangulationError::Ok;
+  }
+};
+using TriangulationConfigd = TriangulationConfig<double>;
+using TriangulationConfigf = TriangulationConfig<float>;
+
+/// Outcome of triangulate(). When several apply, the first in this order is reported.
+enum class TriangulationStatus {
+  Ok,
+  InvalidBaseline,  ///< config.baseline_m not finite or not > 0
+  InvalidMaxRange,  ///< config.max_range_m NaN or not > 0
+  NonFiniteInput,   ///< a bearing (or, in predict_bearings, a coordinate) is NaN or infinite
+  BehindBaseline,   ///< L or R outside (0, pi), i.e. |beta| >= pi/2: a ray points backwards; or x <= 0
+  RaysDoNotMeet,    ///< L + R >= pi (beta_left >= beta_right): parallel or diverging rays
+  BeyondMaxRange,   ///< d > config.max_range_m (or d not representable)
+  InvalidSigma,     ///< triangulation_uncertainty only: a sigma is negative or not finite
+};
+
+[[nodiscard]] constexpr const char* to_string(TriangulationStatus s) noexcept {
+  switch (s) {
+    case TriangulationStatus::Ok: return "Ok";
+    case TriangulationStatus::InvalidBaseline: return "InvalidBaseline";
+    case TriangulationStatus::InvalidMaxRange: return "InvalidMaxRange";
+    case TriangulationStatus::NonFiniteInput: return "NonFiniteInput";
+    case TriangulationStatus::BehindBaseline: return "BehindBaseline";
+    case TriangulationStatus::RaysDoNotMeet: return "RaysDoNotMeet";
+    case TriangulationStatus::BeyondMaxRange: return "BeyondMaxRange";
+    case TriangulationStatus::InvalidSigma: return "InvalidSigma";
+  }
+  return "Unknown";
+}
+
+/// Result of triangulate(). When !ok() every numeric field is 0. When ok(), all fields are finite,
+/// the ranges and distance are > 0 (x_m >= 0; > 0 unless it underflows) and distance_m <= max_range_m.
+template <typename Scalar = double>
+struct TriangulationResult {
+  TriangulationStatus status = TriangulationStatus::Ok;  ///< meaningful only as returned by triangulate()
+  Scalar left_range_m = 0;        ///< l: left pan axis to target (m), Eq. (1)
+  Scalar right_range_m = 0;       ///< r: right pan axis to target (m), Eq. (1)
+  Scalar height_m = 0;            ///< h: distance of the target from the baseline line (m), Eq. (1); = x_m
+  Scalar distance_m = 0;          ///< d: baseline midpoint to target (m), Eq. (2)
+  Scalar bearing_rad = 0;         ///< atan2(y_m, x_m): target direction from the midpoint (|.| < pi/2 as x_m > 0)
+  Scalar x_m = 0;                 ///< target, robot frame, forward (m)
+  Scalar y_m = 0;                 ///< target, robot frame, left (m)
+  Scalar interior_left_rad = 0;   ///< L = pi/2 + beta_left, in (0, pi)
+  Scalar interior_right_rad = 0;  ///< R = pi/2 - beta_right, in (0, pi)
+
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == TriangulationStatus::Ok; }
+};
+using TriangulationResultd = TriangulationResult<double>;
+using TriangulationResultf = TriangulationResult<float>;
+
+/// Standard deviations of the inputs of triangulation_uncertainty(), assumed independent and zero-mean.
+template <typename Scalar = double>
+struct TriangulationNoise {
+  Scalar left_bearing_sigma_rad = 0;   ///< sigma of beta_left (rad), >= 0
+  Scalar right_bearing_sigma_rad = 0;  ///< sigma of beta_right (rad), >= 0
+  Scalar baseline_sigma_m = 0;         ///< sigma of the baseline w (m), >= 0
+};
+using TriangulationNoised = TriangulationNoise<double>;
+using TriangulationNoisef = TriangulationNoise<float>;
+
+/// First-order (linearised) uncertainty of a triangulation. When !ok() every numeric field is 0.
+template <typename Scalar = double>
+struct TriangulationUncertainty {
+  TriangulationStatus status = TriangulationStatus::Ok;  ///< meaningful only as returned
+  Scalar distance_sigma_m = 0;   ///< sigma of d (m)
+  Scalar bearing_sigma_rad = 0;  ///< sigma of atan2(y, x) (rad)
+  Scalar x_sigma_m = 0;          ///< sigma of x (m)
+  Scalar y_sigma_m = 0;          ///< sigma of y (m)
+  Scalar xy_covariance_m2 = 0;   ///< cov(x, y) (m^2)
+
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == TriangulationStatus::Ok; }
+};
+using TriangulationUncertaintyd = TriangulationUncertainty<double>;
+using TriangulationUncertaintyf = TriangulationUncertainty<float>;
+
+/// Bearings at which the two cameras see a point (inverse of triangulate()). When !ok() both are 0.
+template <typename Scalar = double>
+struct BearingPrediction {
+  TriangulationStatus status = TriangulationStatus::Ok;  ///< meaningful only as returned
+  Scalar left_rad = 0;   ///< beta_left = atan2(y - w/2, x)
+  Scalar right_rad = 0;  ///< beta_right = atan2(y + w/2, x)
+
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == TriangulationStatus::Ok; }
+};
+using BearingPredictiond = BearingPrediction<double>;
+using BearingPredictionf = BearingPrediction<float>;
+
+namespace detail {
+
+template <typename T>
+struct TriangulationNonDeduced {
+  using type = T;
+};
+/// Keeps the scalar arguments out of template deduction (Scalar comes from the config).
+template <typename T>
+using triangulation_scalar_t = typename TriangulationNonDeduced<T>::type;
+
+/// Trigonometric terms shared by triangulate() and triangulation_uncertainty().
+template <typename Scalar>
+struct TriangulationTerms {
+  Scalar sin_l = 0;
+  Scalar cos_l = 0;
+  Scalar sin_r = 0;
+  Scalar cos_r = 0;
+  Scalar sin_apex = 0;  ///< sin(pi - L - R) = sin(L + R)
+};
+
+/// Bearing wrapped into [-pi, pi] (unchanged when already there, so no rounding is added).
+template <typename Scalar>
+[[nodiscard]] inline Scalar wrap_bearing(Scalar beta) noexcept {
+  constexpr Scalar pi = static_cast<Scalar>(3.14159265358979323846264338327950288L);
+  constexpr Scalar two_pi = static_cast<Scalar>(6.28318530717958647692528676655900577L);
+  return std::abs(beta) > pi ? std::remainder(beta, two_pi) : beta;
+}
+
+template <typename Scalar>
+[[nodiscard]] inline TriangulationResult<Scalar> triangulation_failure(TriangulationStatus s) noexcept {
+  TriangulationResult<Scalar> r{};
+  r.status = s;
+  return r;
+}
+
+template <typename Scalar>
+[[nodiscard]] inline TriangulationResult<Scalar> triangulate_impl(const TriangulationConfig<Scalar>& config,
+                                                                  Scalar beta_left, Scalar beta_right,
+                                                                  TriangulationTerms<Scalar>& t) noexcept {
+  using Status = TriangulationStatus;
+  constexpr Scalar half_pi = static_cast<Scalar>(1.57079632679489661923132169163975144L);
+  switch (config.validate()) {
+    case TriangulationError::Ok: break;
+    case TriangulationError::InvalidBaseline: return triangulation_failure<Scalar>(Status::InvalidBaseline);
+    case TriangulationError::InvalidMaxRange: return triangulation_failure<Scalar>(Status::InvalidMaxRange);
+  }
+  if (!std::isfinite(beta_left) || !std::isfinite(beta_right))
+    return triangulation_failure<Scalar>(Status::NonFiniteInput);
+  const Scalar bl = wrap_bearing(beta_left);
+  const Scalar br = wrap_bearing(beta_right);
+  const Scalar w = config.baseline_m;
+
+  t.sin_l = std::cos(bl);   // sin(pi/2 + bl)
+  t.cos_l = -std::sin(bl);  // cos(pi/2 + bl)
+  t.sin_r = std::cos(br);   // sin(pi/2 - br)
+  t.cos_r = std::sin(br);   // cos(pi/2 - br)
+  // L in (0, pi) <=> sin L > 0 for L in (-pi/2, 3pi/2], which the wrap guarantees.
+  if (!(t.sin_l > 0) || !(t.sin_r > 0)) return triangulation_failure<Scalar>(Status::BehindBaseline);
+  const Scalar apex = br - bl;  // pi - L - R, in (-pi, pi) here
+  if (!(apex > 0)) return triangulation_failure<Scalar>(Status::RaysDoNotMeet);
+  t.sin_apex = std::sin(apex);
+  if (!(t.sin_apex > 0)) return triangulation_failure<Scalar>(Status::RaysDoNotMeet);  // defensive
+
+  // l, r <= d + w/2, so l or r > max + w implies d > max: reject before dividing (with a finite
+  // max_range_m this also rules out overflow below).
+  const Scalar reach = (config.max_range_m + w) * t.sin_apex;
+  if (w * t.sin_r > reach || w * t.sin_l > reach) return triangulation_failure<Scalar>(Status::BeyondMaxRange);
+
+  const Scalar q = w / t.sin_apex;                           // law of sines: w / sin(pi - L - R)
+  const Scalar l = q * t.sin_r;                              // Eq. (1)
+  const Scalar r = q * t.sin_l;                              // Eq. (1)
+  const Scalar x = q * (t.sin_l * t.sin_r);                  // h = l sin L = r sin R, Eq. (1)
+  const Scalar y = (r * t.cos_r - l * t.cos_l) / Scalar(2);  // mean of Eq. (2)'s two forms
+  const Scalar d = std::sqrt(x * x + y * y);                  // Eq. (2)
+  if (!(d <= config.max_range_m) || !(d <= std::numeric_limits<Scalar>::max()))
+    return triangulation_failure<Scalar>(Status::BeyondMaxRange);
+
+  TriangulationResult<Scalar> res;
+  res.status = Status::Ok;
+  res.left_range_m = l;
+  res.right_range_m = r;
+  res.height_m = x;
+  res.distance_m = d;
+  res.bearing_rad = std::atan2(y, x);
+  res.x_m = x;
+  res.y_m = y;
+  res.interior_left_rad = half_pi + bl;
+  res.interior_right_rad = half_pi - br;
+  return res;
+}
+
+}  // namespace detail
+
+/// Triangulates the target from the two cameras' bearings (rad, CCW from +x; any value, wrapped to
+/// [-pi, pi]). See Eq. (1)-(2) of paper 1 and the file comment for the frame and the angle mapping.
+/// Statuses, checked in this order: InvalidBaseline, InvalidMaxRange, NonFiniteInput, BehindBaseline,
+/// RaysDoNotMeet, BeyondMaxRange. noexcept, no allocation.
+template <typename Scalar>
+[[nodiscard]] inline TriangulationResult<Scalar> triangulate(
+    const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
+    detail::triangulation_scalar_t<Scalar> beta_right_rad) noexcept {
+  detail::TriangulationTerms<Scalar> t;
+  return detail::triangulate_impl(config, beta_left_rad, beta_right_rad, t);
+}
+
+/// First-order standard deviations of the triangulation of (beta_left, beta_right), from independent
+/// bearing errors and an optional baseline error. With S = L + R (sin S = sin(pi - L - R)):
+///   x = w sin L sin R / sin S,            y = w/2 - w sin R cos L / sin S,
+///   dx/dL = w sin^2 R / sin^2 S  (= l^2/w),   dx/dR = w sin^2 L / sin^2 S  (= r^2/w),
+///   dy/dL = w sin R cos R / sin^2 S,          dy/dR = -w sin L cos L / sin^2 S,
+///   dL/dbeta_left = 1,  dR/dbeta_right = -1,  dx/dw = x/w,  dy/dw = y/w,
+///   dd = (x dx + y dy) / d,   dbearing = (x dy - y dx) / d^2   (so dd/dw = d/w, dbearing/dw = 0),
+///   sigma_d^2 = sum_i (dd/dp_i)^2 sigma_i^2 over p = (beta_left, beta_right, w); same for the others.
+/// (Geometrically: turning the left ray by dL slides T along the right ray by l dL / sin(pi - L - R).)
+/// For a target straight ahead sigma_d = (d^2/w + w/4) sqrt(sigma_l^2 + sigma_r^2): it grows ~ d^2.
+/// Paper 1's Table I (w = 0.30 m) shows this growth: sigma 6.7 mm at 1 m, 105 mm at 4 m (ratio 15.7);
+/// one per-camera bearing sigma of about 0.065 deg explains each row within a factor of 1.5.
+/// Status: triangulate()'s when that fails, else InvalidSigma for a negative or non-finite sigma, else
+/// BeyondMaxRange if a variance is not representable (only possible with a huge max_range_m).
+template <typename Scalar>
+[[nodiscard]] inline TriangulationUncertainty<Scalar> triangulation_uncertainty(
+    const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
+    detail::triangulation_scalar_t<Scalar> beta_right_rad, const TriangulationNoise<Scalar>& noise) noexcept {
+  TriangulationUncertainty<Scalar> u{};
+  detail::TriangulationTerms<Scalar> t;
+  const TriangulationResult<Scalar> res = detail::triangulate_impl(config, beta_left_rad, beta_right_rad, t);
+  if (!res.ok()) {
+    u.status = res.status;
+    return u;
+  }
+  const auto valid_sigma = [](Scalar s) { return s >= 0 && s <= std::numeric_limits<Scalar>::max(); };
+  if (!valid_sigma(noise.left_bearing_sigma_rad) || !valid_sigma(noise.right_bearing_sigma_rad) ||
+      !valid_sigma(noise.baseline_sigma_m)) {
+    u.status = TriangulationStatus::InvalidSigma;
+    return u;
+  }
+  const Scalar w = config.baseline_m;
+  const Scalar x = res.x_m;
+  const Scalar y = res.y_m;
+  const Scalar d = res.distance_m;
+  const Scalar k = w / (t.sin_apex * t.sin_apex);
+  // Partial derivatives with respect to beta_left (= d/dL) and beta_right (= -d/dR).
+  const Scalar dx_dl = k * t.sin_r * t.sin_r;
+  const Scalar dy_dl = k * t.sin_r * t.cos_r;
+  const Scalar dx_dr = -k * t.sin_l * t.sin_l;
+  const Scalar dy_dr = k * t.sin_l * t.cos_l;
+  const Scalar dx_dw = x / w;
+  const Scalar dy_dw = y / w;
+  const Scalar sl = noise.left_bearing_sigma_rad;
+  const Scalar sr = noise.right_bearing_sigma_rad;
+  const Scalar sw = noise.baseline_sigma_m;
+  const auto var = [&](Scalar gl, Scalar gr, Scalar gw) {
+    return gl * gl * sl * sl + gr * gr * sr * sr + gw * gw * sw * sw;
+  };
+  const Scalar d2 = d * d;
+  const Scalar var_d = var((x * dx_dl + y * dy_dl) / d, (x * dx_dr + y * dy_dr) / d, d / w);
+  const Scalar var_b = var((x * dy_dl - y * dx_dl) / d2, (x * dy_dr - y * dx_dr) / d2, Scalar(0));
+  const Scalar var_x = var(dx_dl, dx_dr, dx_dw);
+  const Scalar var_y = var(dy_dl, dy_dr, dy_dw);
+  const Scalar cov_xy = dx_dl * dy_dl * sl * sl + dx_dr * dy_dr * sr * sr + dx_dw * dy_dw * sw * sw;
+  constexpr Scalar big = std::numeric_limits<Scalar>::max();
+  if (!(var_d <= big) || !(var_b <= big) || !(var_x <= big) || !(var_y <= big) || !std::isfinite(cov_xy)) {
+    u.status = TriangulationStatus::BeyondMaxRange;
+    return u;
+  }
+  u.status = TriangulationStatus::Ok;
+  u.distance_sigma_m = std::sqrt(var_d);
+  u.bearing_sigma_rad = std::sqrt(var_b);
+  u.x_sigma_m = std::sqrt(var_x);
+  u.y_sigma_m = std::sqrt(var_y);
+  u.xy_covariance_m2 = cov_xy;
+  return u;
+}
+
+/// Bearings at which the cameras see the point (x_m, y_m) of the robot frame: beta_left =
+/// atan2(y - w/2, x), beta_right = atan2(y + w/2, x). Use it to predict where to point the cameras
+/// or to simulate them. Only config.baseline_m is used (max_range_m is not checked). Statuses:
+/// InvalidBaseline, NonFiniteInput, BehindBaseline (x_m <= 0: triangulate() could not invert it).
+/// For points well in front of the baseline and within max_range_m, triangulate() of the result
+/// returns the point up to rounding.
+template <typename Scalar>
+[[nodiscard]] inline BearingPrediction<Scalar> predict_bearings(const TriangulationConfig<Scalar>& config,
+                                                               detail::triangulation_scalar_t<Scalar> x_m,
+                                                               detail::triangulation_scalar_t<Scalar> y_m) noexcept {
+  BearingPrediction<Scalar> p{};
+  const Scalar w = config.baseline_m;
+  if (!(w > 0 && w <= std::numeric_limits<Scalar>::max())) {
+    p.status = TriangulationStatus::InvalidBaseline;
+  } else if (!std::isfinite(x_m) || !std::isfinite(y_m)) {
+    p.status = TriangulationStatus::NonFiniteInput;
+  } else if (!(x_m > 0)) {
+    p.status = TriangulationStatus::BehindBaseline;
+  } else {
+    p.status = TriangulationStatus::Ok;
+    p.left_rad = std::atan2(y_m - w / Scalar(2), x_m);
+    p.right_rad = std::atan2(y_m + w / Scalar(2), x_m);
+  }
+  return p;
+}
+
+}  // namespace pfollow

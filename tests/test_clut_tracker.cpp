@@ -1,0 +1,946 @@
+// Tests for pfollow/clut_tracker.hpp: the CLUT colour-blob segmenter and tracker of paper 1, Sec. V.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pfollow/clut_tracker.hpp"
+#include "pfollow/opencv/image_view.hpp"
+#include "support/alloc_counter.hpp"
+
+using pfollow::Clut;
+using pfollow::ClutConfigError;
+using pfollow::ClutLearnConfig;
+using pfollow::ClutLearnStatus;
+using pfollow::ClutSegmentStatus;
+using pfollow::ClutTrackStatus;
+using pfollow::ImageView;
+using pfollow::MutableImageView;
+using pfollow::PixelFormat;
+using pfollow::Rect;
+
+namespace {
+
+ImageView view_of(const cv::Mat& m, PixelFormat f) {
+  const auto v = pfollow::opencv::to_view(m, f);
+  REQUIRE(v.has_value());
+  return *v;
+}
+
+MutableImageView mutable_view_of(cv::Mat& m) {
+  const auto v = pfollow::opencv::to_mutable_view(m, PixelFormat::Gray8);
+  REQUIRE(v.has_value());
+  return *v;
+}
+
+// Reference r8 with the formula spelled out: nearest-even rounding of fl(fl(c / S) * 255).
+int reference_chroma8(int c, int s) {
+  const float q = static_cast<float>(c) / static_cast<float>(s);
+  const float x = q * 255.0f;
+  return static_cast<int>(std::nearbyint(x));
+}
+
+struct ReferenceSegmentation {
+  Rect window;
+  std::int64_t count = 0;
+  std::int64_t sum_u = 0;
+  std::int64_t sum_v = 0;
+  cv::Mat mask;  // CV_8U, window size
+};
+
+// Straightforward per-pixel reference of segment_clut (no shared code with the library).
+ReferenceSegmentation reference_segment(const cv::Mat& img, PixelFormat f, const Rect& window, const Clut& clut) {
+  ReferenceSegmentation out;
+  const int x0 = std::max(window.x, 0);
+  const int y0 = std::max(window.y, 0);
+  const int x1 = std::min(window.x + window.width, img.cols);
+  const int y1 = std::min(window.y + window.height, img.rows);
+  if (window.width <= 0 || window.height <= 0 || x1 <= x0 || y1 <= y0) return out;
+  out.window = Rect{x0, y0, x1 - x0, y1 - y0};
+  out.mask = cv::Mat(y1 - y0, x1 - x0, CV_8U, cv::Scalar(0));
+  for (int v = y0; v < y1; ++v) {
+    for (int u = x0; u < x1; ++u) {
+      const cv::Vec3b px = img.at<cv::Vec3b>(v, u);
+      const int red = f == PixelFormat::Rgb8 ? px[0] : px[2];
+      const int green = px[1];
+      const int blue = f == PixelFormat::Rgb8 ? px[2] : px[0];
+      const int s = red + green + blue;
+      if (s == 0 || s < clut.min_intensity_sum) continue;
+      const int r8 = reference_chroma8(red, s);
+      const int g8 = reference_chroma8(green, s);
+      if (clut.r[static_cast<std::size_t>(r8)] == 0 || clut.g[static_cast<std::size_t>(g8)] == 0) continue;
+      ++out.count;
+      out.sum_u += u;
+      out.sum_v += v;
+      out.mask.at<std::uint8_t>(v - y0, u - x0) = 255;
+    }
+  }
+  return out;
+}
+
+// Bin index of an 8-bit value, spelled out.
+int bin_of(int value, int bins) { return value * bins / 256; }
+
+// Number of maximal runs of non-zero entries in a table.
+int runs(const std::array<std::uint8_t, 256>& t) {
+  int n = 0;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (t[i] != 0 && (i == 0 || t[i - 1] == 0)) ++n;
+  return n;
+}
+
+// ---- synthetic scene for the tracker tests -------------------------------------------------------
+
+constexpr int kSceneW = 320;
+constexpr int kSceneH = 240;
+const cv::Vec3b kShirt{190, 50, 40};  // RGB order
+
+struct Frame {
+  cv::Mat image;  // CV_8UC3, RGB order
+  double true_u = std::numeric_limits<double>::quiet_NaN();
+  double true_v = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t true_count = 0;  // visible shirt pixels
+};
+
+class Scene {
+ public:
+  explicit Scene(std::uint32_t seed) : rng_(seed), background_(kSceneH, kSceneW, CV_8UC3) {
+    // 8x8 blocks of colours whose chromaticity is far from the shirt's, with per-pixel noise.
+    const cv::Vec3b palette[] = {{90, 90, 90}, {40, 60, 160}, {50, 140, 60}, {160, 160, 170},
+                                 {120, 100, 80}, {70, 150, 150}, {200, 200, 90}};
+    std::uniform_int_distribution<int> pick(0, 6);
+    std::uniform_int_distribution<int> noise(-8, 8);
+    for (int by = 0; by < kSceneH; by += 8) {
+      for (int bx = 0; bx < kSceneW; bx += 8) {
+        const cv::Vec3b c = palette[pick(rng_)];
+        for (int v = by; v < std::min(by + 8, kSceneH); ++v)
+          for (int u = bx; u < std::min(bx + 8, kSceneW); ++u)
+            for (int k = 0; k < 3; ++k)
+              background_.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<std::uint8_t>(c[k] + noise(rng_));
+      }
+    }
+  }
+
+  // Background plus a filled ellipse (semi-axes ax, ay px, centre cx, cy px, sub-pixel) of the noisy
+  // shirt colour; an optional grey occluder rectangle is drawn on top. The true centroid is that of
+  // the visible shirt pixels of the rendered mask.
+  Frame render(double cx, double cy, int ax, int ay, const cv::Rect& occluder = {}) {
+    Frame f;
+    f.image = background_.clone();
+    cv::Mat mask(kSceneH, kSceneW, CV_8U, cv::Scalar(0));
+    constexpr int kShift = 4;
+    const cv::Point centre(static_cast<int>(std::lround(cx * 16)), static_cast<int>(std::lround(cy * 16)));
+    cv::ellipse(mask, centre, cv::Size(ax * 16, ay * 16), 0.0, 0.0, 360.0, cv::Scalar(255), cv::FILLED, cv::LINE_8,
+                kShift);
+    if (occluder.area() > 0) mask(occluder & cv::Rect(0, 0, kSceneW, kSceneH)).setTo(0);
+    std::uniform_int_distribution<int> noise(-6, 6);
+    double su = 0;
+    double sv = 0;
+    for (int v = 0; v < kSceneH; ++v) {
+      for (int u = 0; u < kSceneW; ++u) {
+        if (mask.at<std::uint8_t>(v, u) == 0) continue;
+        cv::Vec3b& px = f.image.at<cv::Vec3b>(v, u);
+        for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<std::uint8_t>(kShirt[k] + noise(rng_));
+        su += u;
+        sv += v;
+        ++f.true_count;
+      }
+    }
+    if (occluder.area() > 0) cv::rectangle(f.image, occluder, cv::Scalar(128, 128, 128), cv::FILLED);
+    if (f.true_count > 0) {
+      f.true_u = su / static_cast<double>(f.true_count);
+      f.true_v = sv / static_cast<double>(f.true_count);
+    }
+    return f;
+  }
+
+ private:
+  std::mt19937 rng_;
+  cv::Mat background_;
+};
+
+constexpr int kAx = 22;  // disc radius used by most tracker tests (px)
+const Rect kLearnWindow{146, 106, 28, 28};  // inside the disc centred at (160, 120)
+
+}  // namespace
+
+// ---- chromaticity ---------------------------------------------------------------------------------
+
+TEST_CASE("chroma8 and segment_clut equal OpenCV's float pipeline A1 (split, convertTo 32F, divide, "
+          "convertTo 8U x255, LUT, AND) for all 2^24 colours", "[clut]") {
+  // One 4096 x 4096 image holding every colour once: pixel k has R = k >> 16, G = (k >> 8) & 255,
+  // B = k & 255 (RGB order). OpenCV runs on 256-row strips to bound its temporaries. All 2^24
+  // colours are checked in every build (about 3 s in Release, 4 s with ASan + UBSan).
+  cv::Mat all(4096, 4096, CV_8UC3);
+  for (int v = 0; v < all.rows; ++v) {
+    auto* p = all.ptr<cv::Vec3b>(v);
+    for (int u = 0; u < all.cols; ++u) {
+      const int k = v * 4096 + u;
+      p[u] = cv::Vec3b(static_cast<std::uint8_t>(k >> 16), static_cast<std::uint8_t>((k >> 8) & 255),
+                       static_cast<std::uint8_t>(k & 255));
+    }
+  }
+  // A random CLUT for the whole-classifier comparison (A1: LUTs, AND, background test).
+  const std::uint32_t seed = 987u;
+  UNSCOPED_INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  Clut clut;
+  cv::Mat lut_r(1, 256, CV_8U);
+  cv::Mat lut_g(1, 256, CV_8U);
+  for (int i = 0; i < 256; ++i) {
+    clut.r[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(rng() % 2);
+    clut.g[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(rng() % 3 != 0);
+    lut_r.at<std::uint8_t>(i) = clut.r[static_cast<std::size_t>(i)] != 0 ? 255 : 0;
+    lut_g.at<std::uint8_t>(i) = clut.g[static_cast<std::size_t>(i)] != 0 ? 255 : 0;
+  }
+  clut.min_intensity_sum = 30;
+  std::int64_t checked = 0;
+  std::int64_t mismatches = 0;
+  std::int64_t mask_mismatches = 0;
+  std::int64_t scalar_mismatches = 0;
+  std::int64_t targets = 0;
+  int first_bad = -1;
+  constexpr int kStrip = 256;
+  for (int s = 0; s < all.rows / kStrip; ++s) {
+    const cv::Mat strip = all(cv::Rect(0, s * kStrip, all.cols, kStrip));
+    std::vector<cv::Mat> ch;
+    cv::split(strip, ch);
+    cv::Mat rf, gf, bf, sum, rq, gq, r8, g8;
+    ch[0].convertTo(rf, CV_32F);
+    ch[1].convertTo(gf, CV_32F);
+    ch[2].convertTo(bf, CV_32F);
+    sum = rf + gf + bf;
+    cv::divide(rf, sum, rq);
+    cv::divide(gf, sum, gq);
+    rq.convertTo(r8, CV_8U, 255.0);
+    gq.convertTo(g8, CV_8U, 255.0);
+    // Whole classifier: OpenCV A1 mask vs segment_clut's mask (blocked kernel) and the scalar kernel.
+    cv::Mat mr, mg, a1, fg;
+    cv::LUT(r8, lut_r, mr);
+    cv::LUT(g8, lut_g, mg);
+    cv::bitwise_and(mr, mg, a1);
+    cv::compare(sum, 30.0, fg, cv::CMP_GE);
+    cv::bitwise_and(a1, fg, a1);
+    cv::Mat ours(kStrip, strip.cols, CV_8U);
+    const ImageView sv = view_of(strip, PixelFormat::Rgb8);
+    const auto seg = pfollow::segment_clut(sv, Rect{0, 0, strip.cols, kStrip}, clut, mutable_view_of(ours));
+    REQUIRE(seg.ok());
+    mask_mismatches += cv::countNonZero(ours != a1);
+    const cv::Moments mo = cv::moments(a1, true);
+    targets += seg.pixel_count;
+    CHECK(seg.pixel_count == static_cast<std::int64_t>(mo.m00));
+    CHECK(seg.sum_u == static_cast<std::int64_t>(mo.m10));
+    CHECK(seg.sum_v == static_cast<std::int64_t>(mo.m01));  // strip-local rows
+    cv::Mat ours_scalar(kStrip, strip.cols, CV_8U);
+    const auto sc = pfollow::detail::clut_scan_view<pfollow::detail::ClutKernel::Scalar>(
+        sv, Rect{0, 0, strip.cols, kStrip}, clut.r.data(), clut.g.data(), clut.min_intensity_sum,
+        ours_scalar.ptr<std::uint8_t>(0), static_cast<std::ptrdiff_t>(ours_scalar.step[0]));
+    scalar_mismatches += cv::countNonZero(ours_scalar != a1);
+    CHECK(sc.count == seg.pixel_count);
+    for (int v = 0; v < kStrip; ++v) {
+      const auto* px = strip.ptr<cv::Vec3b>(v);
+      const auto* pr = r8.ptr<std::uint8_t>(v);
+      const auto* pg = g8.ptr<std::uint8_t>(v);
+      for (int u = 0; u < strip.cols; ++u) {
+        const int red = px[u][0];
+        const int green = px[u][1];
+        const int total = red + green + px[u][2];
+        const bool bad = pfollow::chroma8(red, total) != pr[u] || pfollow::chroma8(green, total) != pg[u];
+        if (bad && first_bad < 0) first_bad = (s * kStrip + v) * 4096 + u;
+        mismatches += bad ? 1 : 0;
+        ++checked;
+      }
+    }
+  }
+  INFO("first mismatching colour index " << first_bad);
+  CHECK(mismatches == 0);
+  CHECK(mask_mismatches == 0);
+  CHECK(scalar_mismatches == 0);
+  CHECK(targets > std::int64_t{1} << 20);  // the CLUT selects a good share of colours
+  CHECK(checked == std::int64_t{1} << 24);
+}
+
+TEST_CASE("chroma8: closed-form values", "[clut]") {
+  CHECK(pfollow::chroma8(0, 0) == 0);  // black: cv::divide's x / 0 = 0
+  CHECK(pfollow::chroma8(255, 255) == 255);
+  CHECK(pfollow::chroma8(0, 765) == 0);
+  CHECK(pfollow::chroma8(255, 765) == 85);   // grey: 255 / 3
+  CHECK(pfollow::chroma8(1, 2) == 128);      // 127.5 rounds to even (128)
+  CHECK(pfollow::chroma8(1, 6) == 42);       // 42.5 -> 42 (even)
+  CHECK(pfollow::chroma8(100, 200) == 128);  // same ratio as 1 / 2
+  CHECK(pfollow::chroma8(3, 6) == 128);
+}
+
+// ---- segmentation ---------------------------------------------------------------------------------
+
+TEST_CASE("segment_clut equals a per-pixel reference on random images, windows, formats and ROIs", "[clut]") {
+  const std::uint32_t seed = 20240611u;
+  UNSCOPED_INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> byte(0, 255);
+  std::uniform_int_distribution<int> small(0, 12);
+  std::uniform_int_distribution<int> size(1, 41);
+  std::uniform_int_distribution<int> pct(0, 99);
+  int compared_pixels = 0;
+  int clipped_windows = 0;
+  for (int iter = 0; iter < 600; ++iter) {
+    const PixelFormat f = (iter % 2 == 0) ? PixelFormat::Rgb8 : PixelFormat::Bgr8;
+    const int w = (iter % 4 == 3) ? 60 + byte(rng) % 150 : size(rng);  // some span several 64-px blocks
+    const int h = size(rng);
+    // The view is a ROI inside a larger, randomly filled image: reads outside it would show.
+    const int pad = 1 + small(rng);
+    cv::Mat big(h + 2 * pad, w + 2 * pad + small(rng), CV_8UC3);
+    for (int v = 0; v < big.rows; ++v)
+      for (int u = 0; u < big.cols; ++u) {
+        cv::Vec3b& px = big.at<cv::Vec3b>(v, u);
+        const int kind = pct(rng);
+        if (kind < 8) {
+          px = cv::Vec3b(0, 0, 0);
+        } else if (kind < 20) {  // dark pixels near the background threshold
+          px = cv::Vec3b(static_cast<std::uint8_t>(small(rng)), static_cast<std::uint8_t>(small(rng)),
+                         static_cast<std::uint8_t>(small(rng)));
+        } else {
+          px = cv::Vec3b(static_cast<std::uint8_t>(byte(rng)), static_cast<std::uint8_t>(byte(rng)),
+                         static_cast<std::uint8_t>(byte(rng)));
+        }
+      }
+    const cv::Mat roi = big(cv::Rect(pad, pad, w, h));
+    const ImageView view = view_of(roi, f);
+    REQUIRE(view.stride == static_cast<std::ptrdiff_t>(big.step[0]));
+
+    Clut clut;
+    const int density = 30 + pct(rng) % 60;
+    for (std::size_t i = 0; i < 256; ++i) {
+      // Any non-zero entry selects (a few entries are 7, not 1).
+      clut.r[i] = static_cast<std::uint8_t>(pct(rng) < density ? (pct(rng) < 10 ? 7 : 1) : 0);
+      clut.g[i] = static_cast<std::uint8_t>(pct(rng) < density ? 1 : 0);
+    }
+    clut.min_intensity_sum = (iter % 5 == 0) ? 0 : small(rng) * 3;
+
+    Rect window;
+    switch (iter % 6) {
+      case 0: window = Rect{0, 0, w, h}; break;  // whole image
+      case 1: window = Rect{byte(rng) % w, byte(rng) % h, 1, 1}; break;  // one pixel
+      case 2: window = Rect{-small(rng), -small(rng), w + small(rng) + 1, h + small(rng) + 1}; break;
+      default:
+        window = Rect{byte(rng) % (w + 10) - 5, byte(rng) % (h + 10) - 5, 1 + byte(rng) % (w + 4),
+                      1 + byte(rng) % (h + 4)};
+    }
+    const ReferenceSegmentation ref = reference_segment(roi, f, window, clut);
+    INFO("iter " << iter << " image " << w << "x" << h << " window " << window.x << "," << window.y << " "
+                 << window.width << "x" << window.height);
+    if (ref.window.empty()) {
+      CHECK(pfollow::segment_clut(view, window, clut).status == ClutSegmentStatus::EmptyWindow);
+      continue;
+    }
+    if (ref.window != window) ++clipped_windows;
+    // With a mask that is itself a ROI (stride > width), pre-filled with a sentinel.
+    cv::Mat mask_big(ref.window.height + 2, ref.window.width + 3, CV_8U, cv::Scalar(77));
+    cv::Mat mask = mask_big(cv::Rect(1, 1, ref.window.width, ref.window.height));
+    const auto seg = pfollow::segment_clut(view, window, clut, mutable_view_of(mask));
+    REQUIRE(seg.ok());
+    CHECK(seg.window == ref.window);
+    CHECK(seg.pixel_count == ref.count);
+    CHECK(seg.sum_u == ref.sum_u);
+    CHECK(seg.sum_v == ref.sum_v);
+    CHECK(cv::countNonZero(mask != ref.mask) == 0);
+    CHECK(cv::countNonZero(mask_big != 77) <= ref.window.area());  // nothing written outside the mask
+    const auto no_mask = pfollow::segment_clut(view, window, clut);
+    CHECK(no_mask.pixel_count == ref.count);
+    CHECK(no_mask.sum_u == ref.sum_u);
+    CHECK(no_mask.sum_v == ref.sum_v);
+    // The one-pixel-at-a-time kernel gives the same.
+    cv::Mat mask_scalar(ref.window.height, ref.window.width, CV_8U, cv::Scalar(77));
+    const auto sc = pfollow::detail::clut_scan_view<pfollow::detail::ClutKernel::Scalar>(
+        view, ref.window, clut.r.data(), clut.g.data(), std::max(1, clut.min_intensity_sum),
+        mask_scalar.ptr<std::uint8_t>(0), static_cast<std::ptrdiff_t>(mask_scalar.step[0]));
+    CHECK(sc.count == ref.count);
+    CHECK(sc.sum_u == ref.sum_u);
+    CHECK(sc.sum_v == ref.sum_v);
+    CHECK(cv::countNonZero(mask_scalar != ref.mask) == 0);
+    if (ref.count > 0) {
+      CHECK(seg.centroid_u() == Approx(static_cast<double>(ref.sum_u) / static_cast<double>(ref.count)));
+      CHECK(seg.centroid_v<float>() == Approx(static_cast<double>(ref.sum_v) / static_cast<double>(ref.count)));
+    } else {
+      CHECK(std::isnan(seg.centroid_u()));
+      CHECK(std::isnan(seg.centroid_v<float>()));
+    }
+    compared_pixels += static_cast<int>(ref.window.area());
+  }
+  CHECK(compared_pixels > 100000);
+  CHECK(clipped_windows > 100);
+}
+
+TEST_CASE("segment_clut: a single target pixel's centroid is its integer centre; Rgb8 vs Bgr8", "[clut]") {
+  cv::Mat img(7, 9, CV_8UC3, cv::Scalar(0, 0, 0));
+  img.at<cv::Vec3b>(5, 3) = cv::Vec3b(200, 30, 20);  // red in RGB order, blue when read as BGR
+  Clut clut;
+  const int s = 250;
+  clut.r[pfollow::chroma8(200, s)] = 1;
+  clut.g[pfollow::chroma8(30, s)] = 1;
+  const auto rgb = pfollow::segment_clut(view_of(img, PixelFormat::Rgb8), Rect{0, 0, 9, 7}, clut);
+  REQUIRE(rgb.ok());
+  CHECK(rgb.pixel_count == 1);
+  CHECK(rgb.centroid_u() == 3.0);
+  CHECK(rgb.centroid_v() == 5.0);
+  const auto bgr = pfollow::segment_clut(view_of(img, PixelFormat::Bgr8), Rect{0, 0, 9, 7}, clut);
+  REQUIRE(bgr.ok());
+  CHECK(bgr.pixel_count == 0);  // read as BGR the pixel has R = 20: not the learned colour
+  // The same colour stored in BGR order is found through a Bgr8 view.
+  img.at<cv::Vec3b>(5, 3) = cv::Vec3b(20, 30, 200);
+  CHECK(pfollow::segment_clut(view_of(img, PixelFormat::Bgr8), Rect{0, 0, 9, 7}, clut).pixel_count == 1);
+  // Background threshold: a dim pixel (S = 25) is a target only when S >= min_intensity_sum.
+  clut.r[pfollow::chroma8(20, 25)] = 1;
+  clut.g[pfollow::chroma8(3, 25)] = 1;
+  img.at<cv::Vec3b>(5, 3) = cv::Vec3b(2, 3, 20);  // BGR order: R = 20, G = 3, B = 2
+  clut.min_intensity_sum = 26;
+  CHECK_FALSE(clut.is_target(20, 3, 2));
+  CHECK(pfollow::segment_clut(view_of(img, PixelFormat::Bgr8), Rect{0, 0, 9, 7}, clut).pixel_count == 0);
+  clut.min_intensity_sum = 25;
+  CHECK(clut.is_target(20, 3, 2));
+  CHECK(pfollow::segment_clut(view_of(img, PixelFormat::Bgr8), Rect{0, 0, 9, 7}, clut).pixel_count == 1);
+  // Black is background even with min_intensity_sum = 0 and r[0] = g[0] = 1.
+  clut.r[0] = 1;
+  clut.g[0] = 1;
+  clut.min_intensity_sum = 0;
+  CHECK_FALSE(clut.is_target(0, 0, 0));
+  CHECK(pfollow::segment_clut(view_of(img, PixelFormat::Bgr8), Rect{0, 0, 9, 7}, clut).pixel_count == 1);
+}
+
+TEST_CASE("segment_clut: bad inputs give documented statuses", "[clut]") {
+  cv::Mat img(10, 12, CV_8UC3, cv::Scalar(200, 30, 20));
+  cv::Mat gray(10, 12, CV_8U, cv::Scalar(100));
+  Clut clut;
+  clut.r.fill(1);
+  clut.g.fill(1);
+  const ImageView view = view_of(img, PixelFormat::Rgb8);
+  CHECK(pfollow::segment_clut(ImageView{}, Rect{0, 0, 5, 5}, clut).status == ClutSegmentStatus::InvalidImage);
+  ImageView bad_stride = view;
+  bad_stride.stride = 3 * 12 - 1;
+  CHECK(pfollow::segment_clut(bad_stride, Rect{0, 0, 5, 5}, clut).status == ClutSegmentStatus::InvalidImage);
+  CHECK(pfollow::segment_clut(view_of(gray, PixelFormat::Gray8), Rect{0, 0, 5, 5}, clut).status ==
+        ClutSegmentStatus::UnsupportedFormat);
+  CHECK(pfollow::segment_clut(view, Rect{0, 0, 0, 5}, clut).status == ClutSegmentStatus::EmptyWindow);
+  CHECK(pfollow::segment_clut(view, Rect{12, 0, 3, 3}, clut).status == ClutSegmentStatus::EmptyWindow);
+  CHECK(pfollow::segment_clut(view, Rect{-3, -3, 3, 3}, clut).status == ClutSegmentStatus::EmptyWindow);
+  const auto empty = pfollow::segment_clut(view, Rect{-3, -3, 3, 3}, clut);
+  CHECK(empty.pixel_count == 0);
+  CHECK(empty.window.empty());
+  cv::Mat wrong_size(4, 5, CV_8U);
+  CHECK(pfollow::segment_clut(view, Rect{-1, 0, 5, 4}, clut, mutable_view_of(wrong_size)).status ==
+        ClutSegmentStatus::InvalidMask);  // clipped window is 4 x 4
+  cv::Mat right_size(4, 4, CV_8U);
+  CHECK(pfollow::segment_clut(view, Rect{-1, 0, 5, 4}, clut, mutable_view_of(right_size)).pixel_count == 16);
+  cv::Mat colour_mask(4, 4, CV_8UC3);
+  MutableImageView cm = *pfollow::opencv::to_mutable_view(colour_mask, PixelFormat::Rgb8);
+  CHECK(pfollow::segment_clut(view, Rect{0, 0, 4, 4}, clut, cm).status == ClutSegmentStatus::InvalidMask);
+  MutableImageView bad_mask = mutable_view_of(right_size);
+  bad_mask.stride = 2;
+  CHECK(pfollow::segment_clut(view, Rect{0, 0, 4, 4}, clut, bad_mask).status == ClutSegmentStatus::InvalidMask);
+  CHECK(std::string(pfollow::to_string(ClutSegmentStatus::InvalidMask)) == "InvalidMask");
+}
+
+// ---- learning ---------------------------------------------------------------------------------------
+
+TEST_CASE("learn_clut: a bin needs MORE than 1 % of the learning window's pixels", "[clut]") {
+  // A 100 x 100 window (10000 px, threshold 100): colour B has exactly 100 px, colour C 101 px.
+  const cv::Vec3b a{200, 30, 30};
+  const cv::Vec3b b{30, 200, 30};
+  const cv::Vec3b c{100, 100, 60};
+  const int bins = 32;
+  auto bin_r = [&](const cv::Vec3b& x) { return bin_of(reference_chroma8(x[0], x[0] + x[1] + x[2]), bins); };
+  auto bin_g = [&](const cv::Vec3b& x) { return bin_of(reference_chroma8(x[1], x[0] + x[1] + x[2]), bins); };
+  // Premise: the three colours fall in different bins of each histogram.
+  REQUIRE(bin_r(a) != bin_r(b));
+  REQUIRE(bin_r(a) != bin_r(c));
+  REQUIRE(bin_r(b) != bin_r(c));
+  REQUIRE(bin_g(a) != bin_g(b));
+  REQUIRE(bin_g(a) != bin_g(c));
+  REQUIRE(bin_g(b) != bin_g(c));
+
+  const int n_black = GENERATE(0, 4900);  // background pixels count in the window size, not the histogram
+  cv::Mat img(120, 130, CV_8UC3, cv::Scalar(0, 0, 255));
+  const Rect win{10, 12, 100, 100};
+  std::vector<cv::Vec3b> pixels(10000, a);
+  std::fill(pixels.begin(), pixels.begin() + 100, b);
+  std::fill(pixels.begin() + 100, pixels.begin() + 201, c);
+  std::fill(pixels.begin() + 201, pixels.begin() + 201 + n_black, cv::Vec3b(0, 0, 0));
+  std::shuffle(pixels.begin(), pixels.end(), std::mt19937(7u));
+  for (int k = 0; k < 10000; ++k) img.at<cv::Vec3b>(win.y + k / 100, win.x + k % 100) = pixels[static_cast<std::size_t>(k)];
+
+  INFO("black pixels " << n_black);
+  const auto r = pfollow::learn_clut(view_of(img, PixelFormat::Rgb8), win);
+  REQUIRE(r.ok());
+  CHECK(r.bins == bins);
+  CHECK(r.window == win);
+  CHECK(r.threshold_count == Approx(100.0));
+  CHECK(r.foreground_pixels == 10000 - n_black);
+  CHECK(r.hist_r[static_cast<std::size_t>(bin_r(a))] == 10000 - 201 - n_black);
+  CHECK(r.hist_r[static_cast<std::size_t>(bin_r(b))] == 100);
+  CHECK(r.hist_r[static_cast<std::size_t>(bin_r(c))] == 101);
+  CHECK(r.hist_g[static_cast<std::size_t>(bin_g(b))] == 100);
+  for (int x = 0; x < 256; ++x) {
+    const int br = bin_of(x, bins);
+    INFO("value " << x);
+    CHECK(r.clut.r[static_cast<std::size_t>(x)] == ((br == bin_r(a) || br == bin_r(c)) ? 1 : 0));
+    CHECK(r.clut.g[static_cast<std::size_t>(x)] == ((br == bin_g(a) || br == bin_g(c)) ? 1 : 0));
+  }
+  CHECK(r.target.pixel_count == 10000 - 100 - n_black);  // A and C pixels
+  CHECK(r.clut.min_intensity_sum == 30);
+}
+
+TEST_CASE("learn_clut: a multi-coloured shirt gives several intervals", "[clut]") {
+  // Red and blue stripes: r has two separate intervals, g one. Green is rejected.
+  cv::Mat img(60, 60, CV_8UC3, cv::Scalar(128, 128, 128));
+  const Rect win{10, 10, 40, 40};
+  for (int v = win.y; v < win.bottom(); ++v)
+    for (int u = win.x; u < win.right(); ++u)
+      img.at<cv::Vec3b>(v, u) = ((v / 4) % 2 == 0) ? cv::Vec3b(200, 30, 30) : cv::Vec3b(30, 30, 200);
+  const auto r = pfollow::learn_clut(view_of(img, PixelFormat::Rgb8), win);
+  REQUIRE(r.ok());
+  CHECK(runs(r.clut.r) == 2);
+  CHECK(runs(r.clut.g) == 1);
+  CHECK(r.clut.is_target(200, 30, 30));
+  CHECK(r.clut.is_target(30, 30, 200));
+  CHECK_FALSE(r.clut.is_target(30, 200, 30));
+  CHECK_FALSE(r.clut.is_target(128, 128, 128));
+  CHECK(r.target.pixel_count == win.area());
+  CHECK(r.target.centroid_u() == Approx(29.5));
+  CHECK(r.target.centroid_v() == Approx(29.5));
+  // With 256 bins each colour's interval is a single value.
+  ClutLearnConfig fine;
+  fine.bins = 256;
+  const auto r256 = pfollow::learn_clut(view_of(img, PixelFormat::Rgb8), win, fine);
+  REQUIRE(r256.ok());
+  CHECK(std::count(r256.clut.r.begin(), r256.clut.r.end(), 1) == 2);
+  CHECK(std::count(r256.clut.g.begin(), r256.clut.g.end(), 1) == 1);
+}
+
+TEST_CASE("learn_clut: bad inputs and degenerate windows give documented statuses", "[clut]") {
+  cv::Mat img(50, 60, CV_8UC3, cv::Scalar(200, 30, 30));
+  const ImageView view = view_of(img, PixelFormat::Rgb8);
+  cv::Mat gray(50, 60, CV_8U, cv::Scalar(100));
+  const Rect win{5, 5, 20, 20};
+  CHECK(pfollow::learn_clut(view, win).ok());
+  CHECK(pfollow::learn_clut(ImageView{}, win).status == ClutLearnStatus::InvalidImage);
+  CHECK(pfollow::learn_clut(view_of(gray, PixelFormat::Gray8), win).status == ClutLearnStatus::UnsupportedFormat);
+  CHECK(pfollow::learn_clut(view, Rect{5, 5, 0, 20}).status == ClutLearnStatus::EmptyWindow);
+  CHECK(pfollow::learn_clut(view, Rect{5, 5, 20, -1}).status == ClutLearnStatus::EmptyWindow);
+  CHECK(pfollow::learn_clut(view, Rect{60, 5, 20, 20}).status == ClutLearnStatus::WindowOutsideImage);
+  CHECK(pfollow::learn_clut(view, Rect{-20, -20, 20, 20}).status == ClutLearnStatus::WindowOutsideImage);
+  // Partly outside: clipped, and the threshold uses the clipped size.
+  const auto part = pfollow::learn_clut(view, Rect{-10, -10, 20, 20});
+  REQUIRE(part.ok());
+  CHECK(part.window == (Rect{0, 0, 10, 10}));
+  CHECK(part.threshold_count == Approx(1.0));
+  CHECK(part.target.pixel_count == 100);
+  // All background (black, or darker than min_intensity_sum): no bin.
+  img(cv::Rect(30, 30, 10, 10)).setTo(cv::Scalar(0, 0, 0));
+  img(cv::Rect(40, 30, 10, 10)).setTo(cv::Scalar(9, 10, 10));  // S = 29 < 30
+  CHECK(pfollow::learn_clut(view, Rect{30, 30, 10, 10}).status == ClutLearnStatus::NoBinSelected);
+  const auto dark = pfollow::learn_clut(view, Rect{40, 30, 10, 10});
+  CHECK(dark.status == ClutLearnStatus::NoBinSelected);
+  CHECK(dark.foreground_pixels == 0);
+  ClutLearnConfig no_bg;
+  no_bg.min_intensity_sum = 29;  // S = 29 is no longer background
+  CHECK(pfollow::learn_clut(view, Rect{40, 30, 10, 10}, no_bg).ok());
+  // Invalid configs.
+  for (const auto& [cfg, err] : std::vector<std::pair<ClutLearnConfig, ClutConfigError>>{
+           {ClutLearnConfig{1, 0.01, 30}, ClutConfigError::InvalidBins},
+           {ClutLearnConfig{257, 0.01, 30}, ClutConfigError::InvalidBins},
+           {ClutLearnConfig{32, -0.01, 30}, ClutConfigError::InvalidThresholdFraction},
+           {ClutLearnConfig{32, 1.0, 30}, ClutConfigError::InvalidThresholdFraction},
+           {ClutLearnConfig{32, std::numeric_limits<double>::quiet_NaN(), 30},
+            ClutConfigError::InvalidThresholdFraction},
+           {ClutLearnConfig{32, 0.01, -1}, ClutConfigError::InvalidMinIntensitySum},
+           {ClutLearnConfig{32, 0.01, 766}, ClutConfigError::InvalidMinIntensitySum}}) {
+    INFO(pfollow::to_string(err));
+    CHECK(cfg.validate() == err);
+    CHECK(pfollow::learn_clut(view, win, cfg).status == ClutLearnStatus::InvalidConfig);
+  }
+  CHECK((ClutLearnConfig{2, 0.0, 0}).validate() == ClutConfigError::Ok);
+  CHECK((ClutLearnConfig{256, 0.999, 765}).validate() == ClutConfigError::Ok);
+}
+
+TEST_CASE("learn_clut: selected r and g bins with no pixel in both -> NoTargetPixels", "[clut]") {
+  // 2 x 2 window, threshold 0.3 * 4 = 1.2: r bin of P1/P2 and g bin of P3/P4 are selected, but no
+  // pixel has both (the CLUTs are separable in r and g).
+  cv::Mat img(2, 2, CV_8UC3);
+  img.at<cv::Vec3b>(0, 0) = cv::Vec3b(200, 10, 50);
+  img.at<cv::Vec3b>(0, 1) = cv::Vec3b(200, 50, 10);
+  img.at<cv::Vec3b>(1, 0) = cv::Vec3b(10, 200, 50);
+  img.at<cv::Vec3b>(1, 1) = cv::Vec3b(50, 200, 10);
+  ClutLearnConfig cfg;
+  cfg.threshold_fraction = 0.3;
+  const auto r = pfollow::learn_clut(view_of(img, PixelFormat::Rgb8), Rect{0, 0, 2, 2}, cfg);
+  CHECK(r.status == ClutLearnStatus::NoTargetPixels);
+  CHECK(std::count(r.hist_r.begin(), r.hist_r.end(), 2) == 1);
+  CHECK(std::count(r.hist_g.begin(), r.hist_g.end(), 2) == 1);
+  CHECK(r.target.pixel_count == 0);
+}
+
+// ---- tracker ----------------------------------------------------------------------------------------
+
+TEMPLATE_TEST_CASE("ClutTracker: config validation and create()", "[clut]", float, double) {
+  using Tracker = pfollow::ClutTracker<TestType>;
+  typename Tracker::Config cfg;
+  CHECK(cfg.validate() == ClutConfigError::Ok);
+  CHECK(Tracker::create(cfg).has_value());
+  const TestType nan = std::numeric_limits<TestType>::quiet_NaN();
+  const TestType inf = std::numeric_limits<TestType>::infinity();
+  auto expect = [&](typename Tracker::Config c, ClutConfigError e) {
+    INFO(pfollow::to_string(e));
+    CHECK(c.validate() == e);
+    CHECK_FALSE(Tracker::create(c).has_value());
+  };
+  auto c = cfg;
+  c.learning.bins = 300;
+  expect(c, ClutConfigError::InvalidBins);
+  c = cfg;
+  c.search_scale = TestType(0.99);
+  expect(c, ClutConfigError::InvalidSearchScale);
+  c.search_scale = nan;
+  expect(c, ClutConfigError::InvalidSearchScale);
+  c.search_scale = inf;
+  expect(c, ClutConfigError::InvalidSearchScale);
+  c = cfg;
+  c.min_pixels_fraction = TestType(1.01);
+  expect(c, ClutConfigError::InvalidMinPixelsFraction);
+  c.min_pixels_fraction = nan;
+  expect(c, ClutConfigError::InvalidMinPixelsFraction);
+  c = cfg;
+  c.min_pixels_floor = 0;
+  expect(c, ClutConfigError::InvalidMinPixelsFloor);
+  c = cfg;
+  c.lost_growth = TestType(0.9);
+  expect(c, ClutConfigError::InvalidLostGrowth);
+  c.lost_growth = inf;
+  expect(c, ClutConfigError::InvalidLostGrowth);
+  c.lost_growth = 1;  // no growth is allowed
+  CHECK(c.validate() == ClutConfigError::Ok);
+  CHECK(std::string(pfollow::to_string(ClutConfigError::InvalidLostGrowth)) == "InvalidLostGrowth");
+}
+
+TEMPLATE_TEST_CASE("ClutTracker follows a moving blob within 1 px, loses it when it leaves or is occluded, "
+                   "and finds it again elsewhere", "[clut]", float, double) {
+  const std::uint32_t seed = 1234u;
+  INFO("seed " << seed);
+  Scene scene(seed);
+  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  REQUIRE(tracker.has_value());
+
+  // Premise: the background alone has no target pixel; the learned model is the shirt's.
+  Frame f0 = scene.render(160.0, 120.0, kAx, kAx);
+  const auto learned = tracker->learn(view_of(f0.image, PixelFormat::Rgb8), kLearnWindow);
+  REQUIRE(learned.ok());
+  CHECK(learned.target.pixel_count > 700);  // 784 px window, a few noisy pixels fall in rare bins
+  // min_pixels = max(floor 10, ceil(fraction * learned)), computed in double.
+  CHECK(tracker->min_pixels() == static_cast<std::int64_t>(std::ceil(static_cast<double>(TestType(0.1)) *
+                                                                     static_cast<double>(learned.target.pixel_count))));
+  const Frame empty = scene.render(-1000.0, -1000.0, kAx, kAx);
+  REQUIRE(empty.true_count == 0);
+  CHECK(pfollow::segment_clut(view_of(empty.image, PixelFormat::Rgb8), Rect{0, 0, kSceneW, kSceneH}, tracker->clut())
+            .pixel_count == 0);
+
+  double max_err = 0;
+  auto expect_tracking = [&](const Frame& f, const char* what) {
+    const auto r = tracker->update(view_of(f.image, PixelFormat::Rgb8));
+    INFO(what << " true (" << f.true_u << ", " << f.true_v << ") got (" << r.u << ", " << r.v << ") status "
+              << pfollow::to_string(r.status));
+    REQUIRE(r.status == ClutTrackStatus::Tracking);
+    CHECK(r.ok());
+    CHECK(std::abs(static_cast<double>(r.u) - f.true_u) <= 1.0);
+    CHECK(std::abs(static_cast<double>(r.v) - f.true_v) <= 1.0);
+    // confidence = found / learned pixels: close to the visible share of the blob, at most 1.
+    const double visible = static_cast<double>(f.true_count) / static_cast<double>(learned.target.pixel_count);
+    CHECK(static_cast<double>(r.confidence) >= std::min(1.0, 0.9 * visible));
+    CHECK(r.confidence <= TestType(1));
+    CHECK(r.lost_frames == 0);
+    CHECK(std::abs(static_cast<double>(tracker->centre_u()) - static_cast<double>(r.u)) == 0.0);
+    max_err = std::max({max_err, std::abs(static_cast<double>(r.u) - f.true_u),
+                        std::abs(static_cast<double>(r.v) - f.true_v)});
+    return r;
+  };
+
+  // 1) Moving right and down along a curve (<= 4.1 px per frame), then an ellipse moving left.
+  double cx = 160.0;
+  double cy = 120.0;
+  for (int k = 0; k < 30; ++k) {
+    cx += 3.7;
+    cy = 120.0 + 25.0 * std::sin(0.15 * k);
+    const auto r = expect_tracking(scene.render(cx, cy, kAx, kAx), "moving disc");
+    CHECK(r.search_window.width <= 56);
+    CHECK(r.search_window.height <= 56);
+  }
+  for (int k = 0; k < 15; ++k) {
+    cx -= 3.3;
+    (void)expect_tracking(scene.render(cx, cy, kAx - 4, kAx), "moving ellipse");
+  }
+  CHECK(max_err < 1.0);
+  UNSCOPED_INFO("max centroid error while tracking " << max_err << " px");
+
+  // 2) Occluded by a grey board: Lost, the window grows; removed: found again.
+  const cv::Rect board(static_cast<int>(cx) - 40, static_cast<int>(cy) - 40, 80, 80);
+  int previous_width = 0;
+  for (int k = 0; k < 3; ++k) {
+    const auto r = tracker->update(view_of(scene.render(cx, cy, kAx - 4, kAx, board).image, PixelFormat::Rgb8));
+    CHECK(r.status == ClutTrackStatus::Lost);
+    CHECK_FALSE(r.ok());
+    CHECK(std::isnan(r.u));
+    CHECK(std::isnan(r.v));
+    CHECK(r.lost_frames == k + 1);
+    CHECK(r.search_window.width > previous_width);  // grows each lost frame
+    previous_width = r.search_window.width;
+  }
+  (void)expect_tracking(scene.render(cx, cy, kAx - 4, kAx), "after occlusion");
+
+  // 3) Leaves the image on the right: tracked while enough of it is visible, then Lost.
+  bool lost = false;
+  for (int k = 0; k < 40 && !lost; ++k) {
+    cx += 4.0;
+    const Frame f = scene.render(cx, cy, kAx, kAx);
+    if (f.true_count >= 300) {
+      (void)expect_tracking(f, "leaving");
+    } else {
+      const auto r = tracker->update(view_of(f.image, PixelFormat::Rgb8));
+      if (f.true_count == 0) {
+        CHECK(r.status == ClutTrackStatus::Lost);
+        lost = r.status == ClutTrackStatus::Lost;
+      }
+    }
+  }
+  REQUIRE(lost);
+  // Absent for a while: the window grows to the whole image and stays there.
+  Rect last;
+  for (int k = 0; k < 10; ++k) {
+    const auto r = tracker->update(view_of(empty.image, PixelFormat::Rgb8));
+    CHECK(r.status == ClutTrackStatus::Lost);
+    CHECK(r.pixel_count == 0);
+    CHECK(r.confidence == TestType(0));
+    last = r.search_window;
+  }
+  CHECK(last == (Rect{0, 0, kSceneW, kSceneH}));
+  CHECK(tracker->search_window() == (Rect{0, 0, kSceneW, kSceneH}));
+
+  // 4) Reappears at the far side of the image: found at once, then tracked.
+  cx = 50.0;
+  cy = 190.0;
+  (void)expect_tracking(scene.render(cx, cy, kAx, kAx), "reappeared far away");
+  for (int k = 0; k < 5; ++k) {
+    cx += 3.0;
+    const auto r = expect_tracking(scene.render(cx, cy, kAx, kAx), "after reappearance");
+    CHECK(r.search_window.width <= 56);  // back to the tracking window
+  }
+
+  // 5) Jumps far away while the window is small: Lost for a few frames until the growing window
+  //    reaches it (56 * 1.5^k covers 320 x 240 after 5 lost frames).
+  cx = 270.0;
+  cy = 50.0;
+  int frames_lost = 0;
+  for (;;) {
+    const Frame f = scene.render(cx, cy, kAx, kAx);
+    const auto r = tracker->update(view_of(f.image, PixelFormat::Rgb8));
+    if (r.status == ClutTrackStatus::Tracking) {
+      CHECK(std::abs(static_cast<double>(r.u) - f.true_u) <= 1.0);
+      CHECK(std::abs(static_cast<double>(r.v) - f.true_v) <= 1.0);
+      break;
+    }
+    REQUIRE(r.status == ClutTrackStatus::Lost);
+    ++frames_lost;
+    REQUIRE(frames_lost <= 6);
+  }
+  CHECK(frames_lost >= 1);
+}
+
+TEMPLATE_TEST_CASE("ClutTracker: search window is search_scale x the learning window, centred on the "
+                   "centre of mass and clipped at the borders", "[clut]", float, double) {
+  Scene scene(99u);
+  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  REQUIRE(tracker.has_value());
+  REQUIRE(tracker->learn(view_of(scene.render(160.0, 120.0, kAx, kAx).image, PixelFormat::Rgb8), kLearnWindow).ok());
+  const Rect expected_first = Rect::centered(tracker->centre_u(), tracker->centre_v(), 56, 56);
+  CHECK(tracker->search_window() == expected_first);
+  // A blob near the top-left corner: the window is clipped.
+  REQUIRE(tracker->set_search_centre(TestType(20), TestType(15)));
+  const Frame f = scene.render(20.0, 15.0, kAx, kAx);
+  const auto r = tracker->update(view_of(f.image, PixelFormat::Rgb8));
+  REQUIRE(r.ok());
+  CHECK(r.search_window == pfollow::clip(Rect::centered(TestType(20), TestType(15), 56, 56), kSceneW, kSceneH));
+  CHECK(r.search_window.x == 0);
+  CHECK(r.search_window.y == 0);
+  CHECK(std::abs(static_cast<double>(r.u) - f.true_u) <= 1.0);
+  CHECK(std::abs(static_cast<double>(r.v) - f.true_v) <= 1.0);
+  CHECK(tracker->search_window() == pfollow::clip(Rect::centered(r.u, r.v, 56, 56), kSceneW, kSceneH));
+
+  // search_scale 3 -> 84 x 84 window.
+  typename pfollow::ClutTracker<TestType>::Config cfg;
+  cfg.search_scale = 3;
+  auto t3 = pfollow::ClutTracker<TestType>::create(cfg);
+  REQUIRE(t3.has_value());
+  REQUIRE(t3->learn(view_of(scene.render(160.0, 120.0, kAx, kAx).image, PixelFormat::Rgb8), kLearnWindow).ok());
+  CHECK(t3->search_window().width == 84);
+  CHECK(t3->search_window().height == 84);
+  // min_pixels: the floor applies when the fraction gives less; capped at the learned count.
+  cfg.min_pixels_fraction = 0;
+  cfg.min_pixels_floor = 50;
+  auto tf = pfollow::ClutTracker<TestType>::create(cfg);
+  REQUIRE(tf.has_value());
+  REQUIRE(tf->learn(view_of(scene.render(160.0, 120.0, kAx, kAx).image, PixelFormat::Rgb8), kLearnWindow).ok());
+  CHECK(tf->min_pixels() == 50);
+  cfg.min_pixels_floor = 100000;
+  auto tc = pfollow::ClutTracker<TestType>::create(cfg);
+  REQUIRE(tc.has_value());
+  REQUIRE(tc->learn(view_of(scene.render(160.0, 120.0, kAx, kAx).image, PixelFormat::Rgb8), kLearnWindow).ok());
+  CHECK(tc->min_pixels() == tc->learned_pixel_count());
+}
+
+TEMPLATE_TEST_CASE("ClutTracker: zero heap allocations per update (and learn) in steady state", "[clut]", float,
+                   double) {
+  // The counter itself works: a vector allocation is seen.
+  {
+    pfollow::test::AllocationCounter c;
+    std::vector<int> v(100, 1);
+    CHECK(c.allocations() >= 1);
+    CHECK(c.bytes() >= static_cast<std::int64_t>(100 * sizeof(int)));
+    v.clear();
+    v.shrink_to_fit();
+    CHECK(c.deallocations() >= 1);
+  }
+  Scene scene(5u);
+  std::vector<Frame> frames;
+  for (int k = 0; k < 8; ++k) frames.push_back(scene.render(160.0 + 3 * k, 120.0, kAx, kAx));
+  const Frame empty = scene.render(-1000.0, -1000.0, kAx, kAx);
+  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  REQUIRE(tracker.has_value());
+  const ImageView first = view_of(frames[0].image, PixelFormat::Rgb8);
+  std::vector<ImageView> views;
+  for (const Frame& f : frames) views.push_back(view_of(f.image, PixelFormat::Rgb8));
+  const ImageView empty_view = view_of(empty.image, PixelFormat::Rgb8);
+  cv::Mat mask_mat(28, 28, CV_8U);
+  const MutableImageView mask = mutable_view_of(mask_mat);
+
+  pfollow::test::AllocationCounter counter;
+  const bool learned_ok = tracker->learn(first, kLearnWindow).ok();
+  int tracking = 0;
+  int lost = 0;
+  for (int rep = 0; rep < 3; ++rep) {
+    for (const ImageView& v : views) tracking += tracker->update(v).ok() ? 1 : 0;
+    for (int k = 0; k < 7; ++k) lost += tracker->update(empty_view).status == ClutTrackStatus::Lost ? 1 : 0;
+  }
+  const auto seg = pfollow::segment_clut(first, kLearnWindow, tracker->clut(), mask);
+  const std::int64_t allocations = counter.allocations();
+  REQUIRE(learned_ok);
+  CHECK(seg.ok());
+  CHECK(tracking == 24);
+  CHECK(lost == 21);
+  CHECK(allocations == 0);
+}
+
+TEMPLATE_TEST_CASE("ClutTracker: bad inputs give documented outcomes and leave the state unchanged", "[clut]",
+                   float, double) {
+  Scene scene(77u);
+  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  REQUIRE(tracker.has_value());
+  const Frame f0 = scene.render(160.0, 120.0, kAx, kAx);
+  const ImageView v0 = view_of(f0.image, PixelFormat::Rgb8);
+
+  // Before learning.
+  const auto before = tracker->update(v0);
+  CHECK(before.status == ClutTrackStatus::NotLearned);
+  CHECK(std::isnan(before.u));
+  CHECK(before.search_window.empty());
+  CHECK_FALSE(tracker->learned());
+  CHECK(tracker->search_window().empty());
+  CHECK_FALSE(tracker->set_search_centre(TestType(10), TestType(10)));
+  // Failed learning keeps "not learned".
+  cv::Mat gray(kSceneH, kSceneW, CV_8U, cv::Scalar(90));
+  CHECK(tracker->learn(view_of(gray, PixelFormat::Gray8), kLearnWindow).status == ClutLearnStatus::UnsupportedFormat);
+  CHECK(tracker->learn(ImageView{}, kLearnWindow).status == ClutLearnStatus::InvalidImage);
+  CHECK(tracker->learn(v0, Rect{}).status == ClutLearnStatus::EmptyWindow);
+  CHECK(tracker->learn(v0, Rect{kSceneW, 0, 10, 10}).status == ClutLearnStatus::WindowOutsideImage);
+  CHECK_FALSE(tracker->learned());
+  CHECK(tracker->update(v0).status == ClutTrackStatus::NotLearned);
+
+  REQUIRE(tracker->learn(v0, kLearnWindow).ok());
+  const Clut model = tracker->clut();
+  const TestType cu = tracker->centre_u();
+  const TestType cv_ = tracker->centre_v();
+  // A failed re-learn (all-background window) keeps the previous model.
+  const cv::Mat black(kSceneH, kSceneW, CV_8UC3, cv::Scalar(0, 0, 0));
+  CHECK(tracker->learn(view_of(black, PixelFormat::Rgb8), kLearnWindow).status == ClutLearnStatus::NoBinSelected);
+  CHECK(tracker->learned());
+  CHECK(tracker->clut().r == model.r);
+  CHECK(tracker->centre_u() == cu);
+
+  // Invalid image, Gray8, other size: documented statuses, no state change.
+  const auto invalid = tracker->update(ImageView{});
+  CHECK(invalid.status == ClutTrackStatus::InvalidImage);
+  CHECK(invalid.pixel_count == 0);
+  CHECK(tracker->update(view_of(gray, PixelFormat::Gray8)).status == ClutTrackStatus::UnsupportedFormat);
+  const cv::Mat smaller = f0.image(cv::Rect(0, 0, kSceneW - 1, kSceneH));
+  CHECK(tracker->update(view_of(smaller, PixelFormat::Rgb8)).status == ClutTrackStatus::SizeMismatch);
+  CHECK(tracker->centre_u() == cu);
+  CHECK(tracker->centre_v() == cv_);
+  CHECK(tracker->lost_frames() == 0);
+
+  // Rgb8 -> Bgr8 is accepted: the same scene stored in BGR order tracks identically.
+  cv::Mat bgr;
+  cv::cvtColor(f0.image, bgr, cv::COLOR_RGB2BGR);
+  auto twin = *tracker;
+  const auto r_rgb = tracker->update(v0);
+  const auto r_bgr = twin.update(view_of(bgr, PixelFormat::Bgr8));
+  REQUIRE(r_rgb.ok());
+  REQUIRE(r_bgr.ok());
+  CHECK(r_rgb.u == r_bgr.u);
+  CHECK(r_rgb.v == r_bgr.v);
+  CHECK(r_rgb.pixel_count == r_bgr.pixel_count);
+  CHECK(std::abs(static_cast<double>(r_rgb.u) - f0.true_u) <= 1.0);
+
+  // NaN / infinite centres are refused.
+  const TestType nan = std::numeric_limits<TestType>::quiet_NaN();
+  const TestType inf = std::numeric_limits<TestType>::infinity();
+  CHECK_FALSE(tracker->set_search_centre(nan, TestType(10)));
+  CHECK_FALSE(tracker->set_search_centre(TestType(10), inf));
+  CHECK(tracker->centre_u() == r_rgb.u);
+  // A finite centre far outside the image: empty window -> Lost, then the growing window finds it.
+  REQUIRE(tracker->set_search_centre(TestType(1e12), TestType(-1e12)));
+  CHECK(tracker->search_window().empty());
+  const auto far = tracker->update(v0);
+  CHECK(far.status == ClutTrackStatus::Lost);
+  CHECK(far.search_window.empty());
+  int frames = 0;
+  while (tracker->update(v0).status == ClutTrackStatus::Lost) REQUIRE(++frames < 10);
+  CHECK(std::abs(static_cast<double>(tracker->centre_u()) - f0.true_u) <= 1.0);
+
+  // reset() forgets the model.
+  tracker->reset();
+  CHECK_FALSE(tracker->learned());
+  CHECK(tracker->update(v0).status == ClutTrackStatus::NotLearned);
+  CHECK(std::string(pfollow::to_string(ClutTrackStatus::SizeMismatch)) == "SizeMismatch");
+  CHECK(std::string(pfollow::to_string(ClutLearnStatus::NoTargetPixels)) == "NoTargetPixels");
+}
+
+TEMPLATE_TEST_CASE("ClutTracker: lost_growth 1 never grows the window", "[clut]", float, double) {
+  Scene scene(3u);
+  typename pfollow::ClutTracker<TestType>::Config cfg;
+  cfg.lost_growth = 1;
+  auto tracker = pfollow::ClutTracker<TestType>::create(cfg);
+  REQUIRE(tracker.has_value());
+  REQUIRE(tracker->learn(view_of(scene.render(160.0, 120.0, kAx, kAx).image, PixelFormat::Rgb8), kLearnWindow).ok());
+  const Frame far = scene.render(40.0, 40.0, kAx, kAx);
+  const Rect w0 = tracker->search_window();
+  for (int k = 0; k < 10; ++k) {
+    const auto r = tracker->update(view_of(far.image, PixelFormat::Rgb8));
+    CHECK(r.status == ClutTrackStatus::Lost);
+    CHECK(r.search_window == w0);
+  }
+}
