@@ -60,19 +60,25 @@ class SceneRenderer {
   }
 
   /// BGR image of `scene` with the head at (pan, tilt). `noise_sigma` is per-channel gaussian noise.
-  [[nodiscard]] cv::Mat render(const Scene& scene, double pan_rad, double tilt_rad, double noise_sigma = 3.0) {
-    cv::Mat img(cam_.height, cam_.width, CV_8UC3);
+  /// Only pixels inside `roi` (default: the whole image) are rendered, the rest is black: a tracker
+  /// that reads only its search window then costs the simulation only that window.
+  [[nodiscard]] cv::Mat render(const Scene& scene, double pan_rad, double tilt_rad, double noise_sigma = 3.0,
+                               cv::Rect roi = cv::Rect(0, 0, 1 << 30, 1 << 30)) {
+    cv::Mat img(cam_.height, cam_.width, CV_8UC3, cv::Scalar::all(0));
+    roi &= cv::Rect(0, 0, cam_.width, cam_.height);
+    if (roi.empty()) return img;
     const Eigen::Matrix3d R = PtuCameraModel::R_base_head(pan_rad, tilt_rad);
     const Eigen::Vector3d o = cam_.p_base_axes + R * cam_.p_head_optical;
-    cv::Mat noise(cam_.height, cam_.width, CV_32FC3);
+    cv::Mat noise(roi.height, roi.width, CV_32FC3);
     rng_.fill(noise, cv::RNG::NORMAL, 0.0, noise_sigma);
-    for (int v = 0; v < cam_.height; ++v) {
+    for (int v = roi.y; v < roi.y + roi.height; ++v) {
       auto* row = img.ptr<cv::Vec3b>(v);
-      const auto* nrow = noise.ptr<cv::Vec3f>(v);
-      for (int u = 0; u < cam_.width; ++u) {
+      const auto* nrow = noise.ptr<cv::Vec3f>(v - roi.y);
+      for (int u = roi.x; u < roi.x + roi.width; ++u) {
         const Eigen::Vector3d d = R * rays_[index(u, v)];
         const cv::Vec3f c = shade(scene, o, d);
-        for (int k = 0; k < 3; ++k) row[u][k] = cv::saturate_cast<std::uint8_t>(c[k] + nrow[u][k]);
+        const cv::Vec3f& n = nrow[u - roi.x];
+        for (int k = 0; k < 3; ++k) row[u][k] = cv::saturate_cast<std::uint8_t>(c[k] + n[k]);
       }
     }
     return img;

@@ -44,7 +44,7 @@ using PanTiltf = PanTilt<float>;
 enum class LutError : std::uint8_t {
   Ok,
   InvalidImageSize,  ///< width or height < 2 (or huge)
-  InvalidGridStep,   ///< step < 1 px
+  InvalidGridStep,   ///< step < 1 px, or so fine that the grid has more than LutGrid::max_node_count nodes
   SizeMismatch,      ///< value arrays do not hold node_count() entries
   NonFiniteValue,    ///< a node value is NaN or infinite
   NoMeasuredNode,    ///< nothing was measured, nothing can be filled
@@ -53,7 +53,7 @@ enum class LutError : std::uint8_t {
   switch (e) {
     case LutError::Ok: return "ok";
     case LutError::InvalidImageSize: return "image width and height must be in [2, 65536]";
-    case LutError::InvalidGridStep: return "grid step must be >= 1 px";
+    case LutError::InvalidGridStep: return "grid step must be >= 1 px and give at most 2^24 nodes";
     case LutError::SizeMismatch: return "node arrays do not match the grid's node count";
     case LutError::NonFiniteValue: return "a node value is not finite";
     case LutError::NoMeasuredNode: return "no node was measured";
@@ -68,10 +68,14 @@ struct LutGrid {
   int image_height = 480;
   int step_px = 10;  ///< paper 1, footnote 1
 
+  /// Upper bound on node_count() (keeps int indices from overflowing; 4096 x 4096 at step 1).
+  static constexpr long long max_node_count = 1LL << 24;
+
   [[nodiscard]] constexpr LutError validate() const noexcept {
     if (image_width < 2 || image_height < 2 || image_width > 65536 || image_height > 65536)
       return LutError::InvalidImageSize;
     if (step_px < 1) return LutError::InvalidGridStep;
+    if (static_cast<long long>(nodes_u()) * nodes_v() > max_node_count) return LutError::InvalidGridStep;
     return LutError::Ok;
   }
   /// Nodes along u (>= 2 when valid).
@@ -177,6 +181,7 @@ class PtuLut {
   /// with lookup(p') = lookup(p) - move, found by Newton's method on the bilinear cells. For the
   /// prediction of a saccade: the target at p is expected at p' after the move. Pan/tilt deltas compose
   /// additively only approximately (exactly for pan alone with a level camera); this is the LUT's view.
+  /// A prediction within tolerance_px() of the border counts as inside (clamped onto it).
   [[nodiscard]] PixelPrediction<Scalar> predict_pixel(Scalar u, Scalar v, PanTilt<Scalar> move) const noexcept {
     if (!move.finite()) return {LutStatus::NonFinite, 0, 0};
     const LutQuery<Scalar> here = lookup(u, v);
@@ -203,12 +208,13 @@ class PtuLut {
       const Scalar nu = pu - step_u;
       const Scalar nv = pv - step_v;
       if (!std::isfinite(nu) || !std::isfinite(nv)) return {LutStatus::NotConverged, 0, 0};
-      const bool outside = nu < 0 || nv < 0 || nu > max_u || nv > max_v;
+      const Scalar tol = tolerance_px();
+      const bool outside = nu < -tol || nv < -tol || nu > max_u + tol || nv > max_v + tol;
       if (outside && clamped_last) return {LutStatus::OutsideGrid, 0, 0};
       clamped_last = outside;
       pu = std::clamp(nu, Scalar(0), max_u);
       pv = std::clamp(nv, Scalar(0), max_v);
-      if (!outside && std::abs(step_u) + std::abs(step_v) < tolerance_px()) return {LutStatus::Ok, pu, pv};
+      if (!outside && std::abs(step_u) + std::abs(step_v) < tol) return {LutStatus::Ok, pu, pv};
     }
     return {LutStatus::NotConverged, 0, 0};
   }
@@ -324,51 +330,61 @@ class PtuLutBuilder {
   }
 
  private:
+  // The square neighbourhood grows one ring per pass, so each measured node is accumulated once
+  // (O(R^2) per filled node rather than O(R^3)); it stops at the radius that covers the whole grid.
   void fill(int i0, int j0, PtuLutData<Scalar>& out) const {
     const int nu = grid_.nodes_u(), nv = grid_.nodes_v();
-    const int max_radius = std::max(nu, nv);
+    const int max_radius = std::max(std::max(i0, nu - 1 - i0), std::max(j0, nv - 1 - j0));
     const double x0 = grid_.node_u(i0), y0 = grid_.node_v(j0);
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d bp = Eigen::Vector3d::Zero(), bt = Eigen::Vector3d::Zero();
+    int count = 0;
+    double nearest_d2 = 1e300;
+    std::size_t nearest = 0;
+    const auto add = [&](int i, int j) {
+      if (i < 0 || j < 0 || i >= nu || j >= nv || !is_measured(i, j)) return;
+      const auto k = static_cast<std::size_t>(grid_.index(i, j));
+      // Centred, step-scaled coordinates keep the normal equations well conditioned.
+      const double du = (grid_.node_u(i) - x0) / grid_.step_px, dv = (grid_.node_v(j) - y0) / grid_.step_px;
+      const double d2 = du * du + dv * dv;
+      const double w = 1.0 / d2;
+      const Eigen::Vector3d x(1.0, du, dv);
+      A += w * x * x.transpose();
+      bp += w * static_cast<double>(pan_[k]) * x;
+      bt += w * static_cast<double>(tilt_[k]) * x;
+      ++count;
+      if (d2 < nearest_d2) nearest_d2 = d2, nearest = k;
+    };
+    const auto k0 = static_cast<std::size_t>(grid_.index(i0, j0));
     for (int radius = 1; radius <= max_radius; ++radius) {
-      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d bp = Eigen::Vector3d::Zero(), bt = Eigen::Vector3d::Zero();
-      int count = 0;
-      double nearest_d2 = 1e300;
-      std::size_t nearest = 0;
-      for (int j = std::max(0, j0 - radius); j <= std::min(nv - 1, j0 + radius); ++j)
-        for (int i = std::max(0, i0 - radius); i <= std::min(nu - 1, i0 + radius); ++i) {
-          if (!is_measured(i, j)) continue;
-          const auto k = static_cast<std::size_t>(grid_.index(i, j));
-          // Centred, step-scaled coordinates keep the normal equations well conditioned.
-          const double du = (grid_.node_u(i) - x0) / grid_.step_px, dv = (grid_.node_v(j) - y0) / grid_.step_px;
-          const double d2 = du * du + dv * dv;
-          const double w = 1.0 / d2;
-          const Eigen::Vector3d x(1.0, du, dv);
-          A += w * x * x.transpose();
-          bp += w * static_cast<double>(pan_[k]) * x;
-          bt += w * static_cast<double>(tilt_[k]) * x;
-          ++count;
-          if (d2 < nearest_d2) nearest_d2 = d2, nearest = k;
-        }
+      for (int i = i0 - radius; i <= i0 + radius; ++i) {
+        add(i, j0 - radius);
+        add(i, j0 + radius);
+      }
+      for (int j = j0 - radius + 1; j <= j0 + radius - 1; ++j) {
+        add(i0 - radius, j);
+        add(i0 + radius, j);
+      }
       const bool last = radius == max_radius;
       if (count < 6 && !last) continue;
-      const auto k0 = static_cast<std::size_t>(grid_.index(i0, j0));
       // Well-posed plane: the weighted covariance of the node positions is not (near) singular.
-      const double mu = A(0, 1) / A(0, 0), mv = A(0, 2) / A(0, 0);
-      const double cuu = A(1, 1) / A(0, 0) - mu * mu, cvv = A(2, 2) / A(0, 0) - mv * mv;
-      const double cuv = A(1, 2) / A(0, 0) - mu * mv;
-      const double spatial_det = cuu * cvv - cuv * cuv;
-      if (count >= 3 && spatial_det > 1e-6) {
-        const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
-        out.delta_pan_rad[k0] = static_cast<Scalar>(ldlt.solve(bp)(0));
-        out.delta_tilt_rad[k0] = static_cast<Scalar>(ldlt.solve(bt)(0));
-        return;
+      if (count >= 3) {
+        const double mu = A(0, 1) / A(0, 0), mv = A(0, 2) / A(0, 0);
+        const double cuu = A(1, 1) / A(0, 0) - mu * mu, cvv = A(2, 2) / A(0, 0) - mv * mv;
+        const double cuv = A(1, 2) / A(0, 0) - mu * mv;
+        if (cuu * cvv - cuv * cuv > 1e-6) {
+          const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
+          out.delta_pan_rad[k0] = static_cast<Scalar>(ldlt.solve(bp)(0));
+          out.delta_tilt_rad[k0] = static_cast<Scalar>(ldlt.solve(bt)(0));
+          return;
+        }
       }
-      if (last) {
-        out.delta_pan_rad[k0] = pan_[nearest];
-        out.delta_tilt_rad[k0] = tilt_[nearest];
-        return;
-      }
+      if (last) break;
     }
+    // Fewer than 3 non-collinear measured nodes in the whole grid: nearest measured value
+    // (ties: the first met, inner rings first).
+    out.delta_pan_rad[k0] = pan_[nearest];
+    out.delta_tilt_rad[k0] = tilt_[nearest];
   }
 
   LutGrid grid_;
