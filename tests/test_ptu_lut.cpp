@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -142,6 +144,7 @@ PtuLut<Scalar> lut_from(const SimCalibration& c) {
       if (e.finite())
         b.set_node(i, j, {static_cast<Scalar>(e.pan_rad), static_cast<Scalar>(e.tilt_rad)});
     }
+  REQUIRE(b.set_reference({static_cast<Scalar>(c.ref.x()), static_cast<Scalar>(c.ref.y())}));
   auto lut = b.build_lut();
   REQUIRE(lut.has_value());
   return *lut;
@@ -500,6 +503,72 @@ TEST_CASE("Paper test, start attitude: a pixel-only LUT ignores the pan/tilt gim
   CHECK(max_of(row) < 0.5);
   CHECK(max_of(col) < 0.5);
   CHECK(corner > 5.0);
+}
+
+TEMPLATE_TEST_CASE("centring_move: the pose-compensated query fixes the gimbal coupling from any attitude",
+                   "[ptu_lut]", float, double) {
+  using Scalar = TestType;
+  const SimCalibration& c = default_calibration();
+  const PtuLut<Scalar> lut = lut_from<Scalar>(c);
+  const unsigned seed = 6061u;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> du(0.0, 639.0), dv(0.0, 479.0);
+  // Start attitudes: the reference, turned and tilted down, turned and tilted up.
+  for (const Eigen::Vector2d& start : {c.ref, Eigen::Vector2d(0.35, 0.14), Eigen::Vector2d(-0.6, -0.2)}) {
+    std::vector<double> plain, comp, comp_centre;
+    for (int n = 0; n < 400; ++n) {
+      const double u = du(rng), v = dv(rng);
+      const auto q = lut.centring_move(static_cast<Scalar>(u), static_cast<Scalar>(v),
+                                       {static_cast<Scalar>(start.x()), static_cast<Scalar>(start.y())});
+      REQUIRE(q.ok());
+      comp.push_back(residual_fixed_start(c.cam, start, 2.5, u, v, to_d(q.delta)));
+      plain.push_back(residual_fixed_start(
+          c.cam, start, 2.5, u, v, to_d(lut.lookup(static_cast<Scalar>(u), static_cast<Scalar>(v)).delta)));
+      if (!in_border_band(c.grid, u, v, 160.0)) comp_centre.push_back(comp.back());
+    }
+    WARN("start (" << start.x() << ", " << start.y() << ") rad, residual [px]: lookup median " << median(plain)
+                   << " max " << max_of(plain) << " | centring_move median " << median(comp) << " max "
+                   << max_of(comp) << ", central half max " << max_of(comp_centre));
+    // What remains comes from the principal point (the image centre's ray is ~1 deg off the head's
+    // x axis) and the optical centre's offset from the axes.
+    CHECK(max_of(comp) < 3.5);
+    CHECK(median(comp) < 1.0);
+    CHECK(max_of(comp_centre) < 1.0);
+    CHECK(max_of(comp) * 5.0 < max_of(plain));
+  }
+}
+
+TEMPLATE_TEST_CASE("centring_move: equals lookup() at the node's own tilt, rejects bad poses", "[ptu_lut]",
+                   float, double) {
+  using Scalar = TestType;
+  const PtuLut<Scalar> lut = lut_from<Scalar>(default_calibration());
+  const Scalar tol = std::is_same_v<Scalar, float> ? Scalar(2e-6) : Scalar(1e-12);
+  for (const auto& [u, v] : {std::pair<Scalar, Scalar>{10, 20}, {600.5f, 400.25f}, {319.5f, 239.5f}, {0, 479}}) {
+    const auto q = lut.lookup(u, v);
+    REQUIRE(q.ok());
+    // The pose at which the calibration saw the blob at (u, v): reference - delta.
+    const PanTilt<Scalar> node_pose = lut.data().reference - q.delta;
+    const auto m = lut.centring_move(u, v, node_pose);
+    REQUIRE(m.ok());
+    CHECK(std::abs(m.delta.pan_rad - q.delta.pan_rad) < tol);
+    CHECK(std::abs(m.delta.tilt_rad - q.delta.tilt_rad) < tol);
+    // Pan does not change the move: the LUT is about directions relative to the head.
+    const auto m2 = lut.centring_move(u, v, {node_pose.pan_rad + Scalar(1), node_pose.tilt_rad});
+    CHECK(std::abs(m2.delta.pan_rad - q.delta.pan_rad) < tol);
+  }
+  const Scalar nan = std::numeric_limits<Scalar>::quiet_NaN();
+  CHECK(lut.centring_move(10, 10, {nan, 0}).status == LutStatus::NonFinite);
+  CHECK(lut.centring_move(10, 10, {0, std::numeric_limits<Scalar>::infinity()}).status == LutStatus::NonFinite);
+  CHECK(lut.centring_move(nan, 10, {0, 0}).status == LutStatus::NonFinite);
+  CHECK(lut.centring_move(-1, 10, {0, 0}).status == LutStatus::OutsideGrid);
+  // A non-finite reference is invalid data.
+  PtuLutData<Scalar> d = lut.data();
+  d.reference.tilt_rad = nan;
+  CHECK(d.validate() == LutError::NonFiniteValue);
+  CHECK_FALSE(PtuLut<Scalar>::create(d).has_value());
+  PtuLutBuilder<Scalar> b(LutGrid{});
+  CHECK_FALSE(b.set_reference({nan, 0}));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -44,6 +44,7 @@ PtuLut<Scalar> random_lut(const LutGrid& g, unsigned seed) {
     d.measured.push_back(unmeasured(rng) ? 0 : 1);
   }
   d.measured[0] = 1;
+  d.reference = {static_cast<Scalar>(mant(rng) * 0.1), static_cast<Scalar>(mant(rng) * 0.1)};
   auto lut = PtuLut<Scalar>::create(std::move(d));
   REQUIRE(lut.has_value());
   return *lut;
@@ -57,7 +58,8 @@ bool bit_equal(const std::vector<Scalar>& a, const std::vector<Scalar>& b) {
 template <typename Scalar>
 bool same_data(const PtuLutData<Scalar>& a, const PtuLutData<Scalar>& b) {
   return a.grid == b.grid && bit_equal(a.delta_pan_rad, b.delta_pan_rad) &&
-         bit_equal(a.delta_tilt_rad, b.delta_tilt_rad) && a.measured == b.measured;
+         bit_equal(a.delta_tilt_rad, b.delta_tilt_rad) && a.measured == b.measured &&
+         a.reference.pan_rad == b.reference.pan_rad && a.reference.tilt_rad == b.reference.tilt_rad;
 }
 
 bool contains(const std::string& s, const std::string& part) {
@@ -314,7 +316,8 @@ TEST_CASE("LUT YAML: every missing field -> Malformed naming it; camera_name is 
   const std::string text = encode_lut_yaml(random_lut<double>(kSmall, 9u), "cam");
   REQUIRE(decode_lut_yaml(text).ok());
   for (const char* key : {"format", "version", "image_width", "image_height", "grid_step_px",
-                          "delta_pan_rad", "delta_tilt_rad", "measured"}) {
+                          "reference_pan_rad", "reference_tilt_rad", "delta_pan_rad", "delta_tilt_rad",
+                          "measured"}) {
     INFO("field " << key);
     expect_status(without_field(text, key), LutFileStatus::Malformed, std::string("'") + key + "'");
   }
@@ -420,6 +423,20 @@ TEMPLATE_TEST_CASE("LUT YAML: invalid data -> InvalidData naming the field", "[p
   // A valid but different grid than the matrices were written for.
   expect_status<S>(with_field(text, "grid_step_px", "grid_step_px: 5\n"),
                    LutFileStatus::InvalidData, "needs 7x9");
+}
+
+TEST_CASE("LUT YAML: the reference pose is a finite angle") {
+  const std::string text = encode_lut_yaml(random_lut<double>(kSmall, 13u), "cam");
+  REQUIRE(decode_lut_yaml(text).ok());
+  expect_status(with_field(text, "reference_pan_rad", "reference_pan_rad: \"x\"\n"), LutFileStatus::Malformed,
+                "'reference_pan_rad' is not a number");
+  expect_status(with_field(text, "reference_tilt_rad", "reference_tilt_rad: .nan\n"), LutFileStatus::InvalidData,
+                "'reference_tilt_rad'");
+  expect_status(with_field(text, "reference_tilt_rad", "reference_tilt_rad: 12.5\n"), LutFileStatus::InvalidData,
+                "finite angle");
+  const auto r = decode_lut_yaml(with_field(text, "reference_pan_rad", "reference_pan_rad: 0\n"));
+  REQUIRE(r.ok());
+  CHECK(r.lut->data().reference.pan_rad == 0.0);
 }
 
 TEST_CASE("LUT YAML: unsupported version, grid mismatch") {

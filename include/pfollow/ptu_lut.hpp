@@ -101,9 +101,13 @@ struct PtuLutData {
   std::vector<Scalar> delta_pan_rad;   ///< node_count() values, row-major (index(i, j))
   std::vector<Scalar> delta_tilt_rad;  ///< node_count() values, row-major
   std::vector<std::uint8_t> measured;  ///< 1 = measured, 0 = filled from neighbours
+  /// The pose at which the image centre saw the calibration blob (the calibration's theta_ref), rad.
+  /// Only centring_move() uses it; {0, 0} when unknown.
+  PanTilt<Scalar> reference{};
 
   [[nodiscard]] LutError validate() const noexcept {
     if (const LutError e = grid.validate(); e != LutError::Ok) return e;
+    if (!reference.finite()) return LutError::NonFiniteValue;
     const auto n = static_cast<std::size_t>(grid.node_count());
     if (delta_pan_rad.size() != n || delta_tilt_rad.size() != n || measured.size() != n) return LutError::SizeMismatch;
     for (std::size_t k = 0; k < n; ++k)
@@ -175,6 +179,36 @@ class PtuLut {
     const LutStatus s = locate(u, v, c);
     if (s != LutStatus::Ok) return {s, {}};
     return {LutStatus::Ok, interpolate(c)};
+  }
+
+  /// The move that centres pixel (u, v) when the head is at `current`, compensated for the pose.
+  ///
+  /// lookup() returns the move measured from the pose theta_node = reference - delta at which the
+  /// calibration blob appeared at (u, v). Pan and tilt do not commute: from another tilt the same
+  /// pixel needs another pan (image motion per pan scales with cos(elevation)), so lookup() alone is
+  /// off by up to tens of pixels at the corners from a level pose. This query turns the LUT value into
+  /// the pixel's ray, d = R(theta_node)^T R(reference) e, re-expresses it from `current`,
+  /// w = R(current) d, and returns the pan/tilt that points the centre ray e at w, minus `current`
+  /// (R = R_z(pan) R_y(tilt), e = the head's x axis). Exact when the image centre's ray lies along the
+  /// head's x axis and the optical centre on the axes; it reduces to lookup() when current.tilt equals
+  /// theta_node's tilt. Statuses as lookup(), plus NonFinite for a non-finite `current`.
+  [[nodiscard]] LutQuery<Scalar> centring_move(Scalar u, Scalar v, PanTilt<Scalar> current) const noexcept {
+    if (!current.finite()) return {LutStatus::NonFinite, {}};
+    const LutQuery<Scalar> q = lookup(u, v);
+    if (!q.ok()) return q;
+    const PanTilt<Scalar>& ref = data_.reference;
+    // Blob direction seen from theta_node's pan, then rotated by the tilt difference.
+    const Scalar dp = q.delta.pan_rad;                  // ref.pan - node.pan
+    const Scalar node_tilt = ref.tilt_rad - q.delta.tilt_rad;
+    const Scalar x = std::cos(dp) * std::cos(ref.tilt_rad);
+    const Scalar y = std::sin(dp) * std::cos(ref.tilt_rad);
+    const Scalar z = -std::sin(ref.tilt_rad);
+    const Scalar a = current.tilt_rad - node_tilt;  // R_y(current.tilt) R_y(-node.tilt)
+    const Scalar xr = x * std::cos(a) + z * std::sin(a);
+    const Scalar zr = -x * std::sin(a) + z * std::cos(a);
+    const Scalar pan_move = std::atan2(y, xr);
+    const Scalar tilt_target = std::atan2(-zr, std::sqrt(xr * xr + y * y));
+    return {LutStatus::Ok, {pan_move, tilt_target - current.tilt_rad}};
   }
 
   /// Where pixel (u, v) lands after the camera moves by `move` (delta pan, delta tilt): the pixel p'
@@ -298,6 +332,13 @@ class PtuLutBuilder {
     measured_[k] = 1;
     return true;
   }
+  /// Records the calibration's reference pose (PtuLutData::reference). Returns false for non-finite angles.
+  bool set_reference(PanTilt<Scalar> reference) noexcept {
+    if (!reference.finite()) return false;
+    reference_ = reference;
+    return true;
+  }
+
   [[nodiscard]] bool is_measured(int i, int j) const noexcept {
     if (i < 0 || j < 0 || i >= grid_.nodes_u() || j >= grid_.nodes_v()) return false;
     return measured_[static_cast<std::size_t>(grid_.index(i, j))] != 0;
@@ -314,7 +355,7 @@ class PtuLutBuilder {
       if (error) *error = LutError::NoMeasuredNode;
       return std::nullopt;
     }
-    PtuLutData<Scalar> out{grid_, pan_, tilt_, measured_};
+    PtuLutData<Scalar> out{grid_, pan_, tilt_, measured_, reference_};
     const int nu = grid_.nodes_u(), nv = grid_.nodes_v();
     for (int j = 0; j < nv; ++j)
       for (int i = 0; i < nu; ++i)
@@ -391,6 +432,7 @@ class PtuLutBuilder {
   std::vector<Scalar> pan_;
   std::vector<Scalar> tilt_;
   std::vector<std::uint8_t> measured_;
+  PanTilt<Scalar> reference_{};
 };
 
 using PtuLutd = PtuLut<double>;

@@ -11,6 +11,8 @@
 ///     image_width: 640          # px
 ///     image_height: 480         # px
 ///     grid_step_px: 10
+///     reference_pan_rad: -1.6e-02   # the calibration's theta_ref (PtuLutData::reference)
+///     reference_tilt_rad: 4.6e-03
 ///     delta_pan_rad: !!opencv-matrix   # nodes_v x nodes_u, dt d (CV_64F), row j = node row j
 ///     delta_tilt_rad: !!opencv-matrix  # nodes_v x nodes_u, dt d
 ///     measured: !!opencv-matrix        # nodes_v x nodes_u, dt u (CV_8U), 1 measured, 0 filled
@@ -265,6 +267,18 @@ LutFileResult<Scalar> decode(const std::string& yaml, const std::optional<LutGri
 
   PtuLutData<Scalar> data;
   data.grid = g;
+  for (const auto& [key, out] : {std::pair<const char*, Scalar*>{"reference_pan_rad", &data.reference.pan_rad},
+                                 std::pair<const char*, Scalar*>{"reference_tilt_rad", &data.reference.tilt_rad}}) {
+    const cv::FileNode n = root[key];
+    if (n.empty()) return fail(LutFileStatus::Malformed, std::string("missing field '") + key + "'");
+    if (!n.isReal() && !n.isInt())
+      return fail(LutFileStatus::Malformed, std::string("field '") + key + "' is not a number");
+    const double x = n.real();
+    if (!std::isfinite(x) || std::abs(x) > 4.0)
+      return fail(LutFileStatus::InvalidData, std::string("field '") + key + "' is " + format_double(x) +
+                                                  ", expected a finite angle in rad");
+    *out = static_cast<Scalar>(x);
+  }
   std::vector<double> values;
   LutFileStatus s = read_matrix(root, "delta_pan_rad", g, {"d", "f"}, false, values, error);
   if (s == LutFileStatus::Ok) s = to_scalars(values, "delta_pan_rad", g, data.delta_pan_rad, error);
@@ -323,6 +337,8 @@ template <typename Scalar>
   fs << "image_width" << g.image_width;
   fs << "image_height" << g.image_height;
   fs << "grid_step_px" << g.step_px;
+  fs << "reference_pan_rad" << static_cast<double>(d.reference.pan_rad);
+  fs << "reference_tilt_rad" << static_cast<double>(d.reference.tilt_rad);
   fs << "delta_pan_rad" << pan;
   fs << "delta_tilt_rad" << tilt;
   fs << "measured" << measured;

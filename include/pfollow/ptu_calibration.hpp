@@ -1,0 +1,948 @@
+/// @file
+/// Image-based calibration of a PTU camera's look-up table (paper 1, Sec. III and Fig. 3), as an
+/// I/O-free state machine: a driver feeds every frame (blob centroid + PTU read-back) to
+/// LutCalibration::step() and executes the returned command (wait, move to an absolute pan/tilt,
+/// finished, failed). Nothing is known about the camera (no focal length): the image Jacobian is
+/// measured by probe moves and kept up to date by Broyden updates.
+///
+/// Procedure (Fig. 3 of paper 1):
+///  1. Probing: the mean centroid over `frames_to_average` frames is measured before and after a pan
+///     step and a tilt step; the step grows while the blob moves less than `min_probe_displacement_px`
+///     and shrinks (after trying the other direction) when the blob is lost. J (px per rad) follows
+///     from the two observed (d theta, d pixel) pairs.
+///  2. Centering: moves theta += J^-1 (centre - mean) until |mean - centre| <= node_tolerance_px;
+///     then `reference_frames` (default 40) centroids are averaged at that pose and give theta_ref.
+///     theta_ref offsets every LUT value, hence the longer average (noise / 2).
+///  3. Collecting nodes: for every grid node in visiting order the target angles are predicted from
+///     the nearest measured node (or theta_ref) plus J^-1 times the pixel offset; the PTU moves, the
+///     read-back must reach the command, `settle_frames` are skipped and `frames_to_average` centroids
+///     are averaged. Within the threshold, LUT(node) = theta_ref - theta_node; otherwise the command is
+///     corrected by J^-1 (node - mean) and the node retried.
+///  4. The LUT is built by PtuLutBuilder, which fills the nodes that were not measured.
+///
+/// Decisions beyond the paper (the paper gives no numbers for any of these):
+///  - Quantisation refinement (`refine_with_jacobian`, default on): the paper records the read-back
+///    once the mean is within the threshold, which leaves an error of up to the threshold (about one
+///    PTU count, 0.07 deg on the EVI-D100). We record theta_node = theta_read + J^-1 (node - mean), the
+///    first-order angle that puts the blob exactly on the node; likewise theta_ref. The residual is
+///    <= the threshold, so a J error of 10 % costs < 0.1 px. In the closed-loop test (0.5 px noise,
+///    EVI-D100 counts, 1 px threshold) this takes the max LUT error from ~0.15 deg to ~0.06 deg, the
+///    rest being the centroid noise of the 10-frame means. A node is also accepted when the
+///    correction is below half `position_tolerance_rad` on both axes (the PTU cannot get closer; this
+///    matters only when one PTU count spans more than ~2 node_tolerance_px, e.g. zoomed in).
+///  - Broyden: J += (dp - J dtheta) dtheta^T / |dtheta|^2 from consecutive measurements (read-back
+///    angles, mean centroids), and, after a node is measured, from the refined angles of the node and
+///    its measured neighbours in the previous row and column (exact pixel offsets, so almost noise
+///    free; this keeps J's tilt column local along a row). Updates with |dp| below half
+///    `min_probe_displacement_px` (noise dominated) or that would make J ill-conditioned
+///    (cond > ~100) or flip det(J)'s sign are skipped.
+///  - Border nodes are approached from inside: each move aims at the node kept 0.2 x (current
+///    distance to it) inside the image border, so a 20 % prediction error cannot push the blob out
+///    of the image; the pull shrinks with each step and vanishes at the node.
+///  - Limits: commands are clamped to the configured limits. A node is OutsideLimits when its
+///    prediction exceeds a limit by more than `outside_limits_margin_rad` (no move), or when a
+///    correction measured at the node points beyond a limit that the read-back already sits on (or
+///    beyond by more than the margin).
+///  - Lost blob during a node's collection: after more than `max_lost_frames` consecutive frames
+///    without a blob, the PTU retreats once to halfway between the last pose with a good measurement
+///    and the failed command and the node is retried from there; a second loss marks it BlobLost and
+///    the next node starts (its move heads back toward measured poses). Losing the blob while moving
+///    or settling is ignored (a fast move may blur it).
+///  - Bad frames: a frame with a non-finite read-back or centroid is counted (progress().bad_frames)
+///    and otherwise ignored: it counts toward `frames_used` and the frame budgets (so a stream of bad
+///    frames ends in TimedOut / Failed rather than hanging), never toward lost frames or the averages.
+///  - Move completion: the read-back within `position_tolerance_rad` of the command on both axes.
+///    While settling or collecting, a read-back leaving that tolerance (overshoot, bump) restarts the
+///    wait for the move. The first pose (probing baseline) is wherever the PTU is: the baseline
+///    follows the read-back until it is steady.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "pfollow/detail/assert.hpp"
+#include "pfollow/ptu_lut.hpp"
+
+namespace pfollow {
+
+/// Why a calibration configuration is invalid (Ok when valid).
+enum class CalibrationError : std::uint8_t {
+  Ok,
+  InvalidGrid,               ///< grid.validate() != LutError::Ok
+  InvalidNodeTolerance,      ///< node_tolerance_px not finite or <= 0
+  InvalidFramesToAverage,    ///< frames_to_average < 1 or reference_frames < 1
+  InvalidSettleFrames,       ///< settle_frames < 0
+  InvalidPositionTolerance,  ///< position_tolerance_rad not finite or <= 0
+  InvalidLimits,             ///< a limit not finite, or min >= max on an axis
+  InvalidIterationLimit,     ///< max_iterations_per_node < 1
+  InvalidFrameLimit,         ///< max_frames_per_node < settle_frames + frames_to_average + 1
+  InvalidMoveTimeout,        ///< move_timeout_frames < 1
+  InvalidLostFrames,         ///< max_lost_frames < 0
+  InvalidSetupFrameLimit,    ///< max_setup_frames < 4 (settle_frames + frames_to_average + 1) + reference_frames
+  InvalidProbeStep,          ///< initial_probe_step_rad not finite or <= 0, or max_probe_step_rad < it
+  InvalidProbeDisplacement,  ///< min_probe_displacement_px not finite or <= 0
+  InvalidBorderMargin,       ///< border_margin_px not finite, < 0, or leaves no node
+  InvalidLimitMargin,        ///< outside_limits_margin_rad not finite or < 0
+  InvalidMinMeasuredNodes,   ///< min_measured_nodes < 1 or > grid.node_count()
+};
+[[nodiscard]] constexpr const char* to_string(CalibrationError e) noexcept {
+  switch (e) {
+    case CalibrationError::Ok: return "ok";
+    case CalibrationError::InvalidGrid: return "invalid LUT grid";
+    case CalibrationError::InvalidNodeTolerance: return "node_tolerance_px must be finite and > 0";
+    case CalibrationError::InvalidFramesToAverage: return "frames_to_average and reference_frames must be >= 1";
+    case CalibrationError::InvalidSettleFrames: return "settle_frames must be >= 0";
+    case CalibrationError::InvalidPositionTolerance: return "position_tolerance_rad must be finite and > 0";
+    case CalibrationError::InvalidLimits: return "PTU limits must be finite with min < max";
+    case CalibrationError::InvalidIterationLimit: return "max_iterations_per_node must be >= 1";
+    case CalibrationError::InvalidFrameLimit:
+      return "max_frames_per_node must be >= settle_frames + frames_to_average + 1";
+    case CalibrationError::InvalidMoveTimeout: return "move_timeout_frames must be >= 1";
+    case CalibrationError::InvalidLostFrames: return "max_lost_frames must be >= 0";
+    case CalibrationError::InvalidSetupFrameLimit:
+      return "max_setup_frames must be >= 4 * (settle_frames + frames_to_average + 1) + reference_frames";
+    case CalibrationError::InvalidProbeStep:
+      return "initial_probe_step_rad must be finite and > 0, max_probe_step_rad >= it";
+    case CalibrationError::InvalidProbeDisplacement: return "min_probe_displacement_px must be finite and > 0";
+    case CalibrationError::InvalidBorderMargin: return "border_margin_px must be finite, >= 0 and leave a node";
+    case CalibrationError::InvalidLimitMargin: return "outside_limits_margin_rad must be finite and >= 0";
+    case CalibrationError::InvalidMinMeasuredNodes: return "min_measured_nodes must be in [1, node count]";
+  }
+  return "unknown";
+}
+
+/// Order in which the grid nodes are visited.
+enum class VisitOrder : std::uint8_t {
+  Serpentine,  ///< row 0 left to right, row 1 right to left, ... (short moves; default)
+  RowMajor,    ///< every row left to right (a long move back at each row start)
+};
+
+/// Configuration of LutCalibration. Angles in radians, pixels in the image's coordinates.
+template <typename Scalar = double>
+struct LutCalibrationConfig {
+  static constexpr Scalar deg = static_cast<Scalar>(0.017453292519943295);  ///< one degree, rad
+  /// One Sony EVI-D100 count: 1/14.4 deg.
+  static constexpr Scalar evi_d100_count_rad = static_cast<Scalar>(0.017453292519943295 / 14.4);
+
+  LutGrid grid{};                      ///< data-collection grid (default 640 x 480, every 10 px)
+  Scalar node_tolerance_px = 1;        ///< the paper's "empirically chosen threshold" on |mean - node|
+  int frames_to_average = 10;          ///< centroids averaged per measurement (paper: 10)
+  int reference_frames = 40;           ///< centroids averaged for theta_ref once centred (it offsets every LUT value)
+  int settle_frames = 2;               ///< frames skipped after the read-back reaches the command, counting the arrival frame
+  Scalar position_tolerance_rad = evi_d100_count_rad;  ///< read-back within this of the command = arrived
+  Scalar pan_min_rad = -100 * deg;     ///< PTU limits (EVI-D100 defaults); commands are clamped to them
+  Scalar pan_max_rad = 100 * deg;
+  Scalar tilt_min_rad = -25 * deg;
+  Scalar tilt_max_rad = 25 * deg;
+  int max_iterations_per_node = 8;     ///< moves per node (also for centering) before TimedOut
+  int max_frames_per_node = 250;       ///< frames per node before TimedOut
+  int move_timeout_frames = 60;        ///< frames to wait for the read-back to reach a command
+  int max_lost_frames = 5;             ///< consecutive frames without a blob tolerated while collecting
+  int max_setup_frames = 2000;         ///< frame budget of probing + centering together
+  Scalar initial_probe_step_rad = 1 * deg;
+  Scalar max_probe_step_rad = 10 * deg;
+  Scalar min_probe_displacement_px = 8;  ///< a probe moving the blob less than this is grown (x2)
+  Scalar border_margin_px = 0;         ///< nodes closer than this to the border are Skipped (0 = try all)
+  Scalar outside_limits_margin_rad = 1 * deg;  ///< predictions beyond a limit by more are OutsideLimits at once
+  int min_measured_nodes = 3;          ///< fewer measured nodes -> Failed(TooFewNodesMeasured)
+  bool refine_with_jacobian = true;    ///< record theta_read + J^-1 (node - mean) (see the file comment)
+  VisitOrder order = VisitOrder::Serpentine;
+
+  [[nodiscard]] CalibrationError validate() const noexcept {
+    using std::isfinite;
+    if (grid.validate() != LutError::Ok) return CalibrationError::InvalidGrid;
+    if (!isfinite(node_tolerance_px) || !(node_tolerance_px > 0)) return CalibrationError::InvalidNodeTolerance;
+    if (frames_to_average < 1 || reference_frames < 1) return CalibrationError::InvalidFramesToAverage;
+    if (settle_frames < 0) return CalibrationError::InvalidSettleFrames;
+    if (!isfinite(position_tolerance_rad) || !(position_tolerance_rad > 0))
+      return CalibrationError::InvalidPositionTolerance;
+    if (!isfinite(pan_min_rad) || !isfinite(pan_max_rad) || !isfinite(tilt_min_rad) || !isfinite(tilt_max_rad) ||
+        !(pan_min_rad < pan_max_rad) || !(tilt_min_rad < tilt_max_rad))
+      return CalibrationError::InvalidLimits;
+    if (max_iterations_per_node < 1) return CalibrationError::InvalidIterationLimit;
+    const long long one_measurement = static_cast<long long>(settle_frames) + frames_to_average + 1;
+    if (max_frames_per_node < one_measurement) return CalibrationError::InvalidFrameLimit;
+    const long long setup_minimum = 4 * one_measurement + reference_frames;
+    if (move_timeout_frames < 1) return CalibrationError::InvalidMoveTimeout;
+    if (max_lost_frames < 0) return CalibrationError::InvalidLostFrames;
+    if (max_setup_frames < setup_minimum) return CalibrationError::InvalidSetupFrameLimit;
+    if (!isfinite(initial_probe_step_rad) || !(initial_probe_step_rad > 0) || !isfinite(max_probe_step_rad) ||
+        !(max_probe_step_rad >= initial_probe_step_rad))
+      return CalibrationError::InvalidProbeStep;
+    if (!isfinite(min_probe_displacement_px) || !(min_probe_displacement_px > 0))
+      return CalibrationError::InvalidProbeDisplacement;
+    if (!isfinite(border_margin_px) || !(border_margin_px >= 0) ||
+        2 * border_margin_px > static_cast<Scalar>(std::min(grid.image_width, grid.image_height) - 1))
+      return CalibrationError::InvalidBorderMargin;
+    if (!isfinite(outside_limits_margin_rad) || !(outside_limits_margin_rad >= 0))
+      return CalibrationError::InvalidLimitMargin;
+    if (min_measured_nodes < 1 || min_measured_nodes > grid.node_count())
+      return CalibrationError::InvalidMinMeasuredNodes;
+    return CalibrationError::Ok;
+  }
+};
+using LutCalibrationConfigd = LutCalibrationConfig<double>;
+using LutCalibrationConfigf = LutCalibrationConfig<float>;
+
+/// A blob centroid in pixels (u right, v down).
+template <typename Scalar = double>
+struct BlobCentroid {
+  Scalar u_px = 0;
+  Scalar v_px = 0;
+};
+
+/// What the driver feeds per frame: the tracker's blob centroid (nullopt when the blob is not seen)
+/// and the PTU's read-back angles at (about) the frame's time, rad.
+template <typename Scalar = double>
+struct CalibrationFrame {
+  std::optional<BlobCentroid<Scalar>> blob;
+  PanTilt<Scalar> current;
+};
+
+enum class CalibrationCommandKind : std::uint8_t {
+  Wait,      ///< no new move: keep feeding frames (target = the outstanding command)
+  MoveTo,    ///< send the PTU to `target` (absolute, inside the configured limits)
+  Finished,  ///< done, result() holds the LUT; target = theta_ref (the driver may return there)
+  Failed,    ///< aborted, see failure(); target = the last command
+};
+[[nodiscard]] constexpr const char* to_string(CalibrationCommandKind k) noexcept {
+  switch (k) {
+    case CalibrationCommandKind::Wait: return "wait";
+    case CalibrationCommandKind::MoveTo: return "move to";
+    case CalibrationCommandKind::Finished: return "finished";
+    case CalibrationCommandKind::Failed: return "failed";
+  }
+  return "unknown";
+}
+
+/// The command step() returns.
+template <typename Scalar = double>
+struct CalibrationCommand {
+  CalibrationCommandKind kind = CalibrationCommandKind::Wait;
+  PanTilt<Scalar> target;  ///< absolute pan/tilt, rad
+};
+
+enum class CalibrationPhase : std::uint8_t { Probing, Centering, CollectingNodes, Finished, Failed };
+[[nodiscard]] constexpr const char* to_string(CalibrationPhase p) noexcept {
+  switch (p) {
+    case CalibrationPhase::Probing: return "probing";
+    case CalibrationPhase::Centering: return "centering";
+    case CalibrationPhase::CollectingNodes: return "collecting nodes";
+    case CalibrationPhase::Finished: return "finished";
+    case CalibrationPhase::Failed: return "failed";
+  }
+  return "unknown";
+}
+
+/// Per-node outcome.
+enum class NodeOutcome : std::uint8_t {
+  Pending,        ///< not visited yet
+  Measured,       ///< the blob reached the node; LUT value measured
+  OutsideLimits,  ///< the angles needed exceed the PTU limits
+  TimedOut,       ///< iteration, frame or move budget exhausted (e.g. a blocked or stuck PTU)
+  BlobLost,       ///< the blob was lost (twice) while collecting
+  Skipped,        ///< within border_margin_px of the image border
+};
+[[nodiscard]] constexpr const char* to_string(NodeOutcome o) noexcept {
+  switch (o) {
+    case NodeOutcome::Pending: return "pending";
+    case NodeOutcome::Measured: return "measured";
+    case NodeOutcome::OutsideLimits: return "outside limits";
+    case NodeOutcome::TimedOut: return "timed out";
+    case NodeOutcome::BlobLost: return "blob lost";
+    case NodeOutcome::Skipped: return "skipped";
+  }
+  return "unknown";
+}
+
+/// Why a calibration failed (None unless phase Failed).
+enum class CalibrationFailure : std::uint8_t {
+  None,
+  BlobLostDuringProbing,    ///< no blob at the start pose, or lost on every probe down to 1/16 of the step
+  NoImageMotion,            ///< the probe grew beyond max_probe_step_rad without moving the blob enough
+  DegenerateJacobian,       ///< the probes gave a singular or ill-conditioned image Jacobian
+  BlobLostDuringCentering,  ///< the blob was lost while centering
+  CenteringDidNotConverge,  ///< max_iterations_per_node moves did not bring the blob to the centre
+  CentreOutsideLimits,      ///< centering needs angles beyond the PTU limits
+  PtuNotResponding,         ///< a probing or centering move did not arrive within move_timeout_frames
+  SetupTimedOut,            ///< probing + centering used more than max_setup_frames frames
+  TooFewNodesMeasured,      ///< fewer than min_measured_nodes nodes were measured
+};
+[[nodiscard]] constexpr const char* to_string(CalibrationFailure f) noexcept {
+  switch (f) {
+    case CalibrationFailure::None: return "none";
+    case CalibrationFailure::BlobLostDuringProbing: return "blob lost while probing";
+    case CalibrationFailure::NoImageMotion: return "probe moves do not move the blob";
+    case CalibrationFailure::DegenerateJacobian: return "degenerate image Jacobian";
+    case CalibrationFailure::BlobLostDuringCentering: return "blob lost while centering";
+    case CalibrationFailure::CenteringDidNotConverge: return "centering did not converge";
+    case CalibrationFailure::CentreOutsideLimits: return "centering needs angles beyond the PTU limits";
+    case CalibrationFailure::PtuNotResponding: return "PTU did not reach a command";
+    case CalibrationFailure::SetupTimedOut: return "probing and centering took too many frames";
+    case CalibrationFailure::TooFewNodesMeasured: return "too few nodes measured";
+  }
+  return "unknown";
+}
+
+/// Node counts by outcome.
+struct CalibrationCounts {
+  int measured = 0;
+  int outside_limits = 0;
+  int timed_out = 0;
+  int blob_lost = 0;
+  int skipped = 0;
+};
+
+/// Progress report. node_i/node_j = the node being collected (-1 outside CollectingNodes).
+struct CalibrationProgress {
+  CalibrationPhase phase = CalibrationPhase::Probing;
+  int nodes_done = 0;
+  int nodes_total = 0;
+  int node_i = -1;
+  int node_j = -1;
+  std::int64_t frames_used = 0;  ///< frames fed while not finished/failed (bad ones included)
+  std::int64_t bad_frames = 0;   ///< frames with a non-finite read-back or centroid
+};
+
+/// The product of a finished calibration.
+template <typename Scalar = double>
+struct CalibrationResult {
+  PtuLut<Scalar> lut;          ///< every node valued; data().measured marks the measured ones
+  PanTilt<Scalar> reference;   ///< theta_ref: the angles that put the blob at the image centre, rad
+  CalibrationCounts counts;
+  std::int64_t frames_used = 0;
+};
+
+/// The LUT calibration state machine (see the file comment). step() is noexcept and allocation-free;
+/// all storage is allocated by create().
+template <typename Scalar = double>
+class LutCalibration {
+ public:
+  using Config = LutCalibrationConfig<Scalar>;
+  using Frame = CalibrationFrame<Scalar>;
+  using Command = CalibrationCommand<Scalar>;
+  using Matrix2 = Eigen::Matrix<Scalar, 2, 2>;
+
+  /// A calibration in phase Probing, or nullopt when config.validate() != Ok.
+  [[nodiscard]] static std::optional<LutCalibration> create(const Config& config) {
+    if (config.validate() != CalibrationError::Ok) return std::nullopt;
+    return LutCalibration(config);
+  }
+
+  /// Feeds one frame, returns the next PTU command. After Finished / Failed it returns the same
+  /// terminal command again and changes nothing (the frame is not counted).
+  [[nodiscard]] Command step(const Frame& frame) noexcept {
+    if (phase_ == CalibrationPhase::Finished) return {CalibrationCommandKind::Finished, reference_};
+    if (phase_ == CalibrationPhase::Failed) return {CalibrationCommandKind::Failed, command_};
+    ++frames_used_;
+    const bool in_nodes = phase_ == CalibrationPhase::CollectingNodes;
+    if (in_nodes) ++node_frames_;
+    else ++setup_frames_;
+
+    Event ev = Event::None;
+    if (!frame_ok(frame)) ++bad_frames_;
+    else ev = advance(frame);
+    switch (ev) {
+      case Event::Sampled: return on_sample();
+      case Event::BlobLost: return on_lost();
+      case Event::MoveTimedOut: return on_move_timeout();
+      case Event::None: break;
+    }
+    if (in_nodes && node_frames_ >= config_.max_frames_per_node) return end_node(NodeOutcome::TimedOut);
+    if (!in_nodes && setup_frames_ >= config_.max_setup_frames) return fail(CalibrationFailure::SetupTimedOut);
+    return {CalibrationCommandKind::Wait, command_};
+  }
+
+  [[nodiscard]] CalibrationProgress progress() const noexcept {
+    CalibrationProgress p;
+    p.phase = phase_;
+    p.nodes_done = node_pos_;
+    p.nodes_total = config_.grid.node_count();
+    if (phase_ == CalibrationPhase::CollectingNodes) p.node_i = node_i_, p.node_j = node_j_;
+    p.frames_used = frames_used_;
+    p.bad_frames = bad_frames_;
+    return p;
+  }
+
+  [[nodiscard]] CalibrationPhase phase() const noexcept { return phase_; }
+  [[nodiscard]] CalibrationFailure failure() const noexcept { return failure_; }
+  [[nodiscard]] CalibrationCounts counts() const noexcept { return counts_; }
+  [[nodiscard]] const Config& config() const noexcept { return config_; }
+
+  /// Outcome of node (i, j). Precondition: 0 <= i < grid.nodes_u(), 0 <= j < grid.nodes_v().
+  [[nodiscard]] NodeOutcome outcome(int i, int j) const {
+    PFOLLOW_ASSERT(i >= 0 && i < config_.grid.nodes_u() && j >= 0 && j < config_.grid.nodes_v());
+    return outcomes_[static_cast<std::size_t>(config_.grid.index(i, j))];
+  }
+
+  /// theta_ref, once centering has converged.
+  [[nodiscard]] std::optional<PanTilt<Scalar>> reference() const noexcept {
+    if (!has_reference_) return std::nullopt;
+    return reference_;
+  }
+
+  /// The current image Jacobian estimate d(u, v) / d(pan, tilt), px per rad (zero before probing ends).
+  [[nodiscard]] Matrix2 jacobian() const noexcept { return J_; }
+
+  /// The LUT (unmeasured nodes filled by PtuLutBuilder) and theta_ref; nullopt unless phase Finished.
+  /// Builds the LUT on each call: allocates, not for a per-frame path.
+  [[nodiscard]] std::optional<CalibrationResult<Scalar>> result() const {
+    if (phase_ != CalibrationPhase::Finished) return std::nullopt;
+    auto lut = builder_.build_lut();
+    if (!lut) return std::nullopt;
+    return CalibrationResult<Scalar>{std::move(*lut), reference_, counts_, frames_used_};
+  }
+
+ private:
+  enum class Motion : std::uint8_t { Start, Moving, Settling, Collecting, Idle };
+  enum class Event : std::uint8_t { None, Sampled, BlobLost, MoveTimedOut };
+  enum class ProbeStage : std::uint8_t { Baseline, Axis };
+
+  /// A measurement: mean read-back and mean centroid.
+  struct Sample {
+    PanTilt<Scalar> pose;
+    Scalar u = 0;
+    Scalar v = 0;
+  };
+
+  /// A command beyond a limit (by more than half the position tolerance) is hopeless when beyond
+  /// by more than the margin, or beyond a limit the read-back already sits on.
+  struct LimitCheck {
+    bool hopeless = false;
+  };
+
+  explicit LutCalibration(const Config& c)
+      : config_(c),
+        builder_(c.grid),
+        outcomes_(static_cast<std::size_t>(c.grid.node_count()), NodeOutcome::Pending),
+        node_pose_(static_cast<std::size_t>(c.grid.node_count())),
+        collect_target_(c.frames_to_average) {}
+
+  // ---- frame handling -------------------------------------------------------------------------
+
+  static bool frame_ok(const Frame& f) noexcept {
+    if (!f.current.finite()) return false;
+    return !f.blob || (std::isfinite(f.blob->u_px) && std::isfinite(f.blob->v_px));
+  }
+
+  bool near_command(const PanTilt<Scalar>& p) const noexcept {
+    return std::abs(p.pan_rad - command_.pan_rad) <= config_.position_tolerance_rad &&
+           std::abs(p.tilt_rad - command_.tilt_rad) <= config_.position_tolerance_rad;
+  }
+
+  void begin_settling() noexcept {
+    motion_ = Motion::Settling;
+    settle_count_ = 0;
+  }
+
+  /// Returns true when the PTU left the command while settling/collecting (the wait restarts).
+  bool left_command(const Frame& f) noexcept {
+    if (near_command(f.current)) return false;
+    if (follow_readback_) {
+      command_ = f.current;  // baseline: wait until the PTU stands still
+      begin_settling();
+    } else {
+      motion_ = Motion::Moving;
+    }
+    return true;
+  }
+
+  Event advance(const Frame& f) noexcept {
+    switch (motion_) {
+      case Motion::Start:
+        command_ = f.current;
+        follow_readback_ = true;
+        begin_settling();
+        return settle(f);
+      case Motion::Moving:
+        if (near_command(f.current)) {
+          begin_settling();
+          return settle(f);
+        }
+        if (++move_frames_ >= config_.move_timeout_frames) return Event::MoveTimedOut;
+        return Event::None;
+      case Motion::Settling:
+        if (left_command(f)) return Event::None;
+        return settle(f);
+      case Motion::Collecting:
+        if (left_command(f)) return Event::None;
+        return collect(f);
+      case Motion::Idle: break;
+    }
+    return Event::None;
+  }
+
+  Event settle(const Frame& f) noexcept {
+    if (settle_count_ < config_.settle_frames) {
+      ++settle_count_;
+      return Event::None;
+    }
+    motion_ = Motion::Collecting;
+    collected_ = 0;
+    lost_run_ = 0;
+    sum_u_ = sum_v_ = sum_pan_ = sum_tilt_ = 0;
+    return collect(f);
+  }
+
+  Event collect(const Frame& f) noexcept {
+    if (!f.blob) {
+      if (++lost_run_ > config_.max_lost_frames) {
+        motion_ = Motion::Idle;
+        return Event::BlobLost;
+      }
+      return Event::None;
+    }
+    lost_run_ = 0;
+    sum_u_ += f.blob->u_px;
+    sum_v_ += f.blob->v_px;
+    sum_pan_ += f.current.pan_rad;
+    sum_tilt_ += f.current.tilt_rad;
+    if (++collected_ < collect_target_) return Event::None;
+    const Scalar n = static_cast<Scalar>(collected_);
+    sample_ = Sample{{sum_pan_ / n, sum_tilt_ / n}, sum_u_ / n, sum_v_ / n};
+    motion_ = Motion::Idle;
+    return Event::Sampled;
+  }
+
+  Command move_to(PanTilt<Scalar> target) noexcept {
+    command_ = clamp(target);
+    motion_ = Motion::Moving;
+    move_frames_ = 0;
+    follow_readback_ = false;
+    return {CalibrationCommandKind::MoveTo, command_};
+  }
+
+  Command fail(CalibrationFailure reason) noexcept {
+    phase_ = CalibrationPhase::Failed;
+    failure_ = reason;
+    motion_ = Motion::Idle;
+    return {CalibrationCommandKind::Failed, command_};
+  }
+
+  // ---- geometry helpers -----------------------------------------------------------------------
+
+  PanTilt<Scalar> clamp(PanTilt<Scalar> p) const noexcept {
+    return {std::clamp(p.pan_rad, config_.pan_min_rad, config_.pan_max_rad),
+            std::clamp(p.tilt_rad, config_.tilt_min_rad, config_.tilt_max_rad)};
+  }
+
+  /// J^-1 (du, dv): the angle change that moves the blob by (du, dv) px (first order).
+  PanTilt<Scalar> solve(Scalar du, Scalar dv) const noexcept {
+    const Scalar det = J_(0, 0) * J_(1, 1) - J_(0, 1) * J_(1, 0);
+    return {(J_(1, 1) * du - J_(0, 1) * dv) / det, (J_(0, 0) * dv - J_(1, 0) * du) / det};
+  }
+
+  /// 2 |det| / |J|_F^2 in (0, 1]: 1 for a scaled rotation, ~2 / cond(J) when ill-conditioned.
+  static Scalar conditioning(const Matrix2& J) noexcept {
+    const Scalar f2 = J.squaredNorm();
+    if (!(f2 > 0) || !std::isfinite(f2)) return 0;
+    return 2 * std::abs(J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0)) / f2;
+  }
+  static constexpr Scalar min_conditioning() noexcept { return static_cast<Scalar>(0.02); }  // cond ~100
+
+  bool negligible(const PanTilt<Scalar>& c) const noexcept {
+    const Scalar h = config_.position_tolerance_rad / 2;
+    return std::abs(c.pan_rad) < h && std::abs(c.tilt_rad) < h;
+  }
+
+  /// `raw` against the limits; `at` = the read-back the correction was measured at (or nullptr).
+  LimitCheck check_limits(const PanTilt<Scalar>& raw, const PanTilt<Scalar>* at) const noexcept {
+    LimitCheck r;
+    const Scalar half = config_.position_tolerance_rad / 2;
+    const Scalar tol = config_.position_tolerance_rad;
+    const auto axis = [&](Scalar x, Scalar lo, Scalar hi, Scalar cur) {
+      const Scalar above = x - hi, below = lo - x;
+      if (above > half) {
+        if (above > config_.outside_limits_margin_rad || (at && std::abs(cur - hi) <= tol)) r.hopeless = true;
+      }
+      if (below > half) {
+        if (below > config_.outside_limits_margin_rad || (at && std::abs(cur - lo) <= tol)) r.hopeless = true;
+      }
+    };
+    axis(raw.pan_rad, config_.pan_min_rad, config_.pan_max_rad, at ? at->pan_rad : Scalar(0));
+    axis(raw.tilt_rad, config_.tilt_min_rad, config_.tilt_max_rad, at ? at->tilt_rad : Scalar(0));
+    return r;
+  }
+
+  /// Broyden rank-1 update from a secant (d theta, d pixel); skipped when noise dominated or when it
+  /// would make J ill-conditioned or flip its orientation.
+  void broyden(const PanTilt<Scalar>& dtheta, Scalar du, Scalar dv) noexcept {
+    const Scalar t2 = dtheta.pan_rad * dtheta.pan_rad + dtheta.tilt_rad * dtheta.tilt_rad;
+    const Scalar min_px = config_.min_probe_displacement_px / 2;
+    if (!(t2 > 0) || !(du * du + dv * dv >= min_px * min_px)) return;
+    const Scalar yu = du - (J_(0, 0) * dtheta.pan_rad + J_(0, 1) * dtheta.tilt_rad);
+    const Scalar yv = dv - (J_(1, 0) * dtheta.pan_rad + J_(1, 1) * dtheta.tilt_rad);
+    Matrix2 Jn = J_;
+    Jn(0, 0) += yu * dtheta.pan_rad / t2;
+    Jn(0, 1) += yu * dtheta.tilt_rad / t2;
+    Jn(1, 0) += yv * dtheta.pan_rad / t2;
+    Jn(1, 1) += yv * dtheta.tilt_rad / t2;
+    const Scalar det_old = J_(0, 0) * J_(1, 1) - J_(0, 1) * J_(1, 0);
+    const Scalar det_new = Jn(0, 0) * Jn(1, 1) - Jn(0, 1) * Jn(1, 0);
+    if (!(conditioning(Jn) >= min_conditioning()) || (det_new > 0) != (det_old > 0)) return;
+    J_ = Jn;
+  }
+  void broyden(const Sample& a, const Sample& b) noexcept { broyden(b.pose - a.pose, b.u - a.u, b.v - a.v); }
+
+  // ---- dispatch -------------------------------------------------------------------------------
+
+  Command on_sample() noexcept {
+    switch (phase_) {
+      case CalibrationPhase::Probing: return on_probe_sample();
+      case CalibrationPhase::Centering:
+        broyden(last_, sample_);
+        last_ = sample_;
+        return centre_step(sample_);
+      case CalibrationPhase::CollectingNodes: return on_node_sample();
+      default: break;
+    }
+    return {CalibrationCommandKind::Wait, command_};
+  }
+
+  Command on_lost() noexcept {
+    switch (phase_) {
+      case CalibrationPhase::Probing: return on_probe_lost();
+      case CalibrationPhase::Centering: return fail(CalibrationFailure::BlobLostDuringCentering);
+      case CalibrationPhase::CollectingNodes: return on_node_lost();
+      default: break;
+    }
+    return {CalibrationCommandKind::Wait, command_};
+  }
+
+  Command on_move_timeout() noexcept {
+    if (phase_ == CalibrationPhase::CollectingNodes) return end_node(NodeOutcome::TimedOut);
+    return fail(CalibrationFailure::PtuNotResponding);
+  }
+
+  // ---- probing --------------------------------------------------------------------------------
+
+  Command issue_probe() noexcept {
+    const bool pan = probe_axis_ == 0;
+    const Scalar cur = pan ? last_.pose.pan_rad : last_.pose.tilt_rad;
+    const Scalar lo = pan ? config_.pan_min_rad : config_.tilt_min_rad;
+    const Scalar hi = pan ? config_.pan_max_rad : config_.tilt_max_rad;
+    const Scalar room_pos = hi - cur, room_neg = cur - lo;
+    if (probe_dir_ > 0 && probe_step_ > room_pos && room_neg > room_pos) probe_dir_ = -1;
+    else if (probe_dir_ < 0 && probe_step_ > room_neg && room_pos > room_neg) probe_dir_ = 1;
+    PanTilt<Scalar> target = last_.pose;
+    (pan ? target.pan_rad : target.tilt_rad) = cur + probe_dir_ * probe_step_;
+    return move_to(target);
+  }
+
+  Command on_probe_sample() noexcept {
+    const Sample m = sample_;
+    if (probe_stage_ == ProbeStage::Baseline) {
+      last_ = m;
+      probe_stage_ = ProbeStage::Axis;
+      probe_axis_ = 0;
+      probe_step_ = config_.initial_probe_step_rad;
+      probe_dir_ = 1;
+      probe_flipped_ = false;
+      return issue_probe();
+    }
+    const Scalar du = m.u - last_.u, dv = m.v - last_.v;
+    const PanTilt<Scalar> dt = m.pose - last_.pose;
+    last_ = m;
+    if (std::sqrt(du * du + dv * dv) < config_.min_probe_displacement_px) {
+      probe_step_ *= 2;
+      probe_flipped_ = false;
+      if (probe_step_ > config_.max_probe_step_rad) return fail(CalibrationFailure::NoImageMotion);
+      return issue_probe();
+    }
+    probe_dtheta_[probe_axis_] = dt;
+    probe_du_[probe_axis_] = du;
+    probe_dv_[probe_axis_] = dv;
+    if (probe_axis_ == 0) {
+      probe_axis_ = 1;
+      probe_step_ = config_.initial_probe_step_rad;
+      probe_dir_ = 1;
+      probe_flipped_ = false;
+      return issue_probe();
+    }
+    // J [dt0 dt1] = [dp0 dp1]  =>  J = DP DT^-1.
+    Matrix2 DT, DP;
+    DT << probe_dtheta_[0].pan_rad, probe_dtheta_[1].pan_rad, probe_dtheta_[0].tilt_rad, probe_dtheta_[1].tilt_rad;
+    DP << probe_du_[0], probe_du_[1], probe_dv_[0], probe_dv_[1];
+    // The two probe moves must not be (nearly) parallel: |sin(angle between them)| >= 0.1.
+    const Scalar det_t = DT(0, 0) * DT(1, 1) - DT(0, 1) * DT(1, 0);
+    if (!(std::abs(det_t) >= Scalar(0.1) * DT.col(0).norm() * DT.col(1).norm()) || det_t == 0)
+      return fail(CalibrationFailure::DegenerateJacobian);
+    Matrix2 DT_inv;
+    DT_inv << DT(1, 1) / det_t, -DT(0, 1) / det_t, -DT(1, 0) / det_t, DT(0, 0) / det_t;
+    J_ = DP * DT_inv;
+    if (!(conditioning(J_) >= min_conditioning())) return fail(CalibrationFailure::DegenerateJacobian);
+    phase_ = CalibrationPhase::Centering;
+    centre_iterations_ = 0;
+    return centre_step(m);
+  }
+
+  Command on_probe_lost() noexcept {
+    if (probe_stage_ == ProbeStage::Baseline) return fail(CalibrationFailure::BlobLostDuringProbing);
+    if (!probe_flipped_) {
+      probe_dir_ = -probe_dir_;
+      probe_flipped_ = true;
+    } else {
+      probe_step_ /= 2;
+      probe_flipped_ = false;
+      if (probe_step_ < config_.initial_probe_step_rad / 16) return fail(CalibrationFailure::BlobLostDuringProbing);
+    }
+    return issue_probe();  // from the last pose that saw the blob
+  }
+
+  // ---- centering ------------------------------------------------------------------------------
+
+  Command centre_step(const Sample& m) noexcept {
+    const Scalar ru = static_cast<Scalar>(config_.grid.centre_u()) - m.u;
+    const Scalar rv = static_cast<Scalar>(config_.grid.centre_v()) - m.v;
+    const PanTilt<Scalar> corr = solve(ru, rv);
+    // The long reference measurement is taken where the short one was within the threshold, so it
+    // is accepted as it is (the refinement removes its residual).
+    if (reference_sampled_ || std::sqrt(ru * ru + rv * rv) <= config_.node_tolerance_px || negligible(corr)) {
+      if (!reference_sampled_) {
+        // Centred: average reference_frames centroids at this pose (no move) for theta_ref.
+        reference_sampled_ = true;
+        collect_target_ = config_.reference_frames;
+        motion_ = Motion::Collecting;
+        collected_ = 0;
+        lost_run_ = 0;
+        sum_u_ = sum_v_ = sum_pan_ = sum_tilt_ = 0;
+        return {CalibrationCommandKind::Wait, command_};
+      }
+      collect_target_ = config_.frames_to_average;
+      reference_ = config_.refine_with_jacobian ? m.pose + corr : m.pose;
+      has_reference_ = builder_.set_reference(reference_);  // the LUT keeps theta_ref (centring_move)
+      if (!has_reference_) return fail(CalibrationFailure::CenteringDidNotConverge);  // not finite: unreachable
+      phase_ = CalibrationPhase::CollectingNodes;
+      node_pos_ = 0;
+      return start_node();
+    }
+    if (centre_iterations_ >= config_.max_iterations_per_node)
+      return fail(CalibrationFailure::CenteringDidNotConverge);
+    ++centre_iterations_;
+    const PanTilt<Scalar> raw = m.pose + corr;
+    if (check_limits(raw, &m.pose).hopeless) return fail(CalibrationFailure::CentreOutsideLimits);
+    return move_to(raw);
+  }
+
+  // ---- nodes ----------------------------------------------------------------------------------
+
+  void node_at(int pos, int& i, int& j) const noexcept {
+    const int nu = config_.grid.nodes_u();
+    j = pos / nu;
+    const int r = pos % nu;
+    i = (config_.order == VisitOrder::Serpentine && (j % 2) == 1) ? nu - 1 - r : r;
+  }
+
+  std::size_t node_index(int i, int j) const noexcept { return static_cast<std::size_t>(config_.grid.index(i, j)); }
+  bool is_measured(int i, int j) const noexcept {
+    const LutGrid& g = config_.grid;
+    return i >= 0 && j >= 0 && i < g.nodes_u() && j < g.nodes_v() && outcomes_[node_index(i, j)] == NodeOutcome::Measured;
+  }
+
+  /// The measured node (or theta_ref at the image centre) nearest in pixels to node (i0, j0):
+  /// rings of growing Chebyshev index radius, stopped once a ring cannot hold anything nearer.
+  void nearest_measured(int i0, int j0, PanTilt<Scalar>& pose, Scalar& pu, Scalar& pv) const noexcept {
+    const LutGrid& g = config_.grid;
+    const Scalar u0 = static_cast<Scalar>(g.node_u(i0)), v0 = static_cast<Scalar>(g.node_v(j0));
+    pose = reference_;
+    pu = static_cast<Scalar>(g.centre_u());
+    pv = static_cast<Scalar>(g.centre_v());
+    Scalar best = (pu - u0) * (pu - u0) + (pv - v0) * (pv - v0);
+    const auto consider = [&](int i, int j) {
+      if (!is_measured(i, j)) return;
+      const Scalar nu = static_cast<Scalar>(g.node_u(i)), nv = static_cast<Scalar>(g.node_v(j));
+      const Scalar d = (nu - u0) * (nu - u0) + (nv - v0) * (nv - v0);
+      if (d < best) best = d, pose = node_pose_[node_index(i, j)], pu = nu, pv = nv;
+    };
+    const int max_r = std::max(g.nodes_u(), g.nodes_v());
+    for (int r = 0; r <= max_r; ++r) {
+      // Every node of ring r is more than (r - 1) * step px away along one axis.
+      const Scalar lb = static_cast<Scalar>((r - 1) * g.step_px);
+      if (r > 1 && lb * lb > best) break;
+      if (r == 0) {
+        consider(i0, j0);
+        continue;
+      }
+      for (int i = i0 - r; i <= i0 + r; ++i) consider(i, j0 - r), consider(i, j0 + r);
+      for (int j = j0 - r + 1; j <= j0 + r - 1; ++j) consider(i0 - r, j), consider(i0 + r, j);
+    }
+  }
+
+  /// The pixel to aim at for a node at distance `dist_px` from the blob: the node, but kept
+  /// 0.2 dist_px inside the image border. Border nodes are thus approached from inside (a prediction
+  /// error of up to 20 % cannot push the blob out of the image); the pull shrinks with every step.
+  void approach_point(Scalar& u, Scalar& v, Scalar dist_px) const noexcept {
+    const Scalar max_u = static_cast<Scalar>(config_.grid.image_width - 1);
+    const Scalar max_v = static_cast<Scalar>(config_.grid.image_height - 1);
+    const Scalar b = std::min(static_cast<Scalar>(0.2) * dist_px, std::min(max_u, max_v) / 4);
+    u = std::clamp(u, b, max_u - b);
+    v = std::clamp(v, b, max_v - b);
+  }
+
+  void record(NodeOutcome o) noexcept {
+    outcomes_[node_index(node_i_, node_j_)] = o;
+    switch (o) {
+      case NodeOutcome::Measured: ++counts_.measured; break;
+      case NodeOutcome::OutsideLimits: ++counts_.outside_limits; break;
+      case NodeOutcome::TimedOut: ++counts_.timed_out; break;
+      case NodeOutcome::BlobLost: ++counts_.blob_lost; break;
+      case NodeOutcome::Skipped: ++counts_.skipped; break;
+      case NodeOutcome::Pending: break;
+    }
+  }
+
+  Command end_node(NodeOutcome o) noexcept {
+    record(o);
+    ++node_pos_;
+    return start_node();
+  }
+
+  Command start_node() noexcept {
+    const LutGrid& g = config_.grid;
+    const int total = g.node_count();
+    const Scalar m = config_.border_margin_px;
+    while (node_pos_ < total) {
+      node_at(node_pos_, node_i_, node_j_);
+      node_frames_ = 0;
+      node_iterations_ = 0;
+      node_retreated_ = false;
+      const Scalar u = static_cast<Scalar>(g.node_u(node_i_)), v = static_cast<Scalar>(g.node_v(node_j_));
+      if (m > 0 && (u < m || v < m || u > static_cast<Scalar>(g.image_width - 1) - m ||
+                    v > static_cast<Scalar>(g.image_height - 1) - m)) {
+        record(NodeOutcome::Skipped);
+        ++node_pos_;
+        continue;
+      }
+      PanTilt<Scalar> pose;
+      Scalar pu = 0, pv = 0;
+      nearest_measured(node_i_, node_j_, pose, pu, pv);
+      Scalar au = u, av = v;
+      approach_point(au, av, std::sqrt((u - pu) * (u - pu) + (v - pv) * (v - pv)));
+      const PanTilt<Scalar> raw = pose + solve(au - pu, av - pv);
+      if (check_limits(raw, nullptr).hopeless) {
+        record(NodeOutcome::OutsideLimits);
+        ++node_pos_;
+        continue;
+      }
+      node_iterations_ = 1;
+      return move_to(raw);
+    }
+    node_i_ = node_j_ = -1;
+    if (counts_.measured < config_.min_measured_nodes) return fail(CalibrationFailure::TooFewNodesMeasured);
+    phase_ = CalibrationPhase::Finished;
+    motion_ = Motion::Idle;
+    return {CalibrationCommandKind::Finished, reference_};
+  }
+
+  /// Secants between the refined angles of node (i, j) and its measured neighbours in the previous
+  /// row and column: exact pixel offsets, so nearly noise-free Broyden updates.
+  void neighbour_updates(int i, int j) noexcept {
+    const LutGrid& g = config_.grid;
+    const PanTilt<Scalar> here = node_pose_[node_index(i, j)];
+    const int di = (config_.order == VisitOrder::Serpentine && (j % 2) == 1) ? 1 : -1;
+    const int nbr[2][2] = {{i, j - 1}, {i + di, j}};
+    for (const auto& n : nbr) {
+      if (!is_measured(n[0], n[1])) continue;
+      const PanTilt<Scalar> there = node_pose_[node_index(n[0], n[1])];
+      broyden(here - there, static_cast<Scalar>(g.node_u(i) - g.node_u(n[0])),
+              static_cast<Scalar>(g.node_v(j) - g.node_v(n[1])));
+    }
+  }
+
+  Command on_node_sample() noexcept {
+    const Sample m = sample_;
+    broyden(last_, m);
+    last_ = m;
+    const LutGrid& g = config_.grid;
+    const Scalar ru = static_cast<Scalar>(g.node_u(node_i_)) - m.u;
+    const Scalar rv = static_cast<Scalar>(g.node_v(node_j_)) - m.v;
+    const PanTilt<Scalar> corr = solve(ru, rv);
+    if (std::sqrt(ru * ru + rv * rv) <= config_.node_tolerance_px || negligible(corr)) {
+      const PanTilt<Scalar> theta = config_.refine_with_jacobian ? m.pose + corr : m.pose;
+      if (!builder_.set_node(node_i_, node_j_, reference_ - theta)) return end_node(NodeOutcome::TimedOut);
+      node_pose_[node_index(node_i_, node_j_)] = theta;
+      neighbour_updates(node_i_, node_j_);
+      return end_node(NodeOutcome::Measured);
+    }
+    if (node_iterations_ >= config_.max_iterations_per_node) return end_node(NodeOutcome::TimedOut);
+    Scalar au = static_cast<Scalar>(g.node_u(node_i_)), av = static_cast<Scalar>(g.node_v(node_j_));
+    approach_point(au, av, std::sqrt(ru * ru + rv * rv));
+    const PanTilt<Scalar> raw = m.pose + solve(au - m.u, av - m.v);
+    if (check_limits(raw, &m.pose).hopeless) return end_node(NodeOutcome::OutsideLimits);
+    ++node_iterations_;
+    return move_to(raw);
+  }
+
+  Command on_node_lost() noexcept {
+    if (!node_retreated_ && node_iterations_ < config_.max_iterations_per_node) {
+      node_retreated_ = true;
+      ++node_iterations_;
+      const PanTilt<Scalar> half = command_ - last_.pose;
+      return move_to(last_.pose + PanTilt<Scalar>{half.pan_rad / 2, half.tilt_rad / 2});
+    }
+    return end_node(NodeOutcome::BlobLost);
+  }
+
+  // ---- state ----------------------------------------------------------------------------------
+
+  Config config_;
+  PtuLutBuilder<Scalar> builder_;
+  std::vector<NodeOutcome> outcomes_;
+  std::vector<PanTilt<Scalar>> node_pose_;  ///< refined theta_node of measured nodes
+
+  CalibrationPhase phase_ = CalibrationPhase::Probing;
+  CalibrationFailure failure_ = CalibrationFailure::None;
+  CalibrationCounts counts_{};
+  std::int64_t frames_used_ = 0;
+  std::int64_t bad_frames_ = 0;
+  int setup_frames_ = 0;
+
+  // Motion / collection.
+  Motion motion_ = Motion::Start;
+  PanTilt<Scalar> command_{};
+  bool follow_readback_ = false;
+  int move_frames_ = 0;
+  int settle_count_ = 0;
+  int lost_run_ = 0;
+  int collected_ = 0;
+  int collect_target_ = 0;  ///< centroids per measurement (frames_to_average or reference_frames)
+  Scalar sum_u_ = 0, sum_v_ = 0, sum_pan_ = 0, sum_tilt_ = 0;
+  Sample sample_{};  ///< the measurement just completed
+  Sample last_{};    ///< the last good measurement (secant base, retreat pose)
+
+  Matrix2 J_ = Matrix2::Zero();
+
+  // Probing.
+  ProbeStage probe_stage_ = ProbeStage::Baseline;
+  int probe_axis_ = 0;
+  Scalar probe_step_ = 0;
+  Scalar probe_dir_ = 1;
+  bool probe_flipped_ = false;
+  PanTilt<Scalar> probe_dtheta_[2]{};
+  Scalar probe_du_[2]{};
+  Scalar probe_dv_[2]{};
+
+  // Centering.
+  int centre_iterations_ = 0;
+  PanTilt<Scalar> reference_{};
+  bool has_reference_ = false;
+  bool reference_sampled_ = false;  ///< the long reference measurement has been started
+
+  // Nodes.
+  int node_pos_ = 0;
+  int node_i_ = -1;
+  int node_j_ = -1;
+  int node_iterations_ = 0;
+  int node_frames_ = 0;
+  bool node_retreated_ = false;
+};
+
+using LutCalibrationd = LutCalibration<double>;
+using LutCalibrationf = LutCalibration<float>;
+
+}  // namespace pfollow
