@@ -71,6 +71,10 @@ struct World {
   Eigen::Vector3d target{2.5, 0.35, 0.12};
   double noise_px = 0.5;
   double visible_margin_px = -0.5;
+  /// > 0: the blob is a square of this half-size (px) and the tracker reports the centroid of its
+  /// visible part, as a real segmenter does when the image border cuts the blob (seen while >= 20 %
+  /// of it is visible). Overrides visible_margin_px.
+  double blob_half_px = 0;
   std::mt19937 rng{kSeed};
 
   std::optional<Eigen::Vector2d> true_pixel(double pan, double tilt) const {
@@ -81,6 +85,18 @@ struct World {
     CalibrationFrame<Scalar> f;
     f.current = {static_cast<Scalar>(ptu.pan), static_cast<Scalar>(ptu.tilt)};
     const auto p = true_pixel(ptu.pan, ptu.tilt);
+    if (p && blob_half_px > 0) {
+      // Visible interval of the square along each axis, pixel edges at -0.5 and size - 0.5.
+      const double h = blob_half_px;
+      const double u0 = std::max(p->x() - h, -0.5), u1 = std::min(p->x() + h, cam.width - 0.5);
+      const double v0 = std::max(p->y() - h, -0.5), v1 = std::min(p->y() + h, cam.height - 0.5);
+      if (u1 > u0 && v1 > v0 && (u1 - u0) * (v1 - v0) >= 0.2 * 4 * h * h) {
+        std::normal_distribution<double> n(0.0, noise_px);
+        f.blob = pfollow::BlobCentroid<Scalar>{static_cast<Scalar>((u0 + u1) / 2 + n(rng)),
+                                               static_cast<Scalar>((v0 + v1) / 2 + n(rng))};
+      }
+      return f;
+    }
     const double m = visible_margin_px;
     if (p && p->x() >= m && p->y() >= m && p->x() <= cam.width - 1 - m && p->y() <= cam.height - 1 - m) {
       std::normal_distribution<double> n(0.0, noise_px);
@@ -661,6 +677,51 @@ TEMPLATE_TEST_CASE("LutCalibration: border nodes the blob cannot reach", "[ptu_c
     CHECK(by_ring[1] <= 0.3);      // extrapolated one step outward where the distortion is strongest
   }
   CHECK(frames[1] < frames[0]);  // skipping is cheaper than losing the blob at every border node
+}
+
+TEMPLATE_TEST_CASE("LutCalibration: a large blob cut by the border does not spoil the other nodes",
+                   "[ptu_calibration]", float, double) {
+  // A 70 px blob (a 25 cm sheet at 2.5 m): at border nodes the visible part's centroid moves less
+  // than the blob, so the secants there are outliers. They must not carry over to later nodes.
+  using Scalar = TestType;
+  INFO("seed " << kSeed);
+  World w;
+  w.target = {2.5, 0.0, 0.0};
+  w.blob_half_px = 35;
+  SimPtu ptu;
+  auto cal = LutCalibration<Scalar>::create(coarse_config<Scalar>(40));
+  REQUIRE(cal);
+  const RunLog log = run(*cal, w, ptu);
+  REQUIRE(log.end == CalibrationCommandKind::Finished);
+  const auto res = cal->result();
+  REQUIRE(res);
+  const LutGrid& g = res->lut.grid();
+  const ExactLut ex = exact_lut(w, g);
+  const auto err = lut_errors(res->lut, ex);
+  int inner = 0, inner_measured = 0;
+  for (int j = 0; j < g.nodes_v(); ++j)
+    for (int i = 0; i < g.nodes_u(); ++i) {
+      const int u = g.node_u(i), v = g.node_v(j);
+      if (u < 35 || v < 35 || u > g.image_width - 1 - 35 || v > g.image_height - 1 - 35) continue;
+      ++inner, inner_measured += cal->outcome(i, j) == NodeOutcome::Measured;
+    }
+  std::cout << "[" << scalar_name<Scalar>() << "] blob half-size 35 px: " << res->counts.measured << " measured, "
+            << res->counts.blob_lost << " BlobLost, " << res->counts.timed_out << " TimedOut, "
+            << res->counts.outside_limits << " OutsideLimits, inner " << inner_measured << " / " << inner
+            << ", max error " << err.measured_max_deg << " deg\n";
+  CHECK(inner_measured == inner);
+  CHECK(res->counts.outside_limits == 0);
+  // Border nodes that were accepted sit where the cut blob's centroid happened to reach the node:
+  // only interior nodes are held to the 0.1 deg bound.
+  for (int j = 0; j < g.nodes_v(); ++j)
+    for (int i = 0; i < g.nodes_u(); ++i) {
+      const int u = g.node_u(i), v = g.node_v(j);
+      if (u < 35 || v < 35 || u > g.image_width - 1 - 35 || v > g.image_height - 1 - 35) continue;
+      const auto val = res->lut.node(i, j);
+      const Eigen::Vector2d x = ex.lut(g, i, j);
+      CHECK(std::abs(static_cast<double>(val.pan_rad) - x.x()) / kDeg <= 0.1);
+      CHECK(std::abs(static_cast<double>(val.tilt_rad) - x.y()) / kDeg <= 0.1);
+    }
 }
 
 // ---------------------------------------------------------------------------------------------------

@@ -34,8 +34,11 @@
 ///    angles, mean centroids), and, after a node is measured, from the refined angles of the node and
 ///    its measured neighbours in the previous row and column (exact pixel offsets, so almost noise
 ///    free; this keeps J's tilt column local along a row). Updates with |dp| below half
-///    `min_probe_displacement_px` (noise dominated) or that would make J ill-conditioned
-///    (cond > ~100) or flip det(J)'s sign are skipped.
+///    `min_probe_displacement_px` (noise dominated), that would make J ill-conditioned
+///    (cond > ~100) or flip det(J)'s sign, or that would change J by more than 25 % (Frobenius; an
+///    outlier such as a blob cut by the image border) are skipped. Secants measured while iterating
+///    on a node are used for that node only: each node starts from an anchor J that learns only from
+///    probing, centering and the exact node-to-node secants, so one bad node cannot spoil the rest.
 ///  - Border nodes are approached from inside: each move aims at the node kept 0.2 x (current
 ///    distance to it) inside the image border, so a 20 % prediction error cannot push the blob out
 ///    of the image; the pull shrinks with each step and vanishes at the node.
@@ -585,9 +588,15 @@ class LutCalibration {
     const Scalar det_old = J_(0, 0) * J_(1, 1) - J_(0, 1) * J_(1, 0);
     const Scalar det_new = Jn(0, 0) * Jn(1, 1) - Jn(0, 1) * Jn(1, 0);
     if (!(conditioning(Jn) >= min_conditioning()) || (det_new > 0) != (det_old > 0)) return;
+    // The true J changes by a few per cent between neighbouring nodes; a secant that would change it
+    // by more is an outlier (typically a blob cut by the image border, whose centroid moves less
+    // than the blob) and would corrupt every later prediction.
+    if ((Jn - J_).norm() > max_jacobian_change() * J_.norm()) return;
     J_ = Jn;
   }
   void broyden(const Sample& a, const Sample& b) noexcept { broyden(b.pose - a.pose, b.u - a.u, b.v - a.v); }
+  /// Largest relative (Frobenius) change of J accepted from one Broyden update.
+  static constexpr Scalar max_jacobian_change() noexcept { return Scalar(0.25); }
 
   // ---- dispatch -------------------------------------------------------------------------------
 
@@ -718,6 +727,7 @@ class LutCalibration {
       has_reference_ = builder_.set_reference(reference_);  // the LUT keeps theta_ref (centring_move)
       if (!has_reference_) return fail(CalibrationFailure::CenteringDidNotConverge);  // not finite: unreachable
       phase_ = CalibrationPhase::CollectingNodes;
+      J_anchor_ = J_;
       node_pos_ = 0;
       return start_node();
     }
@@ -808,6 +818,7 @@ class LutCalibration {
     const Scalar m = config_.border_margin_px;
     while (node_pos_ < total) {
       node_at(node_pos_, node_i_, node_j_);
+      J_ = J_anchor_;  // secants of an earlier node (maybe of a cut blob) do not carry over
       node_frames_ = 0;
       node_iterations_ = 0;
       node_retreated_ = false;
@@ -866,7 +877,9 @@ class LutCalibration {
       const PanTilt<Scalar> theta = config_.refine_with_jacobian ? m.pose + corr : m.pose;
       if (!builder_.set_node(node_i_, node_j_, reference_ - theta)) return end_node(NodeOutcome::TimedOut);
       node_pose_[node_index(node_i_, node_j_)] = theta;
+      J_ = J_anchor_;  // the anchor learns only from exact node-to-node secants
       neighbour_updates(node_i_, node_j_);
+      J_anchor_ = J_;
       return end_node(NodeOutcome::Measured);
     }
     if (node_iterations_ >= config_.max_iterations_per_node) return end_node(NodeOutcome::TimedOut);
@@ -916,6 +929,7 @@ class LutCalibration {
   Sample last_{};    ///< the last good measurement (secant base, retreat pose)
 
   Matrix2 J_ = Matrix2::Zero();
+  Matrix2 J_anchor_ = Matrix2::Zero();  ///< J from probing, centering and node-to-node secants only
 
   // Probing.
   ProbeStage probe_stage_ = ProbeStage::Baseline;
