@@ -5,5 +5,6 @@
 
 #include "pfollow/clut_tracker.hpp"
 #include "pfollow/image_view.hpp"
+#include "pfollow/ptu_calibration.hpp"
 #include "pfollow/ptu_lut.hpp"
 #include "pfollow/triangulation.hpp"

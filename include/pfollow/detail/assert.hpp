@@ -7,7 +7,9 @@
 
 namespace pfollow {
 
-/// Called with the failed expression, file and line. Must not return normally (abort or throw).
+/// Called with the failed expression, file and line, e.g. to log before the abort. If it returns,
+/// std::abort() follows. Throwing from it works only where the failed check is not inside a
+/// noexcept function (most of pfollow's per-frame API is noexcept: std::terminate then).
 using AssertHandler = void (*)(const char* expression, const char* file, int line);
 
 namespace detail {
