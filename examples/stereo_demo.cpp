@@ -264,8 +264,11 @@ bool calibrate(Camera& cam, const Options& opt, const pfollow::sim::Scene& scene
   const double k_u = -(at_centre.delta.pan_rad - lut.lookup(centre.x() - 20, centre.y()).delta.pan_rad) / 40.0;
   const double k_v = (at_centre_v.delta.tilt_rad - lut.lookup(centre.x(), centre.y() - 20).delta.tilt_rad) / 40.0;
   std::vector<double> res_lut, res_comp, res_gain;
-  for (int v = 20; v < cam.model.height; v += 40)
-    for (int u = 20; u < cam.model.width; u += 40) {
+  constexpr int kCell = 20;  // residual map resolution (px)
+  cv::Mat map_lut(cam.model.height / kCell, cam.model.width / kCell, CV_32F, cv::Scalar(0));
+  cv::Mat map_comp = map_lut.clone(), map_gain = map_lut.clone();
+  for (int v = kCell / 2; v < cam.model.height; v += kCell)
+    for (int u = kCell / 2; u < cam.model.width; u += kCell) {
       const Eigen::Vector3d target = cam.model.unproject(u, v, 2.5, 0, 0);
       const auto q = lut.lookup(u, v);
       const auto qc = lut.centring_move(u, v, {0.0, 0.0});
@@ -273,10 +276,30 @@ bool calibrate(Camera& cam, const Options& opt, const pfollow::sim::Scene& scene
       const auto a = cam.model.project(target, q.delta.pan_rad, q.delta.tilt_rad);
       const auto pc = cam.model.project(target, qc.delta.pan_rad, qc.delta.tilt_rad);
       const auto b = cam.model.project(target, -k_u * (u - centre.x()), k_v * (v - centre.y()));
-      if (a) res_lut.push_back((*a - centre).norm());
-      if (pc) res_comp.push_back((*pc - centre).norm());
-      if (b) res_gain.push_back((*b - centre).norm());
+      const int row = v / kCell, col = u / kCell;
+      if (a) res_lut.push_back((*a - centre).norm()), map_lut.at<float>(row, col) = static_cast<float>(res_lut.back());
+      if (pc) res_comp.push_back((*pc - centre).norm()), map_comp.at<float>(row, col) = static_cast<float>(res_comp.back());
+      if (b) res_gain.push_back((*b - centre).norm()), map_gain.at<float>(row, col) = static_cast<float>(res_gain.back());
     }
+  if (!opt.out_dir.empty()) {
+    // One picture: the pointing residual over the image for each method, 0 (dark) to 10 px (bright).
+    std::vector<cv::Mat> panels;
+    const std::pair<const cv::Mat*, const char*> maps[] = {
+        {&map_comp, "LUT centring_move"}, {&map_lut, "LUT lookup (paper)"}, {&map_gain, "single gain"}};
+    for (const auto& [m, label] : maps) {
+      cv::Mat scaled, coloured, big;
+      m->convertTo(scaled, CV_8U, 255.0 / 10.0);  // saturates above 10 px
+      cv::applyColorMap(scaled, coloured, cv::COLORMAP_INFERNO);
+      cv::resize(coloured, big, cv::Size(320, 240), 0, 0, cv::INTER_NEAREST);
+      cv::putText(big, label, cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2);
+      panels.push_back(big);
+    }
+    cv::Mat strip;
+    cv::hconcat(panels, strip);
+    cv::putText(strip, "pointing residual after one move from a level pose, 0 .. 10+ px", cv::Point(8, 232),
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1);
+    cv::imwrite(opt.out_dir + "/pointing_residual_" + cam.name + ".png", strip);
+  }
   auto stats = [](std::vector<double> x) {
     std::sort(x.begin(), x.end());
     return std::pair<double, double>{x.empty() ? 0 : x[x.size() / 2], x.empty() ? 0 : x.back()};
@@ -410,9 +433,9 @@ void walking_person(Camera& left, Camera& right, int frames, std::FILE* csv, con
     ct.tracker = pfollow::ClutTrackerd::create({});
     // The operator's learning window on the torso (paper 1, Sec. V).
     std::vector<Eigen::Vector3d> torso;
-    for (double dz : {0.95, 1.4})
-      for (double dy : {-0.15, 0.15}) torso.emplace_back(p0.x() - 0.2, p0.y() + dy, dz);
-    const auto lw = learning_window(*cam, torso, 0.7);
+    for (double dz : {0.9, 1.45})
+      for (double dy : {-0.17, 0.17}) torso.emplace_back(p0.x() - 0.2, p0.y() + dy, dz);
+    const auto lw = learning_window(*cam, torso, 0.85);
     const cv::Mat img = cam->renderer.render(scene, cam->ptu.read().pan_rad, cam->ptu.read().tilt_rad);
     if (!lw || !ct.tracker->learn(view_of(img), *lw).ok()) {
       std::printf("  %s: could not learn the shirt colour\n", cam->name.c_str());
@@ -422,7 +445,7 @@ void walking_person(Camera& left, Camera& right, int frames, std::FILE* csv, con
       cv::Mat annotated = img.clone();
       cv::rectangle(annotated, pfollow::opencv::to_cv(*lw), cv::Scalar(0, 255, 255), 2);
       cv::rectangle(annotated, pfollow::opencv::to_cv(ct.tracker->search_window()), cv::Scalar(255, 255, 0), 1);
-      cv::imwrite(opt.out_dir + "/learning_" + cam->name + ".png", annotated);
+      cv::imwrite(opt.out_dir + "/learning_" + cam->name + ".jpg", annotated, {cv::IMWRITE_JPEG_QUALITY, 85});
     }
   }
   std::vector<double> err_d, err_b;
