@@ -4,6 +4,7 @@
 #pragma once
 
 #include "pfollow/clut_tracker.hpp"
+#include "pfollow/depth_frame.hpp"
 #include "pfollow/image_view.hpp"
 #include "pfollow/ptu_calibration.hpp"
 #include "pfollow/ptu_lut.hpp"
