@@ -8,4 +8,5 @@
 #include "pfollow/image_view.hpp"
 #include "pfollow/ptu_calibration.hpp"
 #include "pfollow/ptu_lut.hpp"
+#include "pfollow/steering.hpp"
 #include "pfollow/triangulation.hpp"
