@@ -5,6 +5,7 @@
 
 #include "pfollow/clut_tracker.hpp"
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/hs_histogram.hpp"
 #include "pfollow/image_view.hpp"
 #include "pfollow/ptu_calibration.hpp"
 #include "pfollow/ptu_lut.hpp"

@@ -1,0 +1,170 @@
+// HS histogram (Eq. (1) of paper 2) + histogram intersection (Eq. (2), one region) with a player mask:
+// pfollow::HsHistogrammer::compute_into + histogram_intersection beside the OpenCV pipeline
+//   cvtColor(BGR2HSV) -> calcHist(30 x 32, ranges {0,180},{0,256}, mask) -> normalize(L1) ->
+//   compareHist(HISTCMP_INTERSECT)
+// on an 80 x 120 region inside a 640 x 480 frame and on the whole frame. Single-threaded OpenCV.
+// main() first checks that both give the same intersection (1e-5). Counters: Mpx_per_s, and on ours
+// speedup_vs_opencv (ratio of the mean thread-CPU times per iteration in this run; OpenCV runs first).
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <map>
+#include <random>
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pfollow/hs_histogram.hpp"
+#include "pfollow/opencv/image_view.hpp"
+
+namespace {
+
+struct Fixture {
+  cv::Mat frame;   // 640 x 480 BGR
+  cv::Mat player;  // 640 x 480 Gray8 silhouette
+  pfollow::ImageView view;
+  pfollow::ImageView mask_view;
+  pfollow::HsHistogrammer hist = *pfollow::HsHistogrammer::create({});
+  pfollow::HsHistogram target;  // target's shirt histogram (ours)
+  cv::Mat target_cv;            // the same, OpenCV, L1-normalised
+  cv::Rect region{280, 180, 80, 120};
+  cv::Rect full{0, 0, 640, 480};
+
+  Fixture() : frame(480, 640, CV_8UC3), player(480, 640, CV_8U, cv::Scalar(0)) {
+    std::mt19937 rng(7u);
+    std::uniform_int_distribution<int> noise(-12, 12);
+    for (int v = 0; v < frame.rows; ++v)
+      for (int u = 0; u < frame.cols; ++u) {
+        cv::Vec3b& px = frame.at<cv::Vec3b>(v, u);
+        const int base[3] = {(u * 255) / 639, 110, (v * 255) / 479};
+        for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<std::uint8_t>(base[k] + noise(rng));
+      }
+    cv::ellipse(player, cv::Point(320, 240), cv::Size(70, 150), 0.0, 0.0, 360.0, cv::Scalar(255), cv::FILLED);
+    for (int v = 0; v < frame.rows; ++v)
+      for (int u = 0; u < frame.cols; ++u)
+        if (player.at<std::uint8_t>(v, u) != 0) {
+          const int base[3] = {40, 60, 190};
+          cv::Vec3b& px = frame.at<cv::Vec3b>(v, u);
+          for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<std::uint8_t>(base[k] + noise(rng));
+        }
+    view = *pfollow::opencv::to_view(frame, pfollow::PixelFormat::Bgr8);
+    mask_view = *pfollow::opencv::to_view(player, pfollow::PixelFormat::Gray8);
+    // Target: a slightly shifted region (another frame of the same person).
+    const cv::Rect t(285, 170, 80, 120);
+    hist.compute_into(view, pfollow::opencv::from_cv(t), target, mask_view);
+    target_cv = opencv_hist(t);
+  }
+
+  cv::Mat opencv_hist(const cv::Rect& roi) const {
+    cv::Mat hsv;
+    cv::Mat h;
+    cv::cvtColor(frame(roi), hsv, cv::COLOR_BGR2HSV);
+    const int channels[] = {0, 1};
+    const int sizes[] = {30, 32};
+    const float hr[] = {0.0f, 180.0f};
+    const float sr[] = {0.0f, 256.0f};
+    const float* ranges[] = {hr, sr};
+    cv::calcHist(&hsv, 1, channels, player(roi), h, 2, sizes, ranges, true, false);
+    cv::normalize(h, h, 1.0, 0.0, cv::NORM_L1);
+    return h;
+  }
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+struct OpenCvScratch {
+  cv::Mat hsv, hist;
+};
+
+double run_opencv(const cv::Rect& roi, OpenCvScratch& s) {
+  Fixture& f = fixture();
+  cv::cvtColor(f.frame(roi), s.hsv, cv::COLOR_BGR2HSV);
+  const int channels[] = {0, 1};
+  const int sizes[] = {30, 32};
+  const float hr[] = {0.0f, 180.0f};
+  const float sr[] = {0.0f, 256.0f};
+  const float* ranges[] = {hr, sr};
+  cv::calcHist(&s.hsv, 1, channels, f.player(roi), s.hist, 2, sizes, ranges, true, false);
+  cv::normalize(s.hist, s.hist, 1.0, 0.0, cv::NORM_L1);
+  return cv::compareHist(s.hist, f.target_cv, cv::HISTCMP_INTERSECT);
+}
+
+double run_ours(const cv::Rect& roi, pfollow::HsHistogram& out) {
+  Fixture& f = fixture();
+  f.hist.compute_into(f.view, pfollow::opencv::from_cv(roi), out, f.mask_view);  // full-frame mask
+  return pfollow::histogram_intersection(out, f.target).value;
+}
+
+std::map<std::string, double>& mean_ns() {
+  static std::map<std::string, double> m;
+  return m;
+}
+
+double thread_cpu_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
+}
+
+template <typename Fn>
+void timed_loop(benchmark::State& state, const std::string& key, const cv::Rect& roi, Fn&& fn) {
+  const double t0 = thread_cpu_ns();
+  for (auto _ : state) {
+    double v = fn();
+    benchmark::DoNotOptimize(v);
+  }
+  const double ns = (thread_cpu_ns() - t0) /
+                    static_cast<double>(std::max<benchmark::IterationCount>(1, state.iterations()));
+  mean_ns()[key] = ns;
+  state.counters["Mpx_per_s"] = static_cast<double>(roi.area()) / ns * 1e3;
+}
+
+const cv::Rect& roi_of(int which) { return which == 0 ? fixture().region : fixture().full; }
+std::string name_of(int which) { return which == 0 ? "region80x120" : "frame640x480"; }
+
+void BM_OpenCV_HsHistIntersect(benchmark::State& state) {
+  const int which = static_cast<int>(state.range(0));
+  OpenCvScratch s;
+  timed_loop(state, "cv_" + name_of(which), roi_of(which), [&] { return run_opencv(roi_of(which), s); });
+}
+
+void BM_Pfollow_HsHistIntersect(benchmark::State& state) {
+  const int which = static_cast<int>(state.range(0));
+  const std::string key = name_of(which);
+  pfollow::HsHistogram out;
+  timed_loop(state, "ours_" + key, roi_of(which), [&] { return run_ours(roi_of(which), out); });
+  if (mean_ns().count("cv_" + key)) state.counters["speedup_vs_opencv"] = mean_ns()["cv_" + key] / mean_ns()["ours_" + key];
+}
+
+// range(0): 0 = 80 x 120 region, 1 = whole 640 x 480 frame.
+BENCHMARK(BM_OpenCV_HsHistIntersect)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Pfollow_HsHistIntersect)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);
+  for (int which = 0; which < 2; ++which) {
+    OpenCvScratch s;
+    pfollow::HsHistogram out;
+    const double cv_value = run_opencv(roi_of(which), s);
+    const double ours = run_ours(roi_of(which), out);
+    std::printf("%s: intersection ours %.7f opencv %.7f (%lld px)\n", name_of(which).c_str(), ours, cv_value,
+                static_cast<long long>(out.pixel_count));
+    if (!out.ok() || std::abs(ours - cv_value) > 1e-5) {
+      std::fprintf(stderr, "MISMATCH between pfollow and OpenCV on %s\n", name_of(which).c_str());
+      return 1;
+    }
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

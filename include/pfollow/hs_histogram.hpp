@@ -1,0 +1,519 @@
+/// @file
+/// Hue-saturation histograms of clothing regions (Eq. (1) of paper 2, Sec. 3.1) and their weighted
+/// histogram intersection (Eq. (2) of paper 2).
+///
+/// Eq. (1): R^k_{h,s} = sum_{i,j} delta^{h,s}_{i,j} * eta * Q_{i,j} over the pixels (i, j) of region k
+/// (shirt or trousers), delta = 1 when the pixel is in the region and falls in bin (h, s).
+/// Decisions where the paper is vague (all configurable unless stated):
+/// - HSV is OpenCV's 8-bit convention (H in [0, 180) = degrees / 2, S in [0, 255], V = max(R, G, B)),
+///   bit-identical to cv::cvtColor(COLOR_BGR2HSV), and every pixel lands in the bin cv::calcHist gives
+///   it with histSize {h_bins, s_bins} and ranges {0, 180}, {0, 256} (tested for all 2^24 colours).
+/// - "In the region" (delta): inside the rectangle clipped to the image, and, when a mask is given, a
+///   nonzero mask pixel (e.g. the Kinect player mask), and not gated out (below).
+/// - Q (per-pixel weights): HsWeighting::Uniform (Q = 1, default, what calcHist does) or
+///   HsWeighting::Epanechnikov, Q = max(0, 1 - r^2) with r^2 = ((u - cu) / (w / 2))^2 +
+///   ((v - cv) / (h / 2))^2 over the REQUESTED (unclipped) rectangle of size w x h and centre
+///   (cu, cv) = (x + (w - 1) / 2, y + (h - 1) / 2): centre pixels count most, the corners outside the
+///   inscribed ellipse not at all (they are the most likely background). The kernel stays anchored to
+///   the requested rectangle when it is clipped, so a person half out of the frame keeps their weights.
+/// - eta = 1 / sum of Q over the counted pixels, so the bins sum to 1 (total_weight = 1 / eta is kept,
+///   so raw(h, s) gives the unnormalised sums back).
+/// - Gating (off by default, for OpenCV comparability): pixels with S < s_min or V < v_min are
+///   skipped, since their hue is noise. Recommended: s_min = 30, v_min = 32 (kRecommendedSMin/VMin,
+///   as in OpenCV's CamShift demo). Gating drops achromatic clothing (white, grey, black) entirely,
+///   so a black-trousers region can end with HsHistogramStatus::NoPixels: use it only with a fallback.
+/// - Storage: at most kMaxHsHueBins x kMaxHsSatBins = 64 x 64 bins in a fixed std::array<float>
+///   (16 KiB, the float type of OpenCV's histograms); the runtime h_bins x s_bins use the first
+///   h_bins * s_bins entries. No allocation, ever.
+///
+/// Eq. (2): Pc(I, I^) = sum_k W_k * sum_{h,s} min(R^k, R^k^) / sum_{h,s} R^k. Deviation: the
+/// denominator is max(sum R^k, sum R^k^), which makes the score exactly symmetric; for normalised
+/// histograms both sums are 1 (up to float rounding), so it is the paper's formula and
+/// cv::compareHist(HISTCMP_INTERSECT). W_k are normalised to sum 1 over the regions used; the paper
+/// gives no values, the default is W = (0.5, 0.5).
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+
+#include "pfollow/detail/assert.hpp"
+#include "pfollow/detail/hsv.hpp"
+#include "pfollow/image_view.hpp"
+
+namespace pfollow {
+
+inline constexpr int kMaxHsHueBins = 64;                          ///< largest h_bins
+inline constexpr int kMaxHsSatBins = 64;                          ///< largest s_bins
+inline constexpr int kMaxHsBins = kMaxHsHueBins * kMaxHsSatBins;  ///< storage of one HsHistogram
+
+/// Per-pixel weight Q of Eq. (1) (see the file comment).
+enum class HsWeighting : std::uint8_t {
+  Uniform,       ///< Q = 1 (cv::calcHist)
+  Epanechnikov,  ///< Q = max(0, 1 - r^2) over the ellipse inscribed in the requested rectangle
+};
+
+[[nodiscard]] constexpr const char* to_string(HsWeighting w) noexcept {
+  switch (w) {
+    case HsWeighting::Uniform: return "Uniform";
+    case HsWeighting::Epanechnikov: return "Epanechnikov";
+  }
+  return "Unknown";
+}
+
+/// Errors of HsHistogramConfig::validate().
+enum class HsConfigError : std::uint8_t {
+  Ok,
+  InvalidHueBins,         ///< h_bins outside [1, kMaxHsHueBins]
+  InvalidSaturationBins,  ///< s_bins outside [1, kMaxHsSatBins]
+  InvalidSMin,            ///< s_min outside [0, 255]
+  InvalidVMin,            ///< v_min outside [0, 255]
+  InvalidWeighting,       ///< not an HsWeighting value
+};
+
+[[nodiscard]] constexpr const char* to_string(HsConfigError e) noexcept {
+  switch (e) {
+    case HsConfigError::Ok: return "Ok";
+    case HsConfigError::InvalidHueBins: return "InvalidHueBins";
+    case HsConfigError::InvalidSaturationBins: return "InvalidSaturationBins";
+    case HsConfigError::InvalidSMin: return "InvalidSMin";
+    case HsConfigError::InvalidVMin: return "InvalidVMin";
+    case HsConfigError::InvalidWeighting: return "InvalidWeighting";
+  }
+  return "Unknown";
+}
+
+/// Parameters of the HS histogram (Eq. (1) of paper 2; the paper gives no values, 30 x 32 is the
+/// common OpenCV choice).
+struct HsHistogramConfig {
+  static constexpr int kRecommendedSMin = 30;  ///< recommended s_min when gating (0..255)
+  static constexpr int kRecommendedVMin = 32;  ///< recommended v_min when gating (0..255)
+
+  int h_bins = 30;  ///< hue bins over H in [0, 180)
+  int s_bins = 32;  ///< saturation bins over S in [0, 256)
+  HsWeighting weighting = HsWeighting::Uniform;
+  int s_min = 0;    ///< pixels with S < s_min are skipped (0 = no gating)
+  int v_min = 0;    ///< pixels with V < v_min are skipped (0 = no gating)
+
+  [[nodiscard]] constexpr HsConfigError validate() const noexcept {
+    if (h_bins < 1 || h_bins > kMaxHsHueBins) return HsConfigError::InvalidHueBins;
+    if (s_bins < 1 || s_bins > kMaxHsSatBins) return HsConfigError::InvalidSaturationBins;
+    if (s_min < 0 || s_min > 255) return HsConfigError::InvalidSMin;
+    if (v_min < 0 || v_min > 255) return HsConfigError::InvalidVMin;
+    if (weighting != HsWeighting::Uniform && weighting != HsWeighting::Epanechnikov) {
+      return HsConfigError::InvalidWeighting;
+    }
+    return HsConfigError::Ok;
+  }
+};
+
+/// Outcome of HsHistogrammer::compute().
+enum class HsHistogramStatus : std::uint8_t {
+  Ok,
+  InvalidImage,       ///< image view not valid() (null data, empty, bad stride)
+  UnsupportedFormat,  ///< Gray8: hue needs a colour image
+  EmptyRegion,        ///< the rectangle is empty or lies entirely outside the image
+  InvalidMask,        ///< a mask was given that is not a valid Gray8 view of the clipped rectangle's
+                      ///< size or of the image's size
+  NoPixels,           ///< no pixel counted: all masked out, gated out, or of zero kernel weight
+};
+
+[[nodiscard]] constexpr const char* to_string(HsHistogramStatus s) noexcept {
+  switch (s) {
+    case HsHistogramStatus::Ok: return "Ok";
+    case HsHistogramStatus::InvalidImage: return "InvalidImage";
+    case HsHistogramStatus::UnsupportedFormat: return "UnsupportedFormat";
+    case HsHistogramStatus::EmptyRegion: return "EmptyRegion";
+    case HsHistogramStatus::InvalidMask: return "InvalidMask";
+    case HsHistogramStatus::NoPixels: return "NoPixels";
+  }
+  return "Unknown";
+}
+
+/// R^k of Eq. (1): a normalised h_bins x s_bins hue-saturation histogram. Bin (h, s) is
+/// bins[h * s_bins + s] (row-major like OpenCV's 2-D calcHist output with channels {H, S}).
+/// Unless ok(), every bin is 0 and pixel_count, total_weight are 0.
+struct HsHistogram {
+  HsHistogramStatus status = HsHistogramStatus::InvalidImage;
+  Rect region;                  ///< the rectangle actually scanned (clipped); empty on EmptyRegion etc.
+  int h_bins = 0;               ///< hue bins (config)
+  int s_bins = 0;               ///< saturation bins (config)
+  std::int64_t pixel_count = 0; ///< pixels counted (in the mask, not gated, kernel weight > 0)
+  double total_weight = 0.0;    ///< sum of Q over the counted pixels = 1 / eta (pixel_count if Uniform)
+  std::array<float, kMaxHsBins> bins{};  ///< normalised bins (sum 1 when ok()); unused entries are 0
+
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == HsHistogramStatus::Ok; }
+  [[nodiscard]] constexpr int bin_count() const noexcept { return h_bins * s_bins; }
+  /// Normalised value of bin (h, s). Precondition: 0 <= h < h_bins, 0 <= s < s_bins.
+  [[nodiscard]] float at(int h, int s) const noexcept {
+    PFOLLOW_ASSERT(h >= 0 && h < h_bins && s >= 0 && s < s_bins);
+    return bins[static_cast<std::size_t>(h * s_bins + s)];
+  }
+  /// Unnormalised value at(h, s) * total_weight (sum of Q in the bin). For Uniform weighting and
+  /// pixel_count < 2^23, std::lround(raw(h, s)) is the exact pixel count of the bin.
+  [[nodiscard]] double raw(int h, int s) const noexcept { return static_cast<double>(at(h, s)) * total_weight; }
+  /// The normalisation constant eta of Eq. (1) (0 when nothing was counted).
+  [[nodiscard]] double eta() const noexcept { return total_weight > 0.0 ? 1.0 / total_weight : 0.0; }
+};
+
+/// Hue and saturation bin of one colour.
+struct HsBin {
+  int h = 0;  ///< hue bin, 0..h_bins-1
+  int s = 0;  ///< saturation bin, 0..s_bins-1
+  friend constexpr bool operator==(const HsBin& a, const HsBin& b) noexcept { return a.h == b.h && a.s == b.s; }
+};
+
+/// Computes Eq. (1) histograms for one configuration (holds the bin look-up tables, ~1.3 KiB).
+class HsHistogrammer {
+ public:
+  using Config = HsHistogramConfig;
+
+  /// nullopt when config.validate() != HsConfigError::Ok.
+  [[nodiscard]] static std::optional<HsHistogrammer> create(const Config& config) noexcept {
+    if (config.validate() != HsConfigError::Ok) return std::nullopt;
+    return HsHistogrammer(config);
+  }
+
+  [[nodiscard]] const Config& config() const noexcept { return config_; }
+
+  /// (hue bin, saturation bin) of an 8-bit colour, as cvtColor(BGR2HSV) + calcHist would bin it.
+  /// Ignores gating (see gated()). h is never -1 (H < 180 always), but would be for H outside [0, 180).
+  [[nodiscard]] HsBin bin_of(std::uint8_t r, std::uint8_t g, std::uint8_t b) const noexcept {
+    const detail::Hsv8 hsv = detail::rgb_to_hsv8(r, g, b);
+    return {h_bin_[hsv.h], s_bin_[hsv.s]};
+  }
+  /// True when gating skips this colour (S < s_min or V < v_min).
+  [[nodiscard]] bool gated(std::uint8_t r, std::uint8_t g, std::uint8_t b) const noexcept {
+    const detail::Hsv8 hsv = detail::rgb_to_hsv8(r, g, b);
+    return hsv.s < config_.s_min || hsv.v < config_.v_min;
+  }
+
+  /// Eq. (1) over `rect` clipped to `image` (Rgb8 or Bgr8, any stride, e.g. a ROI), written to `out`
+  /// (all of it is overwritten; reusing one `out` avoids a 16 KiB copy). `mask` is optional (a
+  /// default, null view = no mask); when given it must be a Gray8 view either of the clipped
+  /// rectangle's size (pixel (i, j) <-> image pixel (out.region.x + i, out.region.y + j)) or of the
+  /// whole image's size (then the clipped rectangle of it is used, e.g. a full-frame player mask);
+  /// nonzero = in the region. Returns out.status. noexcept, no allocation (uses ~32 KiB of stack).
+  HsHistogramStatus compute_into(const ImageView& image, const Rect& rect, HsHistogram& out,
+                                 const ImageView& mask = {}) const noexcept {
+    out.bins.fill(0.0f);
+    out.region = {};
+    out.h_bins = config_.h_bins;
+    out.s_bins = config_.s_bins;
+    out.pixel_count = 0;
+    out.total_weight = 0.0;
+    out.status = check(image, rect, mask, out.region);
+    if (out.status != HsHistogramStatus::Ok) return out.status;
+    const Rect& w = out.region;
+    const std::uint8_t* mask_data = nullptr;
+    std::ptrdiff_t mask_stride = 0;
+    if (mask.data != nullptr) {
+      mask_stride = mask.stride;
+      mask_data = mask.width == w.width && mask.height == w.height
+                      ? mask.data
+                      : mask.data + static_cast<std::ptrdiff_t>(w.y) * mask.stride + w.x;
+    }
+    const Scan scan{image.data, image.stride, w, rect, mask_data, mask_stride};
+    const bool bgr = image.format == PixelFormat::Bgr8;
+    const bool kernel = config_.weighting == HsWeighting::Epanechnikov;
+    if (kernel) {
+      if (bgr) accumulate_weighted<2, 1, 0>(scan, out);
+      else accumulate_weighted<0, 1, 2>(scan, out);
+    } else {
+      if (bgr) accumulate_counts<2, 1, 0>(scan, out);
+      else accumulate_counts<0, 1, 2>(scan, out);
+    }
+    if (!(out.total_weight > 0.0)) {
+      out.bins.fill(0.0f);
+      out.pixel_count = 0;
+      out.total_weight = 0.0;
+      out.status = HsHistogramStatus::NoPixels;
+    }
+    return out.status;
+  }
+
+  /// compute_into() returning the histogram by value.
+  [[nodiscard]] HsHistogram compute(const ImageView& image, const Rect& rect, const ImageView& mask = {}) const noexcept {
+    HsHistogram out;
+    static_cast<void>(compute_into(image, rect, out, mask));
+    return out;
+  }
+
+ private:
+  explicit HsHistogrammer(const Config& c) noexcept : config_(c) {
+    for (int j = 0; j < 256; ++j) {
+      // H never reaches 180 (see detail/hsv.hpp); calcHist would not count it, nor do we (trash bin).
+      const int hb = detail::calc_hist_bin_8u(j, c.h_bins, 0.0, 180.0);
+      const int sb = detail::calc_hist_bin_8u(j, c.s_bins, 0.0, 256.0);
+      h_offset_[static_cast<std::size_t>(j)] =
+          static_cast<std::uint16_t>(hb < 0 ? kMaxHsBins : hb * c.s_bins);
+      h_bin_[static_cast<std::size_t>(j)] = static_cast<std::int8_t>(hb);
+      s_bin_[static_cast<std::size_t>(j)] = static_cast<std::uint8_t>(sb);
+      s_gate_[static_cast<std::size_t>(j)] = static_cast<std::uint8_t>(j < c.s_min);
+      v_gate_[static_cast<std::size_t>(j)] = static_cast<std::uint8_t>(j < c.v_min);
+    }
+  }
+
+  struct Scan {
+    const std::uint8_t* data;
+    std::ptrdiff_t stride;
+    Rect w;          // clipped rectangle
+    Rect requested;  // kernel support
+    const std::uint8_t* mask;  // row 0 of the mask over w, or null
+    std::ptrdiff_t mask_stride;
+  };
+
+  HsHistogramStatus check(const ImageView& image, const Rect& rect, const ImageView& mask, Rect& clipped) const noexcept {
+    if (!image.valid()) return HsHistogramStatus::InvalidImage;
+    if (image.format == PixelFormat::Gray8) return HsHistogramStatus::UnsupportedFormat;
+    clipped = clip(rect, image.width, image.height);
+    if (clipped.empty()) {
+      clipped = {};
+      return HsHistogramStatus::EmptyRegion;
+    }
+    if (mask.data != nullptr) {
+      const bool region_sized = mask.width == clipped.width && mask.height == clipped.height;
+      const bool image_sized = mask.width == image.width && mask.height == image.height;
+      if (!mask.valid() || mask.format != PixelFormat::Gray8 || !(region_sized || image_sized)) {
+        clipped = {};
+        return HsHistogramStatus::InvalidMask;
+      }
+    }
+    return HsHistogramStatus::Ok;
+  }
+
+  /// Flat bin index of one pixel, or trash (>= bin_count) when it is gated out.
+  [[nodiscard]] int index_of(int r, int g, int b) const noexcept {
+    const detail::Hsv8 hsv = detail::rgb_to_hsv8(r, g, b);
+    const int idx = h_offset_[hsv.h] + s_bin_[hsv.s];
+    return (s_gate_[hsv.s] | v_gate_[hsv.v]) != 0 ? kMaxHsBins : idx;
+  }
+
+  template <int RO, int GO, int BO>
+  void accumulate_counts(const Scan& sc, HsHistogram& out) const noexcept {
+    // Slots from kMaxHsBins on are trash: gated and masked-out pixels (and H outside [0, 180),
+    // which OpenCV's conversion never produces) land there and are not counted.
+    std::array<std::uint32_t, kMaxHsBins + kMaxHsSatBins> counts;
+    const int n = config_.h_bins * config_.s_bins;
+    std::fill(counts.begin(), counts.begin() + n, 0u);
+    std::fill(counts.begin() + kMaxHsBins, counts.end(), 0u);
+    for (int j = 0; j < sc.w.height; ++j) {
+      const std::uint8_t* p = sc.data + static_cast<std::ptrdiff_t>(sc.w.y + j) * sc.stride +
+                              static_cast<std::ptrdiff_t>(sc.w.x) * 3;
+      if (sc.mask != nullptr) {
+        const std::uint8_t* m = sc.mask + static_cast<std::ptrdiff_t>(j) * sc.mask_stride;
+        // Player masks are spatially coherent, so this branch predicts well and skips the HSV work.
+        for (int i = 0; i < sc.w.width; ++i, p += 3) {
+          if (m[i] != 0) ++counts[static_cast<std::size_t>(index_of(p[RO], p[GO], p[BO]))];
+        }
+      } else {
+        for (int i = 0; i < sc.w.width; ++i, p += 3) ++counts[static_cast<std::size_t>(index_of(p[RO], p[GO], p[BO]))];
+      }
+    }
+    std::int64_t total = 0;
+    for (int k = 0; k < n; ++k) total += counts[static_cast<std::size_t>(k)];
+    out.pixel_count = total;
+    out.total_weight = static_cast<double>(total);
+    if (total == 0) return;
+    const double t = static_cast<double>(total);
+    for (int k = 0; k < n; ++k) {
+      out.bins[static_cast<std::size_t>(k)] = static_cast<float>(counts[static_cast<std::size_t>(k)] / t);
+    }
+  }
+
+  template <int RO, int GO, int BO>
+  void accumulate_weighted(const Scan& sc, HsHistogram& out) const noexcept {
+    std::array<double, kMaxHsBins> acc;
+    const int n = config_.h_bins * config_.s_bins;
+    std::fill(acc.begin(), acc.begin() + n, 0.0);
+    const Rect& q = sc.requested;
+    const double cu = q.x + (q.width - 1) * 0.5;
+    const double cv = q.y + (q.height - 1) * 0.5;
+    const double inv_au = 2.0 / q.width;
+    const double inv_av = 2.0 / q.height;
+    std::int64_t count = 0;
+    for (int j = 0; j < sc.w.height; ++j) {
+      const std::uint8_t* p = sc.data + static_cast<std::ptrdiff_t>(sc.w.y + j) * sc.stride +
+                              static_cast<std::ptrdiff_t>(sc.w.x) * 3;
+      const std::uint8_t* m =
+          sc.mask != nullptr ? sc.mask + static_cast<std::ptrdiff_t>(j) * sc.mask_stride : nullptr;
+      const double dv = (sc.w.y + j - cv) * inv_av;
+      const double row_weight = 1.0 - dv * dv;
+      for (int i = 0; i < sc.w.width; ++i, p += 3) {
+        const double du = (sc.w.x + i - cu) * inv_au;
+        const double q_ij = row_weight - du * du;
+        int idx = index_of(p[RO], p[GO], p[BO]);
+        if (!(q_ij > 0.0) || (m != nullptr && m[i] == 0)) idx = kMaxHsBins;
+        if (idx < kMaxHsBins) {
+          acc[static_cast<std::size_t>(idx)] += q_ij;
+          ++count;
+        }
+      }
+    }
+    double total = 0.0;
+    for (int k = 0; k < n; ++k) total += acc[static_cast<std::size_t>(k)];
+    out.pixel_count = count;
+    out.total_weight = total;
+    if (!(total > 0.0)) return;
+    for (int k = 0; k < n; ++k) out.bins[static_cast<std::size_t>(k)] = static_cast<float>(acc[static_cast<std::size_t>(k)] / total);
+  }
+
+  Config config_;
+  std::array<std::uint16_t, 256> h_offset_{};  // hue bin * s_bins per H value (kMaxHsBins = not counted)
+  std::array<std::int8_t, 256> h_bin_{};       // hue bin per H value (-1 = not counted)
+  std::array<std::uint8_t, 256> s_bin_{};      // saturation bin per S value
+  std::array<std::uint8_t, 256> s_gate_{};     // 1 when S < s_min
+  std::array<std::uint8_t, 256> v_gate_{};     // 1 when V < v_min
+};
+
+// ---------------------------------------------------------------------------------------------
+// Histogram intersection, Eq. (2) of paper 2.
+
+/// Outcome of histogram_intersection().
+enum class HsIntersectionStatus : std::uint8_t {
+  Ok,
+  EmptyHistogram,  ///< a histogram is not ok() (nothing counted): no similarity can be measured
+  BinMismatch,     ///< the two histograms have different h_bins or s_bins
+};
+
+[[nodiscard]] constexpr const char* to_string(HsIntersectionStatus s) noexcept {
+  switch (s) {
+    case HsIntersectionStatus::Ok: return "Ok";
+    case HsIntersectionStatus::EmptyHistogram: return "EmptyHistogram";
+    case HsIntersectionStatus::BinMismatch: return "BinMismatch";
+  }
+  return "Unknown";
+}
+
+/// One region's term of Eq. (2). value is in [0, 1] when ok(), else 0 (never NaN).
+struct HsIntersection {
+  HsIntersectionStatus status = HsIntersectionStatus::EmptyHistogram;
+  double value = 0.0;
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == HsIntersectionStatus::Ok; }
+};
+
+/// sum_{h,s} min(a, b) / max(sum a, sum b) (Eq. (2) of paper 2 for one region, with the symmetric
+/// denominator described in the file comment), summed in double. Symmetric; exactly 1 for identical
+/// histograms, 0 for disjoint supports; equal to cv::compareHist(a, b, HISTCMP_INTERSECT) up to float
+/// rounding of the normalisation (~1e-6).
+[[nodiscard]] inline HsIntersection histogram_intersection(const HsHistogram& a, const HsHistogram& b) noexcept {
+  HsIntersection out;
+  if (a.h_bins != b.h_bins || a.s_bins != b.s_bins) {
+    out.status = HsIntersectionStatus::BinMismatch;
+    return out;
+  }
+  if (!a.ok() || !b.ok()) return out;
+  double sum_min = 0.0;
+  double sum_a = 0.0;
+  double sum_b = 0.0;
+  const int n = a.bin_count();
+  for (int k = 0; k < n; ++k) {
+    const float x = a.bins[static_cast<std::size_t>(k)];
+    const float y = b.bins[static_cast<std::size_t>(k)];
+    sum_min += static_cast<double>(std::min(x, y));
+    sum_a += static_cast<double>(x);
+    sum_b += static_cast<double>(y);
+  }
+  const double denom = std::max(sum_a, sum_b);
+  if (!(denom > 0.0)) return out;  // an ok() histogram always has mass; defensive
+  out.status = HsIntersectionStatus::Ok;
+  out.value = std::min(1.0, sum_min / denom);
+  return out;
+}
+
+/// A region k of Eq. (2): the candidate's histogram R^k, the target's R^k^ and the weight W_k (>= 0).
+struct HsRegionPair {
+  const HsHistogram* candidate = nullptr;
+  const HsHistogram* target = nullptr;
+  double weight = 1.0;
+};
+
+/// Outcome of clothing_similarity().
+enum class ClothingSimilarityStatus : std::uint8_t {
+  Ok,              ///< every region had two non-empty histograms
+  Partial,         ///< some regions were empty (e.g. occluded legs) and skipped; weights renormalised
+  NoRegions,       ///< no region had two non-empty histograms (or count <= 0): value 0
+  BinMismatch,     ///< a pair has different bin counts (a configuration bug)
+  InvalidWeights,  ///< a weight is negative or not finite, or all are 0, or a pair holds a null pointer
+};
+
+[[nodiscard]] constexpr const char* to_string(ClothingSimilarityStatus s) noexcept {
+  switch (s) {
+    case ClothingSimilarityStatus::Ok: return "Ok";
+    case ClothingSimilarityStatus::Partial: return "Partial";
+    case ClothingSimilarityStatus::NoRegions: return "NoRegions";
+    case ClothingSimilarityStatus::BinMismatch: return "BinMismatch";
+    case ClothingSimilarityStatus::InvalidWeights: return "InvalidWeights";
+  }
+  return "Unknown";
+}
+
+/// Pc(I, I^) of Eq. (2). value in [0, 1] when ok() (Ok or Partial), else 0.
+struct ClothingSimilarity {
+  ClothingSimilarityStatus status = ClothingSimilarityStatus::NoRegions;
+  double value = 0.0;
+  int regions_used = 0;  ///< regions that entered the weighted sum
+  [[nodiscard]] constexpr bool ok() const noexcept {
+    return status == ClothingSimilarityStatus::Ok || status == ClothingSimilarityStatus::Partial;
+  }
+};
+
+/// Eq. (2) over `count` regions: sum_k W'_k * histogram_intersection(candidate_k, target_k), where
+/// W'_k = W_k / (sum of W over the regions used). A region is used when both of its histograms are
+/// ok() and its weight is > 0; the others are skipped (Partial). An all-empty input gives NoRegions
+/// and value 0, never NaN. noexcept, no allocation.
+[[nodiscard]] inline ClothingSimilarity clothing_similarity(const HsRegionPair* pairs, int count) noexcept {
+  ClothingSimilarity out;
+  if (pairs == nullptr || count <= 0) return out;
+  double weight_sum = 0.0;
+  for (int k = 0; k < count; ++k) {
+    const HsRegionPair& p = pairs[k];
+    if (p.candidate == nullptr || p.target == nullptr || !std::isfinite(p.weight) || p.weight < 0.0) {
+      out.status = ClothingSimilarityStatus::InvalidWeights;
+      return out;
+    }
+    if (p.candidate->h_bins != p.target->h_bins || p.candidate->s_bins != p.target->s_bins) {
+      out.status = ClothingSimilarityStatus::BinMismatch;
+      return out;
+    }
+    weight_sum += p.weight;
+  }
+  if (!(weight_sum > 0.0) || !std::isfinite(weight_sum)) {
+    out.status = ClothingSimilarityStatus::InvalidWeights;
+    return out;
+  }
+  double used_weight = 0.0;
+  double score = 0.0;
+  int skipped = 0;
+  for (int k = 0; k < count; ++k) {
+    const HsRegionPair& p = pairs[k];
+    const HsIntersection r = histogram_intersection(*p.candidate, *p.target);
+    if (!r.ok() || !(p.weight > 0.0)) {
+      skipped += static_cast<int>(!r.ok());
+      continue;
+    }
+    used_weight += p.weight;
+    score += p.weight * r.value;
+    ++out.regions_used;
+  }
+  if (out.regions_used == 0) return out;  // NoRegions
+  out.status = skipped > 0 ? ClothingSimilarityStatus::Partial : ClothingSimilarityStatus::Ok;
+  out.value = std::clamp(score / used_weight, 0.0, 1.0);
+  return out;
+}
+
+/// Eq. (2) for the paper's two regions, shirt (k = 1) and trousers (k = 2).
+[[nodiscard]] inline ClothingSimilarity clothing_similarity(const HsHistogram& shirt, const HsHistogram& shirt_target,
+                                                           const HsHistogram& trousers,
+                                                           const HsHistogram& trousers_target,
+                                                           double shirt_weight = 0.5,
+                                                           double trousers_weight = 0.5) noexcept {
+  const std::array<HsRegionPair, 2> pairs{{{&shirt, &shirt_target, shirt_weight},
+                                          {&trousers, &trousers_target, trousers_weight}}};
+  return clothing_similarity(pairs.data(), 2);
+}
+
+}  // namespace pfollow

@@ -1,0 +1,680 @@
+// Tests of pfollow/hs_histogram.hpp: HS histograms (Eq. (1) of paper 2) and their weighted
+// intersection (Eq. (2)), with OpenCV (cvtColor + calcHist / calcBackProject / compareHist) as oracle.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "pfollow/hs_histogram.hpp"
+#include "pfollow/opencv/image_view.hpp"
+#include "support/alloc_counter.hpp"
+
+using namespace pfollow;
+
+namespace {
+
+HsHistogrammer make_histogrammer(int h_bins = 30, int s_bins = 32, HsWeighting w = HsWeighting::Uniform,
+                                 int s_min = 0, int v_min = 0) {
+  HsHistogramConfig c;
+  c.h_bins = h_bins;
+  c.s_bins = s_bins;
+  c.weighting = w;
+  c.s_min = s_min;
+  c.v_min = v_min;
+  auto h = HsHistogrammer::create(c);
+  REQUIRE(h.has_value());
+  return *h;
+}
+
+ImageView view_of(const cv::Mat& m, PixelFormat f) {
+  auto v = opencv::to_view(m, f);
+  REQUIRE(v.has_value());
+  return *v;
+}
+
+// cvtColor(BGR2HSV) + calcHist with ranges {0, 180}, {0, 256}: an h_bins x s_bins CV_32F count matrix.
+cv::Mat cv_hist(const cv::Mat& bgr, const cv::Mat& mask, int h_bins, int s_bins) {
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  const int channels[] = {0, 1};
+  const int sizes[] = {h_bins, s_bins};
+  const float h_range[] = {0.0f, 180.0f};
+  const float s_range[] = {0.0f, 256.0f};
+  const float* ranges[] = {h_range, s_range};
+  cv::Mat hist;
+  cv::calcHist(&hsv, 1, channels, mask, hist, 2, sizes, ranges, true, false);
+  return hist;
+}
+
+// Per-pixel hue and saturation bins of an HSV image, from cv::calcBackProject of histograms whose
+// values are the bin indices (the same look-up tables calcHist uses).
+void cv_bin_maps(const cv::Mat& hsv, int h_bins, int s_bins, cv::Mat& h_map, cv::Mat& s_map) {
+  cv::Mat hh(h_bins, s_bins, CV_32F);
+  cv::Mat sh(h_bins, s_bins, CV_32F);
+  for (int i = 0; i < h_bins; ++i) {
+    for (int j = 0; j < s_bins; ++j) {
+      hh.at<float>(i, j) = static_cast<float>(i);
+      sh.at<float>(i, j) = static_cast<float>(j);
+    }
+  }
+  const int channels[] = {0, 1};
+  const float h_range[] = {0.0f, 180.0f};
+  const float s_range[] = {0.0f, 256.0f};
+  const float* ranges[] = {h_range, s_range};
+  cv::calcBackProject(&hsv, 1, channels, hh, h_map, ranges, 1.0, true);
+  cv::calcBackProject(&hsv, 1, channels, sh, s_map, ranges, 1.0, true);
+}
+
+// Number of bins whose exact count differs from OpenCV's.
+int count_mismatches(const HsHistogram& ours, const cv::Mat& cv_counts) {
+  int bad = 0;
+  for (int h = 0; h < ours.h_bins; ++h) {
+    for (int s = 0; s < ours.s_bins; ++s) {
+      const long expected = std::lround(cv_counts.at<float>(h, s));
+      const long got = ours.ok() ? std::lround(ours.raw(h, s)) : 0;
+      bad += static_cast<int>(expected != got);
+    }
+  }
+  return bad;
+}
+
+cv::Mat random_bgr(cv::RNG& rng, int w, int h) {
+  cv::Mat m(h, w, CV_8UC3);
+  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+  return m;
+}
+
+void add_noise(cv::Mat& bgr, cv::RNG& rng, double sigma) {
+  cv::Mat n16(bgr.size(), CV_16SC3);
+  rng.fill(n16, cv::RNG::NORMAL, 0.0, sigma);
+  cv::Mat tmp;
+  bgr.convertTo(tmp, CV_16SC3);
+  tmp += n16;
+  tmp.convertTo(bgr, CV_8UC3);  // saturates
+}
+
+// A person on a gradient background: shirt rectangle, trousers, head ellipse, with noise. The
+// silhouette is drawn into `player` (255 inside).
+cv::Mat render_person(cv::RNG& rng, const cv::Scalar& shirt, const cv::Scalar& trousers, cv::Mat& player) {
+  cv::Mat img(480, 640, CV_8UC3);
+  for (int v = 0; v < img.rows; ++v) {
+    for (int u = 0; u < img.cols; ++u) {
+      img.at<cv::Vec3b>(v, u) = cv::Vec3b(static_cast<std::uint8_t>(u * 255 / 639), static_cast<std::uint8_t>(120),
+                                          static_cast<std::uint8_t>(v * 255 / 479));
+    }
+  }
+  player = cv::Mat::zeros(img.size(), CV_8U);
+  cv::rectangle(img, cv::Rect(270, 140, 100, 130), shirt, cv::FILLED);
+  cv::rectangle(player, cv::Rect(270, 140, 100, 130), cv::Scalar(255), cv::FILLED);
+  cv::rectangle(img, cv::Rect(280, 270, 80, 150), trousers, cv::FILLED);
+  cv::rectangle(player, cv::Rect(280, 270, 80, 150), cv::Scalar(255), cv::FILLED);
+  cv::ellipse(img, cv::Point(320, 110), cv::Size(25, 32), 0, 0, 360, cv::Scalar(140, 170, 220), cv::FILLED);
+  cv::ellipse(player, cv::Point(320, 110), cv::Size(25, 32), 0, 0, 360, cv::Scalar(255), cv::FILLED);
+  add_noise(img, rng, 12.0);
+  return img;
+}
+
+double sum_bins(const HsHistogram& h) {
+  double s = 0.0;
+  for (int k = 0; k < h.bin_count(); ++k) s += static_cast<double>(h.bins[static_cast<std::size_t>(k)]);
+  return s;
+}
+
+cv::Mat to_cv_float(const HsHistogram& h) {
+  cv::Mat m(h.h_bins, h.s_bins, CV_32F);
+  for (int i = 0; i < h.h_bins; ++i) {
+    for (int j = 0; j < h.s_bins; ++j) m.at<float>(i, j) = h.at(i, j);
+  }
+  return m;
+}
+
+cv::Mat solid(int w, int h, const cv::Scalar& bgr) { return cv::Mat(h, w, CV_8UC3, bgr); }
+
+}  // namespace
+
+TEST_CASE("hsv tables equal OpenCV's double formulas", "[hs_histogram]") {
+  const auto& t = detail::kHsvDivTables;
+  CHECK(t.sdiv[0] == 0);
+  CHECK(t.hdiv180[0] == 0);
+  for (int i = 1; i < 256; ++i) {
+    INFO("i " << i);
+    CHECK(t.sdiv[static_cast<std::size_t>(i)] == static_cast<int>(std::lrint((255 << 12) / (1.0 * i))));
+    CHECK(t.hdiv180[static_cast<std::size_t>(i)] == static_cast<int>(std::lrint((180 << 12) / (6.0 * i))));
+  }
+}
+
+TEST_CASE("HSV and (hbin, sbin) match OpenCV for all 2^24 colours", "[hs_histogram][all_colours]") {
+  cv::Mat bgr(4096, 4096, CV_8UC3);
+  for (int y = 0; y < 4096; ++y) {
+    auto* row = bgr.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < 4096; ++x) {
+      const int idx = y * 4096 + x;
+      row[x] = cv::Vec3b(static_cast<std::uint8_t>(idx & 255), static_cast<std::uint8_t>((idx >> 8) & 255),
+                         static_cast<std::uint8_t>(idx >> 16));
+    }
+  }
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  cv::Mat h_map;
+  cv::Mat s_map;
+  cv_bin_maps(hsv, 30, 32, h_map, s_map);
+  const HsHistogrammer hist = make_histogrammer(30, 32);
+
+  std::int64_t hsv_mismatch = 0;
+  std::int64_t bin_mismatch = 0;
+  int max_h = 0;
+  for (int y = 0; y < 4096; ++y) {
+    const auto* src = bgr.ptr<cv::Vec3b>(y);
+    const auto* ref = hsv.ptr<cv::Vec3b>(y);
+    const auto* hm = h_map.ptr<std::uint8_t>(y);
+    const auto* sm = s_map.ptr<std::uint8_t>(y);
+    for (int x = 0; x < 4096; ++x) {
+      const std::uint8_t b = src[x][0];
+      const std::uint8_t g = src[x][1];
+      const std::uint8_t r = src[x][2];
+      const detail::Hsv8 ours = detail::rgb_to_hsv8(r, g, b);
+      hsv_mismatch += static_cast<int>(ours.h != ref[x][0] || ours.s != ref[x][1] || ours.v != ref[x][2]);
+      max_h = std::max(max_h, static_cast<int>(ours.h));
+      const HsBin bin = hist.bin_of(r, g, b);
+      bin_mismatch += static_cast<int>(bin.h != hm[x] || bin.s != sm[x]);
+    }
+  }
+  CHECK(hsv_mismatch == 0);
+  CHECK(bin_mismatch == 0);
+  CHECK(max_h == 179);  // H stays in [0, 180): no pixel falls out of calcHist's hue range
+}
+
+TEST_CASE("bin look-up matches calcHist for every (H, S) value and several bin counts", "[hs_histogram]") {
+  // All 180 x 256 (H, S) pairs as an HSV image; V = 255 (bins do not depend on V).
+  cv::Mat hsv(180, 256, CV_8UC3);
+  for (int h = 0; h < 180; ++h) {
+    for (int s = 0; s < 256; ++s) {
+      hsv.at<cv::Vec3b>(h, s) = cv::Vec3b(static_cast<std::uint8_t>(h), static_cast<std::uint8_t>(s), 255);
+    }
+  }
+  const int configs[][2] = {{30, 32}, {64, 64}, {1, 1}, {7, 13}, {18, 16}, {45, 60}, {50, 3}};
+  for (const auto& c : configs) {
+    INFO("bins " << c[0] << " x " << c[1]);
+    cv::Mat h_map;
+    cv::Mat s_map;
+    cv_bin_maps(hsv, c[0], c[1], h_map, s_map);
+    // Colours of a grid; their (H, S) comes from rgb_to_hsv8 (bit-exact, see the all-colours test)
+    // and OpenCV's bins are read from the maps at (H, S).
+    const HsHistogrammer hist = make_histogrammer(c[0], c[1]);
+    int bad = 0;
+    for (int r = 0; r < 256; r += 3) {
+      for (int g = 0; g < 256; g += 5) {
+        for (int b = 0; b < 256; b += 7) {
+          const detail::Hsv8 x = detail::rgb_to_hsv8(r, g, b);
+          const HsBin bin = hist.bin_of(static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(g),
+                                        static_cast<std::uint8_t>(b));
+          bad += static_cast<int>(bin.h != h_map.at<std::uint8_t>(x.h, x.s) || bin.s != s_map.at<std::uint8_t>(x.h, x.s));
+        }
+      }
+    }
+    CHECK(bad == 0);
+  }
+}
+
+TEST_CASE("histogram counts equal calcHist on random images, masks, clipped rects, ROIs, Rgb8/Bgr8",
+          "[hs_histogram]") {
+  const std::uint64_t seed = 20240611;
+  INFO("seed " << seed);
+  cv::RNG rng(seed);
+  const int configs[][2] = {{30, 32}, {16, 8}, {64, 64}};
+  int clipped_trials = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    INFO("trial " << trial);
+    const int* c = configs[trial % 3];
+    const HsHistogrammer hist = make_histogrammer(c[0], c[1]);
+    // A strided ROI of a bigger image.
+    cv::Mat big = random_bgr(rng, 200, 150);
+    const cv::Rect roi_rect(rng.uniform(0, 40), rng.uniform(0, 30), rng.uniform(60, 150), rng.uniform(50, 110));
+    cv::Mat bgr = big(roi_rect);
+    REQUIRE(!bgr.isContinuous());
+    // A rectangle that may stick out of the image.
+    const int rw = rng.uniform(5, 120);
+    const int rh = rng.uniform(5, 120);
+    const Rect rect{rng.uniform(-rw / 2, bgr.cols - 3), rng.uniform(-rh / 2, bgr.rows - 3), rw, rh};
+    const Rect clipped = clip(rect, bgr.cols, bgr.rows);
+    REQUIRE(!clipped.empty());
+    clipped_trials += static_cast<int>(clipped != rect);
+    const bool with_mask = trial % 2 == 1;
+    cv::Mat mask;
+    if (with_mask) {
+      mask.create(clipped.height, clipped.width, CV_8U);
+      rng.fill(mask, cv::RNG::UNIFORM, 0, 2);
+      mask *= 200;
+    }
+    const cv::Mat expected = cv_hist(bgr(opencv::to_cv(clipped)), mask, c[0], c[1]);
+    const double expected_total = cv::sum(expected)[0];
+
+    const bool rgb = (trial / 2) % 2 == 1;
+    cv::Mat input = bgr;
+    if (rgb) cv::cvtColor(bgr, input, cv::COLOR_BGR2RGB);
+    const HsHistogram ours = hist.compute(view_of(input, rgb ? PixelFormat::Rgb8 : PixelFormat::Bgr8), rect,
+                                          with_mask ? view_of(mask, PixelFormat::Gray8) : ImageView{});
+    REQUIRE(ours.ok());
+    CHECK(ours.region == clipped);
+    CHECK(ours.h_bins == c[0]);
+    CHECK(ours.s_bins == c[1]);
+    CHECK(ours.pixel_count == static_cast<std::int64_t>(expected_total));
+    CHECK(ours.total_weight == expected_total);
+    CHECK(ours.eta() == Approx(1.0 / expected_total));
+    CHECK(count_mismatches(ours, expected) == 0);
+    CHECK(sum_bins(ours) == Approx(1.0).margin(1e-5));
+    for (int k = ours.bin_count(); k < kMaxHsBins; ++k) REQUIRE(ours.bins[static_cast<std::size_t>(k)] == 0.0f);
+  }
+  CHECK(clipped_trials >= 4);  // the clipping path was exercised
+}
+
+TEST_CASE("rendered person: shirt and trousers histograms equal calcHist, full-frame player mask",
+          "[hs_histogram]") {
+  const std::uint64_t seed = 77;
+  INFO("seed " << seed);
+  cv::RNG rng(seed);
+  cv::Mat player;
+  const cv::Mat img = render_person(rng, cv::Scalar(40, 60, 200), cv::Scalar(120, 50, 20), player);
+  const HsHistogrammer hist = make_histogrammer();
+  const Rect shirt{260, 130, 120, 150};     // larger than the shirt: background masked out by the player mask
+  const Rect trousers{270, 265, 100, 250};  // sticks out of the bottom of the image
+  for (const Rect& r : {shirt, trousers}) {
+    const Rect c = clip(r, img.cols, img.rows);
+    const cv::Mat expected = cv_hist(img(opencv::to_cv(c)), player(opencv::to_cv(c)), 30, 32);
+    // Full-frame mask and region-sized mask give the same result.
+    const HsHistogram full = hist.compute(view_of(img, PixelFormat::Bgr8), r, view_of(player, PixelFormat::Gray8));
+    const HsHistogram sub =
+        hist.compute(view_of(img, PixelFormat::Bgr8), r, view_of(player, PixelFormat::Gray8).sub(c));
+    REQUIRE(full.ok());
+    REQUIRE(sub.ok());
+    CHECK(count_mismatches(full, expected) == 0);
+    CHECK(full.bins == sub.bins);
+    CHECK(full.pixel_count == static_cast<std::int64_t>(cv::countNonZero(player(opencv::to_cv(c)))));
+  }
+  // The shirt is mostly red, the trousers blue: the histograms barely intersect, each matches itself.
+  const HsHistogram hs = hist.compute(view_of(img, PixelFormat::Bgr8), shirt, view_of(player, PixelFormat::Gray8));
+  const HsHistogram ht = hist.compute(view_of(img, PixelFormat::Bgr8), trousers, view_of(player, PixelFormat::Gray8));
+  CHECK(histogram_intersection(hs, ht).value < 0.1);
+  CHECK(histogram_intersection(hs, hs).value == 1.0);
+}
+
+TEST_CASE("Epanechnikov weights equal a brute-force kernel over OpenCV's bins", "[hs_histogram]") {
+  const std::uint64_t seed = 4242;
+  INFO("seed " << seed);
+  cv::RNG rng(seed);
+  const HsHistogrammer hist = make_histogrammer(30, 32, HsWeighting::Epanechnikov);
+  cv::Mat bgr = random_bgr(rng, 160, 120);
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  cv::Mat h_map;
+  cv::Mat s_map;
+  cv_bin_maps(hsv, 30, 32, h_map, s_map);
+  cv::Mat mask(bgr.size(), CV_8U);
+  rng.fill(mask, cv::RNG::UNIFORM, 0, 2);
+  for (const Rect rect : {Rect{20, 10, 80, 60}, Rect{-40, -20, 90, 70}, Rect{130, 100, 61, 41}, Rect{5, 5, 1, 1}}) {
+    for (const bool use_mask : {false, true}) {
+      INFO("rect " << rect.x << "," << rect.y << " " << rect.width << "x" << rect.height << " mask " << use_mask);
+      const Rect c = clip(rect, bgr.cols, bgr.rows);
+      std::vector<double> acc(30 * 32, 0.0);
+      double total = 0.0;
+      std::int64_t count = 0;
+      const double cu = rect.x + (rect.width - 1) / 2.0;
+      const double cv_ = rect.y + (rect.height - 1) / 2.0;
+      for (int v = c.y; v < c.bottom(); ++v) {
+        for (int u = c.x; u < c.right(); ++u) {
+          if (use_mask && mask.at<std::uint8_t>(v, u) == 0) continue;
+          const double du = (u - cu) / (rect.width / 2.0);
+          const double dv = (v - cv_) / (rect.height / 2.0);
+          const double q = 1.0 - du * du - dv * dv;
+          if (q <= 0.0) continue;
+          acc[static_cast<std::size_t>(h_map.at<std::uint8_t>(v, u) * 32 + s_map.at<std::uint8_t>(v, u))] += q;
+          total += q;
+          ++count;
+        }
+      }
+      const HsHistogram ours =
+          hist.compute(view_of(bgr, PixelFormat::Bgr8), rect, use_mask ? view_of(mask, PixelFormat::Gray8) : ImageView{});
+      REQUIRE(ours.ok());
+      CHECK(ours.pixel_count == count);
+      CHECK(ours.total_weight == Approx(total).epsilon(1e-12));
+      int bad = 0;
+      for (int k = 0; k < 30 * 32; ++k) {
+        bad += static_cast<int>(std::abs(static_cast<double>(ours.bins[static_cast<std::size_t>(k)]) -
+                                         acc[static_cast<std::size_t>(k)] / total) > 1e-6);
+      }
+      CHECK(bad == 0);
+    }
+  }
+}
+
+TEST_CASE("Epanechnikov favours the centre and drops the corners", "[hs_histogram]") {
+  // 41 x 41 red square with a blue border ring of width 10: the centre 21 x 21 is red.
+  cv::Mat img = solid(41, 41, cv::Scalar(255, 0, 0));
+  cv::rectangle(img, cv::Rect(10, 10, 21, 21), cv::Scalar(0, 0, 255), cv::FILLED);
+  const HsHistogrammer uni = make_histogrammer();
+  const HsHistogrammer epa = make_histogrammer(30, 32, HsWeighting::Epanechnikov);
+  const HsHistogram hu = uni.compute(view_of(img, PixelFormat::Bgr8), Rect{0, 0, 41, 41});
+  const HsHistogram he = epa.compute(view_of(img, PixelFormat::Bgr8), Rect{0, 0, 41, 41});
+  REQUIRE(hu.ok());
+  REQUIRE(he.ok());
+  const HsBin red = uni.bin_of(255, 0, 0);
+  CHECK(hu.at(red.h, red.s) == Approx(21.0 * 21.0 / (41.0 * 41.0)));
+  CHECK(he.at(red.h, red.s) > 0.5f);
+  CHECK(he.at(red.h, red.s) > hu.at(red.h, red.s));
+  CHECK(he.pixel_count < hu.pixel_count);  // corners outside the inscribed ellipse have Q = 0
+  CHECK(hu.pixel_count == 41 * 41);
+  // A 1 x 1 region: the single pixel has weight 1.
+  const HsHistogram one = epa.compute(view_of(img, PixelFormat::Bgr8), Rect{20, 20, 1, 1});
+  REQUIRE(one.ok());
+  CHECK(one.total_weight == 1.0);
+}
+
+TEST_CASE("gating skips low-saturation and dark pixels like an inRange mask", "[hs_histogram]") {
+  const std::uint64_t seed = 99;
+  INFO("seed " << seed);
+  cv::RNG rng(seed);
+  const int s_min = HsHistogramConfig::kRecommendedSMin;
+  const int v_min = HsHistogramConfig::kRecommendedVMin;
+  const HsHistogrammer gated = make_histogrammer(30, 32, HsWeighting::Uniform, s_min, v_min);
+  const cv::Mat bgr = random_bgr(rng, 120, 90);
+  cv::Mat user_mask(bgr.size(), CV_8U);
+  rng.fill(user_mask, cv::RNG::UNIFORM, 0, 2);
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  cv::Mat gate;
+  cv::inRange(hsv, cv::Scalar(0, s_min, v_min), cv::Scalar(180, 256, 256), gate);
+  const cv::Mat expected_gate_only = cv_hist(bgr, gate, 30, 32);
+  cv::Mat both = gate & (user_mask != 0);
+  const cv::Mat expected_both = cv_hist(bgr, both, 30, 32);
+
+  const HsHistogram g1 = gated.compute(view_of(bgr, PixelFormat::Bgr8), Rect{0, 0, 120, 90});
+  const HsHistogram g2 =
+      gated.compute(view_of(bgr, PixelFormat::Bgr8), Rect{0, 0, 120, 90}, view_of(user_mask, PixelFormat::Gray8));
+  REQUIRE(g1.ok());
+  REQUIRE(g2.ok());
+  CHECK(g1.pixel_count == cv::countNonZero(gate));
+  CHECK(g1.pixel_count < 120 * 90);
+  CHECK(count_mismatches(g1, expected_gate_only) == 0);
+  CHECK(count_mismatches(g2, expected_both) == 0);
+  CHECK(gated.gated(128, 128, 128));  // grey: S = 0
+  CHECK(gated.gated(0, 0, 20));       // dark
+  CHECK_FALSE(gated.gated(200, 30, 30));
+
+  // An achromatic region (white shirt) is gated out entirely.
+  const cv::Mat white = solid(20, 20, cv::Scalar(250, 250, 250));
+  CHECK(gated.compute(view_of(white, PixelFormat::Bgr8), Rect{0, 0, 20, 20}).status == HsHistogramStatus::NoPixels);
+  CHECK(make_histogrammer().compute(view_of(white, PixelFormat::Bgr8), Rect{0, 0, 20, 20}).ok());
+}
+
+TEST_CASE("intersection agrees with compareHist(HISTCMP_INTERSECT) on normalised histograms", "[hs_histogram]") {
+  const std::uint64_t seed = 5150;
+  INFO("seed " << seed);
+  cv::RNG rng(seed);
+  const HsHistogrammer hist = make_histogrammer();
+  for (int trial = 0; trial < 20; ++trial) {
+    INFO("trial " << trial);
+    cv::Mat player_a;
+    cv::Mat player_b;
+    const cv::Scalar shirt_a(rng.uniform(0, 256), rng.uniform(0, 256), rng.uniform(0, 256));
+    const cv::Scalar shirt_b(rng.uniform(0, 256), rng.uniform(0, 256), rng.uniform(0, 256));
+    const cv::Mat a = render_person(rng, shirt_a, cv::Scalar(90, 40, 30), player_a);
+    const cv::Mat b = render_person(rng, shirt_b, cv::Scalar(90, 40, 30), player_b);
+    const Rect r{260, 130, 120, 150};
+    const HsHistogram ha = hist.compute(view_of(a, PixelFormat::Bgr8), r, view_of(player_a, PixelFormat::Gray8));
+    const HsHistogram hb = hist.compute(view_of(b, PixelFormat::Bgr8), r, view_of(player_b, PixelFormat::Gray8));
+    REQUIRE(ha.ok());
+    REQUIRE(hb.ok());
+    cv::Mat ca = cv_hist(a(opencv::to_cv(r)), player_a(opencv::to_cv(r)), 30, 32);
+    cv::Mat cb = cv_hist(b(opencv::to_cv(r)), player_b(opencv::to_cv(r)), 30, 32);
+    cv::normalize(ca, ca, 1.0, 0.0, cv::NORM_L1);
+    cv::normalize(cb, cb, 1.0, 0.0, cv::NORM_L1);
+    const double expected = cv::compareHist(ca, cb, cv::HISTCMP_INTERSECT);
+    const HsIntersection ab = histogram_intersection(ha, hb);
+    const HsIntersection ba = histogram_intersection(hb, ha);
+    REQUIRE(ab.ok());
+    CHECK(ab.value == Approx(expected).margin(1e-5));
+    CHECK(ab.value == ba.value);  // exactly symmetric
+    CHECK(ab.value >= 0.0);
+    CHECK(ab.value <= 1.0);
+    // Our float bins are OpenCV's normalised ones up to float rounding.
+    CHECK(cv::norm(to_cv_float(ha), ca, cv::NORM_INF) < 1e-6);
+  }
+}
+
+TEST_CASE("intersection properties: identity, disjoint, range, statuses", "[hs_histogram]") {
+  const std::uint64_t seed = 31337;
+  INFO("seed " << seed);
+  cv::RNG rng(seed);
+  const HsHistogrammer hist = make_histogrammer();
+  const cv::Mat red = solid(30, 30, cv::Scalar(0, 0, 255));
+  const cv::Mat blue = solid(30, 30, cv::Scalar(255, 0, 0));
+  const HsHistogram hr = hist.compute(view_of(red, PixelFormat::Bgr8), Rect{0, 0, 30, 30});
+  const HsHistogram hbl = hist.compute(view_of(blue, PixelFormat::Bgr8), Rect{0, 0, 30, 30});
+  CHECK(histogram_intersection(hr, hr).value == 1.0);
+  CHECK(histogram_intersection(hr, hbl).ok());
+  CHECK(histogram_intersection(hr, hbl).value == 0.0);
+  // Random images: [0, 1], symmetric, identity exactly 1 (also with Epanechnikov weights).
+  const HsHistogrammer epa = make_histogrammer(30, 32, HsWeighting::Epanechnikov);
+  for (int trial = 0; trial < 10; ++trial) {
+    const cv::Mat a = random_bgr(rng, 40, 50);
+    cv::Mat b = random_bgr(rng, 40, 50);
+    b(cv::Rect(0, 0, 40, 25)).setTo(cv::Scalar(20, 200, 40));
+    const HsHistogrammer& h = trial % 2 == 0 ? hist : epa;
+    const HsHistogram ha = h.compute(view_of(a, PixelFormat::Bgr8), Rect{0, 0, 40, 50});
+    const HsHistogram hb = h.compute(view_of(b, PixelFormat::Bgr8), Rect{0, 0, 40, 50});
+    const double v = histogram_intersection(ha, hb).value;
+    CHECK(v > 0.0);
+    CHECK(v < 1.0);
+    CHECK(v == histogram_intersection(hb, ha).value);
+    CHECK(histogram_intersection(ha, ha).value == 1.0);
+  }
+  // Statuses: empty histogram, bin mismatch; value 0, not NaN.
+  const HsHistogram empty;
+  const HsIntersection e = histogram_intersection(hr, empty);
+  CHECK(e.status == HsIntersectionStatus::BinMismatch);  // a default histogram has 0 x 0 bins
+  HsHistogram failed = hist.compute(view_of(red, PixelFormat::Bgr8), Rect{100, 100, 5, 5});
+  REQUIRE(failed.status == HsHistogramStatus::EmptyRegion);
+  const HsIntersection f = histogram_intersection(hr, failed);
+  CHECK(f.status == HsIntersectionStatus::EmptyHistogram);
+  CHECK(f.value == 0.0);
+  const HsHistogram other_bins = make_histogrammer(16, 16).compute(view_of(red, PixelFormat::Bgr8), Rect{0, 0, 30, 30});
+  CHECK(histogram_intersection(hr, other_bins).status == HsIntersectionStatus::BinMismatch);
+  CHECK_FALSE(histogram_intersection(hr, other_bins).ok());
+}
+
+TEST_CASE("clothing similarity (Eq. 2): weights, partial regions, statuses", "[hs_histogram]") {
+  const HsHistogrammer hist = make_histogrammer();
+  // Shirt half red / half green; trousers blue.
+  cv::Mat shirt_t = solid(20, 20, cv::Scalar(0, 0, 255));
+  shirt_t(cv::Rect(0, 0, 20, 10)).setTo(cv::Scalar(0, 255, 0));
+  const cv::Mat shirt_c = solid(20, 20, cv::Scalar(0, 0, 255));  // all red: intersection 0.5
+  const cv::Mat trousers = solid(20, 20, cv::Scalar(255, 0, 0));
+  const Rect all{0, 0, 20, 20};
+  const HsHistogram st = hist.compute(view_of(shirt_t, PixelFormat::Bgr8), all);
+  const HsHistogram sc = hist.compute(view_of(shirt_c, PixelFormat::Bgr8), all);
+  const HsHistogram tt = hist.compute(view_of(trousers, PixelFormat::Bgr8), all);
+  const HsHistogram tc = tt;
+  REQUIRE(histogram_intersection(sc, st).value == Approx(0.5));
+
+  const ClothingSimilarity eq = clothing_similarity(sc, st, tc, tt);
+  CHECK(eq.status == ClothingSimilarityStatus::Ok);
+  CHECK(eq.regions_used == 2);
+  CHECK(eq.value == Approx(0.5 * 0.5 + 0.5 * 1.0));
+  // Weights are normalised: (3, 1) == (0.75, 0.25).
+  CHECK(clothing_similarity(sc, st, tc, tt, 3.0, 1.0).value == Approx(0.75 * 0.5 + 0.25 * 1.0));
+  CHECK(clothing_similarity(sc, st, tc, tt, 0.75, 0.25).value ==
+        Approx(clothing_similarity(sc, st, tc, tt, 3.0, 1.0).value));
+  // Symmetric in candidate / target.
+  CHECK(clothing_similarity(st, sc, tt, tc, 3.0, 1.0).value == clothing_similarity(sc, st, tc, tt, 3.0, 1.0).value);
+  // A zero weight drops a region without making it Partial.
+  const ClothingSimilarity only_shirt = clothing_similarity(sc, st, tc, tt, 1.0, 0.0);
+  CHECK(only_shirt.status == ClothingSimilarityStatus::Ok);
+  CHECK(only_shirt.regions_used == 1);
+  CHECK(only_shirt.value == Approx(0.5));
+
+  // Trousers occluded (empty histogram): Partial, shirt only, weight renormalised.
+  HsHistogram occluded = hist.compute(view_of(trousers, PixelFormat::Bgr8), Rect{-50, -50, 10, 10});
+  REQUIRE(occluded.status == HsHistogramStatus::EmptyRegion);
+  const ClothingSimilarity partial = clothing_similarity(sc, st, occluded, tt);
+  CHECK(partial.status == ClothingSimilarityStatus::Partial);
+  CHECK(partial.ok());
+  CHECK(partial.regions_used == 1);
+  CHECK(partial.value == Approx(0.5));
+  // Nothing usable: NoRegions, value 0 (not NaN).
+  const ClothingSimilarity none = clothing_similarity(occluded, st, occluded, tt);
+  CHECK(none.status == ClothingSimilarityStatus::NoRegions);
+  CHECK_FALSE(none.ok());
+  CHECK(none.value == 0.0);
+  CHECK(clothing_similarity(nullptr, 0).status == ClothingSimilarityStatus::NoRegions);
+  // Bad weights.
+  CHECK(clothing_similarity(sc, st, tc, tt, -1.0, 1.0).status == ClothingSimilarityStatus::InvalidWeights);
+  CHECK(clothing_similarity(sc, st, tc, tt, std::numeric_limits<double>::quiet_NaN(), 1.0).status ==
+        ClothingSimilarityStatus::InvalidWeights);
+  CHECK(clothing_similarity(sc, st, tc, tt, std::numeric_limits<double>::infinity(), 1.0).status ==
+        ClothingSimilarityStatus::InvalidWeights);
+  CHECK(clothing_similarity(sc, st, tc, tt, 0.0, 0.0).status == ClothingSimilarityStatus::InvalidWeights);
+  const HsRegionPair null_pair{nullptr, &st, 1.0};
+  CHECK(clothing_similarity(&null_pair, 1).status == ClothingSimilarityStatus::InvalidWeights);
+  // Bin mismatch.
+  const HsHistogram small = make_histogrammer(8, 8).compute(view_of(shirt_c, PixelFormat::Bgr8), all);
+  CHECK(clothing_similarity(small, st, tc, tt).status == ClothingSimilarityStatus::BinMismatch);
+  CHECK(clothing_similarity(small, st, tc, tt).value == 0.0);
+  // Three regions through the generic overload.
+  const std::array<HsRegionPair, 3> three{{{&sc, &st, 1.0}, {&tc, &tt, 1.0}, {&sc, &sc, 2.0}}};
+  CHECK(clothing_similarity(three.data(), 3).value == Approx((0.5 + 1.0 + 2.0) / 4.0));
+}
+
+TEST_CASE("bad inputs give their documented statuses and a cleared histogram", "[hs_histogram]") {
+  const HsHistogrammer hist = make_histogrammer();
+  cv::Mat bgr = solid(40, 30, cv::Scalar(10, 200, 30));
+  const ImageView img = view_of(bgr, PixelFormat::Bgr8);
+  HsHistogram out = hist.compute(img, Rect{0, 0, 40, 30});
+  REQUIRE(out.ok());
+
+  auto expect_cleared = [](const HsHistogram& h) {
+    CHECK_FALSE(h.ok());
+    CHECK(h.pixel_count == 0);
+    CHECK(h.total_weight == 0.0);
+    CHECK(h.eta() == 0.0);
+    bool all_zero = true;
+    for (float v : h.bins) all_zero = all_zero && v == 0.0f;
+    CHECK(all_zero);
+  };
+  // Invalid image.
+  CHECK(hist.compute_into(ImageView{}, Rect{0, 0, 5, 5}, out) == HsHistogramStatus::InvalidImage);
+  expect_cleared(out);
+  REQUIRE(hist.compute_into(img, Rect{0, 0, 40, 30}, out) == HsHistogramStatus::Ok);
+  ImageView bad_stride = img;
+  bad_stride.stride = 10;
+  CHECK(hist.compute_into(bad_stride, Rect{0, 0, 5, 5}, out) == HsHistogramStatus::InvalidImage);
+  expect_cleared(out);
+  // Gray8 image.
+  const cv::Mat gray(30, 40, CV_8U, cv::Scalar(100));
+  CHECK(hist.compute(view_of(gray, PixelFormat::Gray8), Rect{0, 0, 5, 5}).status ==
+        HsHistogramStatus::UnsupportedFormat);
+  // Empty and outside rectangles.
+  REQUIRE(hist.compute_into(img, Rect{0, 0, 40, 30}, out) == HsHistogramStatus::Ok);
+  CHECK(hist.compute_into(img, Rect{5, 5, 0, 10}, out) == HsHistogramStatus::EmptyRegion);
+  expect_cleared(out);
+  CHECK(out.region.empty());
+  CHECK(hist.compute(img, Rect{5, 5, 10, -3}).status == HsHistogramStatus::EmptyRegion);
+  CHECK(hist.compute(img, Rect{40, 0, 10, 10}).status == HsHistogramStatus::EmptyRegion);
+  CHECK(hist.compute(img, Rect{-10, -10, 10, 10}).status == HsHistogramStatus::EmptyRegion);
+  // Masks of the wrong size or format.
+  const cv::Mat mask_small(9, 10, CV_8U, cv::Scalar(255));
+  REQUIRE(hist.compute_into(img, Rect{0, 0, 40, 30}, out) == HsHistogramStatus::Ok);
+  CHECK(hist.compute_into(img, Rect{0, 0, 10, 10}, out, view_of(mask_small, PixelFormat::Gray8)) ==
+        HsHistogramStatus::InvalidMask);
+  expect_cleared(out);
+  const cv::Mat mask_rgb(10, 10, CV_8UC3, cv::Scalar(255, 255, 255));
+  CHECK(hist.compute(img, Rect{0, 0, 10, 10}, view_of(mask_rgb, PixelFormat::Rgb8)).status ==
+        HsHistogramStatus::InvalidMask);
+  // Mask of the unclipped size when the rectangle is clipped: wrong size.
+  const cv::Mat mask_unclipped(10, 10, CV_8U, cv::Scalar(255));
+  CHECK(hist.compute(img, Rect{35, 25, 10, 10}, view_of(mask_unclipped, PixelFormat::Gray8)).status ==
+        HsHistogramStatus::InvalidMask);
+  CHECK(hist.compute(img, Rect{35, 25, 10, 10}, view_of(mask_unclipped(cv::Rect(0, 0, 5, 5)), PixelFormat::Gray8))
+            .ok());
+  ImageView bad_mask = view_of(mask_unclipped, PixelFormat::Gray8);
+  bad_mask.stride = 3;
+  CHECK(hist.compute(img, Rect{0, 0, 10, 10}, bad_mask).status == HsHistogramStatus::InvalidMask);
+  // All pixels masked out.
+  const cv::Mat mask_zero(10, 10, CV_8U, cv::Scalar(0));
+  REQUIRE(hist.compute_into(img, Rect{0, 0, 40, 30}, out) == HsHistogramStatus::Ok);
+  CHECK(hist.compute_into(img, Rect{0, 0, 10, 10}, out, view_of(mask_zero, PixelFormat::Gray8)) ==
+        HsHistogramStatus::NoPixels);
+  expect_cleared(out);
+  CHECK(out.region == (Rect{0, 0, 10, 10}));
+  // Epanechnikov with everything masked out too.
+  const HsHistogrammer epa = make_histogrammer(30, 32, HsWeighting::Epanechnikov);
+  CHECK(epa.compute(img, Rect{0, 0, 10, 10}, view_of(mask_zero, PixelFormat::Gray8)).status ==
+        HsHistogramStatus::NoPixels);
+  // A rect whose only visible pixel is a kernel corner (weight 0).
+  CHECK(epa.compute(img, Rect{-9, -9, 10, 10}).status == HsHistogramStatus::NoPixels);
+}
+
+TEST_CASE("config validation and to_string", "[hs_histogram]") {
+  HsHistogramConfig c;
+  CHECK(c.validate() == HsConfigError::Ok);
+  CHECK(HsHistogrammer::create(c).has_value());
+  auto with = [](auto f) {
+    HsHistogramConfig x;
+    f(x);
+    return x.validate();
+  };
+  CHECK(with([](HsHistogramConfig& x) { x.h_bins = 0; }) == HsConfigError::InvalidHueBins);
+  CHECK(with([](HsHistogramConfig& x) { x.h_bins = 65; }) == HsConfigError::InvalidHueBins);
+  CHECK(with([](HsHistogramConfig& x) { x.s_bins = 0; }) == HsConfigError::InvalidSaturationBins);
+  CHECK(with([](HsHistogramConfig& x) { x.s_bins = 65; }) == HsConfigError::InvalidSaturationBins);
+  CHECK(with([](HsHistogramConfig& x) { x.s_min = -1; }) == HsConfigError::InvalidSMin);
+  CHECK(with([](HsHistogramConfig& x) { x.s_min = 256; }) == HsConfigError::InvalidSMin);
+  CHECK(with([](HsHistogramConfig& x) { x.v_min = -1; }) == HsConfigError::InvalidVMin);
+  CHECK(with([](HsHistogramConfig& x) { x.v_min = 256; }) == HsConfigError::InvalidVMin);
+  CHECK(with([](HsHistogramConfig& x) { x.weighting = static_cast<HsWeighting>(7); }) ==
+        HsConfigError::InvalidWeighting);
+  CHECK(with([](HsHistogramConfig& x) { x.h_bins = 64; x.s_bins = 64; x.s_min = 255; x.v_min = 255; }) ==
+        HsConfigError::Ok);
+  c.h_bins = 0;
+  CHECK_FALSE(HsHistogrammer::create(c).has_value());
+
+  CHECK(std::string(to_string(HsConfigError::InvalidWeighting)) == "InvalidWeighting");
+  CHECK(std::string(to_string(HsHistogramStatus::NoPixels)) == "NoPixels");
+  CHECK(std::string(to_string(HsHistogramStatus::InvalidMask)) == "InvalidMask");
+  CHECK(std::string(to_string(HsIntersectionStatus::EmptyHistogram)) == "EmptyHistogram");
+  CHECK(std::string(to_string(ClothingSimilarityStatus::Partial)) == "Partial");
+  CHECK(std::string(to_string(HsWeighting::Epanechnikov)) == "Epanechnikov");
+  for (int i = 0; i <= 5; ++i) CHECK(std::string(to_string(static_cast<HsConfigError>(i))) != "Unknown");
+  for (int i = 0; i <= 5; ++i) CHECK(std::string(to_string(static_cast<HsHistogramStatus>(i))) != "Unknown");
+  for (int i = 0; i <= 2; ++i) CHECK(std::string(to_string(static_cast<HsIntersectionStatus>(i))) != "Unknown");
+  for (int i = 0; i <= 4; ++i) CHECK(std::string(to_string(static_cast<ClothingSimilarityStatus>(i))) != "Unknown");
+  CHECK(std::string(to_string(static_cast<HsHistogramStatus>(6))) == "Unknown");
+}
+
+TEST_CASE("histogram and similarity allocate nothing", "[hs_histogram][alloc]") {
+  cv::RNG rng(1);
+  const cv::Mat bgr = random_bgr(rng, 160, 120);
+  const cv::Mat mask(120, 160, CV_8U, cv::Scalar(255));
+  const ImageView img = view_of(bgr, PixelFormat::Bgr8);
+  const ImageView m = view_of(mask, PixelFormat::Gray8);
+  const HsHistogrammer uni = make_histogrammer();
+  const HsHistogrammer epa = make_histogrammer(30, 32, HsWeighting::Epanechnikov, 30, 32);
+  HsHistogram a;
+  HsHistogram b;
+  test::AllocationCounter counter;
+  const HsHistogramStatus s1 = uni.compute_into(img, Rect{10, 10, 80, 100}, a, m);
+  const HsHistogramStatus s2 = epa.compute_into(img, Rect{-10, 20, 80, 120}, b);
+  const HsHistogram c = uni.compute(img, Rect{0, 0, 160, 120});
+  const HsIntersection i = histogram_intersection(a, c);
+  const ClothingSimilarity p = clothing_similarity(a, c, b, b);
+  const auto failed = uni.compute_into(img, Rect{500, 500, 3, 3}, b);
+  CHECK(counter.allocations() == 0);
+  CHECK(s1 == HsHistogramStatus::Ok);
+  CHECK(s2 == HsHistogramStatus::Ok);
+  CHECK(i.ok());
+  CHECK(p.ok());
+  CHECK(failed == HsHistogramStatus::EmptyRegion);
+}
