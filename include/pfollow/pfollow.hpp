@@ -3,11 +3,13 @@
 /// OpenCV adapters are not included; see include/pfollow/opencv/.
 #pragma once
 
+#include "pfollow/body_model.hpp"
 #include "pfollow/clut_tracker.hpp"
 #include "pfollow/depth_frame.hpp"
 #include "pfollow/hs_histogram.hpp"
 #include "pfollow/image_view.hpp"
 #include "pfollow/ptu_calibration.hpp"
 #include "pfollow/ptu_lut.hpp"
+#include "pfollow/skeleton.hpp"
 #include "pfollow/steering.hpp"
 #include "pfollow/triangulation.hpp"

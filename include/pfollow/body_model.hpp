@@ -1,0 +1,649 @@
+/// @file
+/// Skeleton length model of paper 2, Sec. 3.2: body height, arm length and shoulder width measured
+/// on a Skeleton, learned over N sample frames (paper: 100) as mu_i, sigma_i, and scored per frame
+/// with a Gaussian per length (Eq. (3)) combined by weights (Eq. (4)).
+///
+/// Decisions where the paper is vague or wrong:
+/// - Arm length: paper 2 prints D(ShoulderR, ElbowR) + D(ElbowR, HipR) + D(HipR, WristR), which
+///   passes through the hip and is not an arm (and depends on the pose). Here it is the chain
+///   Shoulder -> Elbow -> Wrist (optionally -> Hand, or Shoulder -> Elbow -> Hand for NiTE2, which
+///   has no wrists): a sum of rigid segments, hence the same whether the arm is straight or bent.
+/// - Sides: the paper uses the right arm and leg only. Here (SidePolicy::MeanOfBoth, default) the
+///   mean of both sides is used when both are available (halves the joint noise variance), the one
+///   available side otherwise; SidePolicy::PreferRight uses the right side, the left when the right
+///   is unavailable. The body is assumed symmetric, so switching sides does not shift the mean.
+/// - Eq. (3) as printed is a density (unit 1/m, peak 1/(sigma sqrt(2 pi)), e.g. 20 for sigma = 2 cm):
+///   it cannot be mixed with Pc in [0, 1] in Eq. (5) nor compared with a threshold like 0.75. Each
+///   length is scored with the Gaussian normalised to peak 1: P_i = exp(-(L_i - mu_i)^2 / (2 sigma_i^2))
+///   in [0, 1] (1 at mu, exp(-1/2) = 0.607 at one sigma).
+/// - Eq. (4): P_B = sum_i alpha_i P_i / sum_i alpha_i over the lengths available in this frame
+///   (renormalised weights), so that P_B stays in [0, 1] when e.g. the legs are out of view.
+/// - Learning: median and 1.4826 * MAD (robust to mis-tracked frames), optionally refined by the
+///   mean and standard deviation of the samples within inlier_k robust sigmas (corrected for the
+///   truncation), then floored at sigma_floor_m.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <type_traits>
+#include <vector>
+
+#include "pfollow/skeleton.hpp"
+
+namespace pfollow {
+
+/// The three lengths of paper 2, Sec. 3.2, in the order of Eq. (4).
+enum class BodyLength : std::uint8_t { Height = 0, Arm = 1, ShoulderWidth = 2 };
+inline constexpr std::size_t kBodyLengthCount = 3;
+
+[[nodiscard]] constexpr std::size_t length_index(BodyLength l) noexcept { return static_cast<std::size_t>(l); }
+
+[[nodiscard]] constexpr const char* to_string(BodyLength l) noexcept {
+  switch (l) {
+    case BodyLength::Height: return "Height";
+    case BodyLength::Arm: return "Arm";
+    case BodyLength::ShoulderWidth: return "ShoulderWidth";
+  }
+  return "Unknown";
+}
+
+/// Joints of the arm length (see the file comment for why not the paper's chain through the hip).
+enum class ArmChain : std::uint8_t {
+  ShoulderElbowWrist,      ///< default: upper arm + forearm
+  ShoulderElbowWristHand,  ///< + wrist to hand centre
+  ShoulderElbowHand,       ///< for skeletons without wrists (NiTE2)
+};
+/// Lower end of the leg in the body height.
+enum class LegEnd : std::uint8_t {
+  Ankle,  ///< paper: D(Hip, Knee) + D(Knee, Ankle)
+  Foot,   ///< D(Hip, Knee) + D(Knee, Foot), for skeletons without ankles (NiTE2)
+};
+/// Which side the arm and leg lengths come from (see the file comment).
+enum class SidePolicy : std::uint8_t { MeanOfBoth, PreferRight };
+/// The side a length was measured on.
+enum class BodySide : std::uint8_t { None, Right, Left, Both };
+
+/// Why a length was not measured or not scored. Measurement gives the first four; scoring adds
+/// NotLearned and ZeroWeight.
+enum class LengthStatus : std::uint8_t {
+  Ok,
+  JointNotTracked,    ///< a joint of the chain is NotTracked (on both sides, for Arm and the leg)
+  JointInferred,      ///< a joint is Inferred and BodyLengthConfig::allow_inferred is false
+  NonFinitePosition,  ///< a joint position (or the length) is NaN or infinite
+  NotLearned,         ///< scoring: the model has no statistics for this length
+  ZeroWeight,         ///< scoring: alpha_i = 0
+};
+
+[[nodiscard]] constexpr const char* to_string(LengthStatus s) noexcept {
+  switch (s) {
+    case LengthStatus::Ok: return "Ok";
+    case LengthStatus::JointNotTracked: return "JointNotTracked";
+    case LengthStatus::JointInferred: return "JointInferred";
+    case LengthStatus::NonFinitePosition: return "NonFinitePosition";
+    case LengthStatus::NotLearned: return "NotLearned";
+    case LengthStatus::ZeroWeight: return "ZeroWeight";
+  }
+  return "Unknown";
+}
+
+/// How the lengths are measured. The same config must be used to learn and to score.
+struct BodyLengthConfig {
+  ArmChain arm_chain = ArmChain::ShoulderElbowWrist;
+  LegEnd leg_end = LegEnd::Ankle;
+  SidePolicy side_policy = SidePolicy::MeanOfBoth;
+  /// Accept Inferred joints (Kinect's guesses for occluded joints). Default false: a wrong length
+  /// is worse than a missing one, since Eq. (4) is renormalised over the available lengths.
+  bool allow_inferred = false;
+};
+
+/// One measured length.
+template <typename Scalar = double>
+struct LengthMeasurement {
+  LengthStatus status = LengthStatus::JointNotTracked;
+  Scalar length_m = 0;             ///< metres; 0 unless ok()
+  BodySide side = BodySide::None;  ///< for Arm and Height (the leg): the side(s) used; None for ShoulderWidth
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == LengthStatus::Ok; }
+};
+
+/// The three lengths of one skeleton, indexed by BodyLength.
+template <typename Scalar = double>
+struct BodyLengths {
+  std::array<LengthMeasurement<Scalar>, kBodyLengthCount> lengths{};
+  [[nodiscard]] const LengthMeasurement<Scalar>& operator[](BodyLength l) const noexcept {
+    return lengths[length_index(l)];
+  }
+  [[nodiscard]] LengthMeasurement<Scalar>& operator[](BodyLength l) noexcept { return lengths[length_index(l)]; }
+  [[nodiscard]] std::size_t available_count() const noexcept {
+    std::size_t n = 0;
+    for (const auto& m : lengths) n += m.ok() ? 1U : 0U;
+    return n;
+  }
+};
+using BodyLengthsd = BodyLengths<double>;
+using BodyLengthsf = BodyLengths<float>;
+
+namespace detail {
+
+template <typename Scalar>
+struct ChainLength {
+  LengthStatus status = LengthStatus::Ok;
+  Scalar length_m = 0;
+};
+
+/// Sum of the distances between consecutive joints of `chain`. Status: the first that applies of
+/// JointNotTracked, JointInferred, NonFinitePosition over all joints of the chain.
+template <typename Scalar, std::size_t N>
+[[nodiscard]] inline ChainLength<Scalar> chain_length(const Skeleton<Scalar>& s, const std::array<Joint, N>& chain,
+                                                      bool allow_inferred) noexcept {
+  ChainLength<Scalar> r;
+  bool inferred = false;
+  bool finite = true;
+  for (Joint j : chain) {
+    const SkeletonJoint<Scalar>& joint = s[j];
+    if (joint.state == TrackingState::NotTracked) {
+      r.status = LengthStatus::JointNotTracked;
+      return r;
+    }
+    inferred = inferred || joint.state == TrackingState::Inferred;
+    finite = finite && joint.position_m.allFinite();
+  }
+  if (inferred && !allow_inferred) {
+    r.status = LengthStatus::JointInferred;
+    return r;
+  }
+  Scalar sum = 0;
+  if (finite)
+    for (std::size_t i = 1; i < N; ++i) sum += (s[chain[i]].position_m - s[chain[i - 1]].position_m).norm();
+  if (!finite || !std::isfinite(sum)) {
+    r.status = LengthStatus::NonFinitePosition;
+    return r;
+  }
+  r.length_m = sum;
+  return r;
+}
+
+/// Combines the right and left measurements of a sided chain under `policy`. When neither is
+/// available the right side's status is reported.
+template <typename Scalar>
+[[nodiscard]] inline LengthMeasurement<Scalar> combine_sides(const ChainLength<Scalar>& right,
+                                                             const ChainLength<Scalar>& left,
+                                                             SidePolicy policy) noexcept {
+  LengthMeasurement<Scalar> m;
+  const bool r_ok = right.status == LengthStatus::Ok;
+  const bool l_ok = left.status == LengthStatus::Ok;
+  if (r_ok && l_ok && policy == SidePolicy::MeanOfBoth) {
+    m.status = LengthStatus::Ok;
+    m.length_m = (right.length_m + left.length_m) * Scalar(0.5);
+    m.side = BodySide::Both;
+  } else if (r_ok) {
+    m.status = LengthStatus::Ok;
+    m.length_m = right.length_m;
+    m.side = BodySide::Right;
+  } else if (l_ok) {
+    m.status = LengthStatus::Ok;
+    m.length_m = left.length_m;
+    m.side = BodySide::Left;
+  } else {
+    m.status = right.status;
+  }
+  return m;
+}
+
+template <typename Scalar>
+[[nodiscard]] inline ChainLength<Scalar> arm_chain_length(const Skeleton<Scalar>& s, bool right, ArmChain chain,
+                                                          bool allow_inferred) noexcept {
+  const Joint sh = right ? Joint::ShoulderRight : Joint::ShoulderLeft;
+  const Joint el = right ? Joint::ElbowRight : Joint::ElbowLeft;
+  const Joint wr = right ? Joint::WristRight : Joint::WristLeft;
+  const Joint ha = right ? Joint::HandRight : Joint::HandLeft;
+  switch (chain) {
+    case ArmChain::ShoulderElbowWristHand: return chain_length(s, std::array<Joint, 4>{sh, el, wr, ha}, allow_inferred);
+    case ArmChain::ShoulderElbowHand: return chain_length(s, std::array<Joint, 3>{sh, el, ha}, allow_inferred);
+    case ArmChain::ShoulderElbowWrist: break;
+  }
+  return chain_length(s, std::array<Joint, 3>{sh, el, wr}, allow_inferred);
+}
+
+template <typename Scalar>
+[[nodiscard]] inline ChainLength<Scalar> leg_chain_length(const Skeleton<Scalar>& s, bool right, LegEnd end,
+                                                          bool allow_inferred) noexcept {
+  const Joint hip = right ? Joint::HipRight : Joint::HipLeft;
+  const Joint knee = right ? Joint::KneeRight : Joint::KneeLeft;
+  const Joint low = end == LegEnd::Foot ? (right ? Joint::FootRight : Joint::FootLeft)
+                                        : (right ? Joint::AnkleRight : Joint::AnkleLeft);
+  return chain_length(s, std::array<Joint, 3>{hip, knee, low}, allow_inferred);
+}
+
+}  // namespace detail
+
+/// The lengths of paper 2, Sec. 3.2, on one skeleton (metres):
+/// - Height = D(Head, ShoulderCenter) + D(ShoulderCenter, HipCenter) + D(Hip, Knee) + D(Knee, Ankle)
+///   (or Foot, LegEnd), the leg from the side(s) chosen by SidePolicy. A proxy of stature: it omits
+///   the top of the head, the hip-centre-to-hip offset and the foot height.
+/// - Arm = D(Shoulder, Elbow) + D(Elbow, Wrist) [+ D(Wrist, Hand)] per ArmChain and SidePolicy.
+/// - ShoulderWidth = D(ShoulderRight, ShoulderLeft).
+/// A length is unavailable when one of its joints is NotTracked, or Inferred with !allow_inferred,
+/// or a position is not finite (see LengthStatus). noexcept, no allocation.
+template <typename Scalar>
+[[nodiscard]] inline BodyLengths<Scalar> measure_body_lengths(const Skeleton<Scalar>& s,
+                                                              const BodyLengthConfig& config = {}) noexcept {
+  const bool inf = config.allow_inferred;
+  BodyLengths<Scalar> out;
+
+  const detail::ChainLength<Scalar> trunk =
+      detail::chain_length(s, std::array<Joint, 3>{Joint::Head, Joint::ShoulderCenter, Joint::HipCenter}, inf);
+  LengthMeasurement<Scalar>& height = out[BodyLength::Height];
+  if (trunk.status != LengthStatus::Ok) {
+    height.status = trunk.status;
+  } else {
+    height = detail::combine_sides(detail::leg_chain_length(s, true, config.leg_end, inf),
+                                   detail::leg_chain_length(s, false, config.leg_end, inf), config.side_policy);
+    if (height.ok()) height.length_m += trunk.length_m;
+  }
+
+  out[BodyLength::Arm] = detail::combine_sides(detail::arm_chain_length(s, true, config.arm_chain, inf),
+                                               detail::arm_chain_length(s, false, config.arm_chain, inf),
+                                               config.side_policy);
+
+  const detail::ChainLength<Scalar> sw =
+      detail::chain_length(s, std::array<Joint, 2>{Joint::ShoulderRight, Joint::ShoulderLeft}, inf);
+  LengthMeasurement<Scalar>& width = out[BodyLength::ShoulderWidth];
+  width.status = sw.status;
+  width.length_m = sw.length_m;
+  return out;
+}
+
+// --- Model -----------------------------------------------------------------------------------
+
+/// Why a BodyModelConfig or BodyModel is invalid (Ok = valid).
+enum class BodyModelError : std::uint8_t {
+  Ok,
+  InvalidCapacity,    ///< capacity == 0
+  InvalidMinSamples,  ///< min_samples == 0 or > capacity
+  InvalidSigmaFloor,  ///< sigma_floor_m not finite or not > 0
+  InvalidInlierK,     ///< inlier_k NaN, < 0, or in (0, 1) (0 = no refinement; +inf = all samples)
+  InvalidWeights,     ///< a weight is negative or not finite, or all are 0
+  InvalidStats,       ///< BodyModel only: a learned length with non-finite mean or sigma not in (0, inf)
+};
+
+[[nodiscard]] constexpr const char* to_string(BodyModelError e) noexcept {
+  switch (e) {
+    case BodyModelError::Ok: return "Ok";
+    case BodyModelError::InvalidCapacity: return "InvalidCapacity";
+    case BodyModelError::InvalidMinSamples: return "InvalidMinSamples";
+    case BodyModelError::InvalidSigmaFloor: return "InvalidSigmaFloor";
+    case BodyModelError::InvalidInlierK: return "InvalidInlierK";
+    case BodyModelError::InvalidWeights: return "InvalidWeights";
+    case BodyModelError::InvalidStats: return "InvalidStats";
+  }
+  return "Unknown";
+}
+
+namespace detail {
+template <typename Scalar>
+[[nodiscard]] inline bool valid_weights(const std::array<Scalar, kBodyLengthCount>& w) noexcept {
+  Scalar sum = 0;
+  for (Scalar a : w) {
+    if (!(a >= 0 && a <= std::numeric_limits<Scalar>::max())) return false;
+    sum += a;
+  }
+  return sum > 0;
+}
+}  // namespace detail
+
+/// Learned statistics of one length.
+template <typename Scalar = double>
+struct LengthStats {
+  bool learned = false;
+  Scalar mean_m = 0;              ///< mu_i (m)
+  Scalar sigma_m = 0;             ///< sigma_i (m), > 0 when learned
+  std::size_t sample_count = 0;   ///< valid samples it was learned from
+};
+
+/// A learned target body: mu_i, sigma_i per length (Eq. (3)), weights alpha_i (Eq. (4)) and the
+/// measuring config. Plain data: may also be filled by hand or loaded.
+template <typename Scalar = double>
+struct BodyModel {
+  static_assert(std::is_floating_point_v<Scalar>, "Scalar must be a floating-point type");
+  BodyLengthConfig lengths{};
+  std::array<Scalar, kBodyLengthCount> weights{Scalar(1), Scalar(1), Scalar(1)};  ///< alpha_i by BodyLength
+  std::array<LengthStats<Scalar>, kBodyLengthCount> stats{};
+
+  [[nodiscard]] const LengthStats<Scalar>& operator[](BodyLength l) const noexcept { return stats[length_index(l)]; }
+  [[nodiscard]] LengthStats<Scalar>& operator[](BodyLength l) noexcept { return stats[length_index(l)]; }
+
+  [[nodiscard]] BodyModelError validate() const noexcept {
+    if (!detail::valid_weights(weights)) return BodyModelError::InvalidWeights;
+    for (const auto& st : stats)
+      if (st.learned && !(std::isfinite(st.mean_m) && st.sigma_m > 0 && st.sigma_m <= std::numeric_limits<Scalar>::max()))
+        return BodyModelError::InvalidStats;
+    return BodyModelError::Ok;
+  }
+};
+using BodyModeld = BodyModel<double>;
+using BodyModelf = BodyModel<float>;
+
+// --- Scoring ---------------------------------------------------------------------------------
+
+/// Outcome of score_body().
+enum class BodyScoreStatus : std::uint8_t {
+  Ok,
+  InvalidModel,       ///< model.validate() != Ok
+  NoLengthAvailable,  ///< no length could be scored (see the per-length statuses)
+};
+
+[[nodiscard]] constexpr const char* to_string(BodyScoreStatus s) noexcept {
+  switch (s) {
+    case BodyScoreStatus::Ok: return "Ok";
+    case BodyScoreStatus::InvalidModel: return "InvalidModel";
+    case BodyScoreStatus::NoLengthAvailable: return "NoLengthAvailable";
+  }
+  return "Unknown";
+}
+
+/// Score of one length. When status != Ok, length_m may still hold the measured length (if it was
+/// measured) but score, z and weight are 0.
+template <typename Scalar = double>
+struct LengthScore {
+  LengthStatus status = LengthStatus::NotLearned;
+  BodySide side = BodySide::None;
+  Scalar length_m = 0;  ///< L_i (m)
+  Scalar z = 0;         ///< (L_i - mu_i) / sigma_i
+  Scalar score = 0;     ///< P_i = exp(-z^2 / 2), in [0, 1]
+  Scalar weight = 0;    ///< alpha_i / (sum of alpha over the scored lengths)
+  [[nodiscard]] constexpr bool scored() const noexcept { return status == LengthStatus::Ok; }
+};
+
+/// Result of score_body(): P_B of Eq. (4) and its parts.
+template <typename Scalar = double>
+struct BodyScore {
+  BodyScoreStatus status = BodyScoreStatus::NoLengthAvailable;
+  Scalar score = 0;  ///< P_B in [0, 1]; 0 when !ok()
+  std::size_t scored_count = 0;
+  std::array<LengthScore<Scalar>, kBodyLengthCount> lengths{};  ///< by BodyLength
+  [[nodiscard]] const LengthScore<Scalar>& operator[](BodyLength l) const noexcept { return lengths[length_index(l)]; }
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == BodyScoreStatus::Ok; }
+};
+using BodyScored = BodyScore<double>;
+using BodyScoref = BodyScore<float>;
+
+/// Gaussian of Eq. (3) normalised to peak 1: exp(-(length - mean)^2 / (2 sigma^2)), in [0, 1].
+/// Precondition: sigma_m > 0.
+template <typename Scalar>
+[[nodiscard]] inline Scalar length_score(Scalar length_m, Scalar mean_m, Scalar sigma_m) noexcept {
+  const Scalar z = (length_m - mean_m) / sigma_m;
+  return std::exp(Scalar(-0.5) * z * z);
+}
+
+/// Eq. (3)-(4) on already measured lengths. Each length is skipped with the first that applies of
+/// NotLearned, ZeroWeight, or its measurement status; P_B = sum alpha_i P_i / sum alpha_i over the
+/// others. noexcept, no allocation.
+template <typename Scalar>
+[[nodiscard]] inline BodyScore<Scalar> score_body_lengths(const BodyModel<Scalar>& model,
+                                                          const BodyLengths<Scalar>& measured) noexcept {
+  BodyScore<Scalar> out;
+  if (model.validate() != BodyModelError::Ok) {
+    out.status = BodyScoreStatus::InvalidModel;
+    return out;
+  }
+  Scalar weight_sum = 0;
+  Scalar weighted = 0;
+  for (std::size_t i = 0; i < kBodyLengthCount; ++i) {
+    LengthScore<Scalar>& ls = out.lengths[i];
+    const LengthMeasurement<Scalar>& m = measured.lengths[i];
+    const LengthStats<Scalar>& st = model.stats[i];
+    ls.length_m = m.length_m;
+    ls.side = m.side;
+    if (!st.learned) {
+      ls.status = LengthStatus::NotLearned;
+    } else if (!(model.weights[i] > 0)) {
+      ls.status = LengthStatus::ZeroWeight;
+    } else if (!m.ok()) {
+      ls.status = m.status;
+    } else {
+      ls.status = LengthStatus::Ok;
+      ls.z = (m.length_m - st.mean_m) / st.sigma_m;
+      ls.score = std::exp(Scalar(-0.5) * ls.z * ls.z);
+      weight_sum += model.weights[i];
+      weighted += model.weights[i] * ls.score;
+      ++out.scored_count;
+    }
+  }
+  if (out.scored_count == 0) {
+    out.status = BodyScoreStatus::NoLengthAvailable;
+    return out;
+  }
+  for (std::size_t i = 0; i < kBodyLengthCount; ++i)
+    if (out.lengths[i].scored()) out.lengths[i].weight = model.weights[i] / weight_sum;
+  out.status = BodyScoreStatus::Ok;
+  out.score = std::min(Scalar(1), weighted / weight_sum);
+  return out;
+}
+
+/// P_B (Eq. (4)) of a skeleton against a learned model, measured with model.lengths.
+template <typename Scalar>
+[[nodiscard]] inline BodyScore<Scalar> score_body(const BodyModel<Scalar>& model, const Skeleton<Scalar>& s) noexcept {
+  return score_body_lengths(model, measure_body_lengths(s, model.lengths));
+}
+
+// --- Learning --------------------------------------------------------------------------------
+
+/// Learning parameters.
+template <typename Scalar = double>
+struct BodyModelConfig {
+  static_assert(std::is_floating_point_v<Scalar>, "Scalar must be a floating-point type");
+  BodyLengthConfig lengths{};
+  std::array<Scalar, kBodyLengthCount> weights{Scalar(1), Scalar(1), Scalar(1)};  ///< alpha_i; paper gives no values
+  std::size_t capacity = 100;     ///< frames stored (paper: 100 sample frames); allocated in create()
+  std::size_t min_samples = 20;   ///< a length is learned from at least this many valid samples
+  Scalar sigma_floor_m = Scalar(0.01);  ///< sigma_i >= this (m): keeps Eq. (3) from becoming a spike
+  /// Refinement: after median / 1.4826 MAD, mean and (truncation-corrected) standard deviation of
+  /// the samples within inlier_k robust sigmas of the median. 0 = plain median / MAD.
+  Scalar inlier_k = 3;
+
+  [[nodiscard]] BodyModelError validate() const noexcept {
+    if (capacity == 0) return BodyModelError::InvalidCapacity;
+    if (min_samples == 0 || min_samples > capacity) return BodyModelError::InvalidMinSamples;
+    if (!(sigma_floor_m > 0 && sigma_floor_m <= std::numeric_limits<Scalar>::max()))
+      return BodyModelError::InvalidSigmaFloor;
+    if (!(inlier_k == 0 || inlier_k >= 1)) return BodyModelError::InvalidInlierK;
+    if (!detail::valid_weights(weights)) return BodyModelError::InvalidWeights;
+    return BodyModelError::Ok;
+  }
+};
+using BodyModelConfigd = BodyModelConfig<double>;
+using BodyModelConfigf = BodyModelConfig<float>;
+
+/// Outcome of BodyModelLearner::add().
+enum class BodySampleStatus : std::uint8_t {
+  Ok,                 ///< the frame's available lengths were stored
+  NoLengthAvailable,  ///< no length measurable: nothing stored, the frame does not count
+  Full,               ///< capacity frames already stored: nothing stored
+};
+
+[[nodiscard]] constexpr const char* to_string(BodySampleStatus s) noexcept {
+  switch (s) {
+    case BodySampleStatus::Ok: return "Ok";
+    case BodySampleStatus::NoLengthAvailable: return "NoLengthAvailable";
+    case BodySampleStatus::Full: return "Full";
+  }
+  return "Unknown";
+}
+
+template <typename Scalar = double>
+struct BodySampleResult {
+  BodySampleStatus status = BodySampleStatus::Ok;
+  BodyLengths<Scalar> lengths{};  ///< what was measured on the frame (also when Full)
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == BodySampleStatus::Ok; }
+};
+
+/// Outcome of BodyModelLearner::fit().
+enum class BodyFitStatus : std::uint8_t {
+  Ok,             ///< at least one length learned (see model.stats[i].learned)
+  TooFewSamples,  ///< every length has fewer than min_samples valid samples
+};
+
+[[nodiscard]] constexpr const char* to_string(BodyFitStatus s) noexcept {
+  switch (s) {
+    case BodyFitStatus::Ok: return "Ok";
+    case BodyFitStatus::TooFewSamples: return "TooFewSamples";
+  }
+  return "Unknown";
+}
+
+template <typename Scalar = double>
+struct BodyFitResult {
+  BodyFitStatus status = BodyFitStatus::TooFewSamples;
+  BodyModel<Scalar> model{};  ///< lengths with < min_samples samples have learned = false
+  std::array<Scalar, kBodyLengthCount> median_m{};     ///< median per length (0 if not learned)
+  std::array<Scalar, kBodyLengthCount> mad_sigma_m{};  ///< 1.4826 MAD per length, before refinement and floor
+  [[nodiscard]] constexpr bool ok() const noexcept { return status == BodyFitStatus::Ok; }
+};
+
+namespace detail {
+
+/// Median of data[0, n) (n >= 1), reordering it.
+template <typename Scalar>
+[[nodiscard]] inline Scalar median_in_place(Scalar* data, std::size_t n) noexcept {
+  const std::size_t mid = n / 2;
+  std::nth_element(data, data + mid, data + n);
+  const Scalar upper = data[mid];
+  if (n % 2 == 1) return upper;
+  const Scalar lower = *std::max_element(data, data + mid);
+  return lower + (upper - lower) * Scalar(0.5);
+}
+
+/// Variance of a standard normal truncated to [-k, k], over the untruncated variance.
+[[nodiscard]] inline double truncated_normal_variance_factor(double k) noexcept {
+  if (!std::isfinite(k)) return 1.0;
+  const double pdf = std::exp(-0.5 * k * k) / std::sqrt(2.0 * 3.14159265358979323846);
+  const double mass = std::erf(k / std::sqrt(2.0));  // 2 Phi(k) - 1
+  return 1.0 - 2.0 * k * pdf / mass;
+}
+
+}  // namespace detail
+
+/// Learns a BodyModel from sample frames of the target (paper 2: 100 frames at "Get Sample").
+/// Storage for capacity frames is allocated once in create(); add() and fit() are noexcept and
+/// allocation-free.
+template <typename Scalar = double>
+class BodyModelLearner {
+ public:
+  using Config = BodyModelConfig<Scalar>;
+
+  /// A learner for a valid config, nullopt otherwise. Allocates (kBodyLengthCount + 1) * capacity scalars.
+  [[nodiscard]] static std::optional<BodyModelLearner> create(const Config& config) {
+    if (config.validate() != BodyModelError::Ok) return std::nullopt;
+    return BodyModelLearner(config);
+  }
+
+  /// Measures `s` with config().lengths and stores its available lengths.
+  [[nodiscard]] BodySampleResult<Scalar> add(const Skeleton<Scalar>& s) noexcept {
+    return add_lengths(measure_body_lengths(s, config_.lengths));
+  }
+
+  /// Stores already measured lengths (must be measured with config().lengths).
+  [[nodiscard]] BodySampleResult<Scalar> add_lengths(const BodyLengths<Scalar>& lengths) noexcept {
+    BodySampleResult<Scalar> r;
+    r.lengths = lengths;
+    if (full()) {
+      r.status = BodySampleStatus::Full;
+      return r;
+    }
+    if (lengths.available_count() == 0) {
+      r.status = BodySampleStatus::NoLengthAvailable;
+      return r;
+    }
+    for (std::size_t i = 0; i < kBodyLengthCount; ++i) {
+      if (!lengths.lengths[i].ok()) continue;
+      samples_[i * config_.capacity + counts_[i]] = lengths.lengths[i].length_m;
+      ++counts_[i];
+    }
+    ++frames_;
+    return r;
+  }
+
+  /// Robust mu_i, sigma_i of each length with >= min_samples samples (see the file comment).
+  /// Does not change the stored samples; may be called at any time.
+  [[nodiscard]] BodyFitResult<Scalar> fit() noexcept {
+    BodyFitResult<Scalar> out;
+    out.model.lengths = config_.lengths;
+    out.model.weights = config_.weights;
+    const double k = static_cast<double>(config_.inlier_k);
+    const double truncation = detail::truncated_normal_variance_factor(k);
+    for (std::size_t i = 0; i < kBodyLengthCount; ++i) {
+      const std::size_t n = counts_[i];
+      LengthStats<Scalar>& st = out.model.stats[i];
+      st.sample_count = n;
+      if (n < config_.min_samples) continue;
+      const Scalar* x = samples_.data() + i * config_.capacity;
+      Scalar* tmp = scratch_.data();
+      std::copy(x, x + n, tmp);
+      const Scalar med = detail::median_in_place(tmp, n);
+      for (std::size_t j = 0; j < n; ++j) tmp[j] = std::abs(x[j] - med);
+      const Scalar mad_sigma = Scalar(1.4826) * detail::median_in_place(tmp, n);
+      Scalar mean = med;
+      Scalar sigma = mad_sigma;
+      if (k > 0) {
+        const double limit = k * static_cast<double>(mad_sigma);
+        double sum = 0;
+        std::size_t m = 0;
+        for (std::size_t j = 0; j < n; ++j)
+          if (std::abs(static_cast<double>(x[j]) - static_cast<double>(med)) <= limit) {
+            sum += static_cast<double>(x[j]);
+            ++m;
+          }
+        if (m >= 2) {
+          const double mu = sum / static_cast<double>(m);
+          double ss = 0;
+          for (std::size_t j = 0; j < n; ++j)
+            if (std::abs(static_cast<double>(x[j]) - static_cast<double>(med)) <= limit) {
+              const double d = static_cast<double>(x[j]) - mu;
+              ss += d * d;
+            }
+          mean = static_cast<Scalar>(mu);
+          sigma = static_cast<Scalar>(std::sqrt(ss / static_cast<double>(m - 1) / truncation));
+        }
+      }
+      st.learned = true;
+      st.mean_m = mean;
+      st.sigma_m = std::max(sigma, config_.sigma_floor_m);
+      out.median_m[i] = med;
+      out.mad_sigma_m[i] = mad_sigma;
+      out.status = BodyFitStatus::Ok;
+    }
+    return out;
+  }
+
+  /// Forgets all samples (keeps the storage).
+  void reset() noexcept {
+    frames_ = 0;
+    counts_ = {};
+  }
+
+  [[nodiscard]] bool full() const noexcept { return frames_ >= config_.capacity; }
+  [[nodiscard]] std::size_t frame_count() const noexcept { return frames_; }
+  [[nodiscard]] std::size_t sample_count(BodyLength l) const noexcept { return counts_[length_index(l)]; }
+  [[nodiscard]] std::size_t capacity() const noexcept { return config_.capacity; }
+  [[nodiscard]] const Config& config() const noexcept { return config_; }
+
+ private:
+  explicit BodyModelLearner(const Config& config)
+      : config_(config), samples_(kBodyLengthCount * config.capacity), scratch_(config.capacity) {}
+
+  Config config_;
+  std::vector<Scalar> samples_;  ///< kBodyLengthCount blocks of capacity samples
+  std::vector<Scalar> scratch_;  ///< capacity scalars for the medians
+  std::array<std::size_t, kBodyLengthCount> counts_{};
+  std::size_t frames_ = 0;
+};
+
+using BodyModelLearnerd = BodyModelLearner<double>;
+using BodyModelLearnerf = BodyModelLearner<float>;
+
+}  // namespace pfollow
