@@ -4,6 +4,7 @@
 #pragma once
 
 #include "pfollow/body_model.hpp"
+#include "pfollow/clothing_regions.hpp"
 #include "pfollow/clut_tracker.hpp"
 #include "pfollow/depth_frame.hpp"
 #include "pfollow/hs_histogram.hpp"
