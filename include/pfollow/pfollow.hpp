@@ -13,4 +13,5 @@
 #include "pfollow/ptu_lut.hpp"
 #include "pfollow/skeleton.hpp"
 #include "pfollow/steering.hpp"
+#include "pfollow/target_identifier.hpp"
 #include "pfollow/triangulation.hpp"

@@ -1,0 +1,793 @@
+// Tests for pfollow/target_identifier.hpp: Eq. (5) of paper 2, "Get Sample" learning and the
+// "Follow me" identity logic (threshold 0.75, hysteresis, re-identification).
+#include <catch2/catch.hpp>
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "pfollow/opencv/image_view.hpp"
+#include "pfollow/target_identifier.hpp"
+#include "support/alloc_counter.hpp"
+
+using pfollow::BodyLength;
+using pfollow::CandidateVerdict;
+using pfollow::CueSet;
+using pfollow::HsHistogram;
+using pfollow::IdentifyStatus;
+using pfollow::IdentityState;
+using pfollow::Joint;
+using pfollow::SampleStatus;
+using pfollow::SamplingStatus;
+using pfollow::SingleCuePolicy;
+using pfollow::TargetIdentifierError;
+using pfollow::TrackingState;
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+
+// Segment lengths (m) of a synthetic body; the measured lengths follow in closed form.
+struct Dims {
+  double head = 0.25, spine = 0.50, shoulder_half = 0.19, hip_half = 0.10, upper_arm = 0.30, forearm = 0.26,
+         hand = 0.08, thigh = 0.45, shin = 0.42, foot = 0.12;
+  double height() const { return head + spine + thigh + shin; }  // 1.62 m
+  double arm() const { return upper_arm + forearm; }
+  double shoulder_width() const { return 2 * shoulder_half; }
+  Dims scaled(double s) const {
+    Dims d = *this;
+    for (double* p : {&d.head, &d.spine, &d.shoulder_half, &d.hip_half, &d.upper_arm, &d.forearm, &d.hand, &d.thigh,
+                      &d.shin, &d.foot})
+      *p *= s;
+    return d;
+  }
+};
+
+// A skeleton of `d`, yawed, with arms down or bent (rigid segments: same lengths), and Gaussian
+// joint noise of `noise_m` per coordinate (the Kinect's jitter).
+template <typename S>
+pfollow::Skeleton<S> make_skeleton(const Dims& d, std::uint64_t id, std::mt19937& rng, double noise_m) {
+  std::uniform_real_distribution<double> yaw_d(-0.6, 0.6);
+  std::uniform_real_distribution<double> x_d(-0.5, 0.5);
+  std::normal_distribution<double> n(0.0, noise_m);
+  const bool bent = (rng() & 1U) != 0;
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(yaw_d(rng), V3::UnitY()).toRotationMatrix();
+  const V3 root(x_d(rng), 0.0, 2.0 + x_d(rng));
+  const V3 down(0, -1, 0);
+  const V3 fwd(0, 0, -1);
+  std::array<V3, 20> p;
+  auto at = [&](Joint j) -> V3& { return p[pfollow::joint_index(j)]; };
+  at(Joint::HipCenter) = V3(0, 0, 0);
+  at(Joint::Spine) = V3(0, d.spine / 2, 0);
+  at(Joint::ShoulderCenter) = V3(0, d.spine, 0);
+  at(Joint::Head) = V3(0, d.spine + d.head, 0);
+  for (int side = 0; side < 2; ++side) {
+    const double sx = side == 0 ? 1.0 : -1.0;
+    const Joint sh = side == 0 ? Joint::ShoulderRight : Joint::ShoulderLeft;
+    const Joint el = side == 0 ? Joint::ElbowRight : Joint::ElbowLeft;
+    const Joint wr = side == 0 ? Joint::WristRight : Joint::WristLeft;
+    const Joint ha = side == 0 ? Joint::HandRight : Joint::HandLeft;
+    const Joint hi = side == 0 ? Joint::HipRight : Joint::HipLeft;
+    const Joint kn = side == 0 ? Joint::KneeRight : Joint::KneeLeft;
+    const Joint an = side == 0 ? Joint::AnkleRight : Joint::AnkleLeft;
+    const Joint fo = side == 0 ? Joint::FootRight : Joint::FootLeft;
+    at(sh) = V3(sx * d.shoulder_half, d.spine, 0);
+    at(el) = at(sh) + d.upper_arm * down;
+    at(wr) = at(el) + d.forearm * (bent ? fwd : down);
+    at(ha) = at(wr) + d.hand * (bent ? fwd : down);
+    at(hi) = V3(sx * d.hip_half, 0, 0);
+    at(kn) = at(hi) + d.thigh * down;
+    at(an) = at(kn) + d.shin * down;
+    at(fo) = at(an) + d.foot * fwd;
+  }
+  pfollow::Skeleton<S> s;
+  s.tracking_id = id;
+  for (std::size_t i = 0; i < 20; ++i) {
+    const V3 c = root + r * p[i] + V3(n(rng), n(rng), n(rng));
+    s.joints[i].position_m = c.cast<S>();
+    s.joints[i].state = TrackingState::Tracked;
+  }
+  return s;
+}
+
+// Renders a noisy patch of one colour (BGR) under a random brightness and returns its histogram.
+void render_histogram(const pfollow::HsHistogrammer& hs, const cv::Scalar& bgr, std::mt19937& rng, HsHistogram& out) {
+  std::uniform_real_distribution<double> gain_d(0.85, 1.15);
+  std::normal_distribution<double> noise(0.0, 8.0);
+  const double gain = gain_d(rng);
+  cv::Mat m(40, 32, CV_8UC3);
+  for (int v = 0; v < m.rows; ++v)
+    for (int u = 0; u < m.cols; ++u)
+      for (int c = 0; c < 3; ++c)
+        m.at<cv::Vec3b>(v, u)[c] = cv::saturate_cast<std::uint8_t>(bgr[c] * gain + noise(rng));
+  const auto view = pfollow::opencv::to_view(m, pfollow::PixelFormat::Bgr8);
+  REQUIRE(view);
+  REQUIRE(hs.compute_into(*view, pfollow::Rect{0, 0, m.cols, m.rows}, out) == pfollow::HsHistogramStatus::Ok);
+}
+
+const cv::Scalar kRed(40, 40, 190);      // BGR
+const cv::Scalar kNavy(120, 40, 30);
+const cv::Scalar kGreen(50, 160, 40);
+const cv::Scalar kYellow(40, 190, 210);
+
+struct Clothes {
+  cv::Scalar shirt;
+  cv::Scalar trousers;
+};
+
+// A pool of noisy renderings of one outfit (rendering is the slow part; frames draw from the pool).
+struct Outfit {
+  std::vector<std::unique_ptr<HsHistogram>> shirts, trousers;
+  Outfit(const pfollow::HsHistogrammer& hs, const Clothes& c, std::mt19937& rng, int n = 24) {
+    for (int i = 0; i < n; ++i) {
+      shirts.push_back(std::make_unique<HsHistogram>());
+      trousers.push_back(std::make_unique<HsHistogram>());
+      render_histogram(hs, c.shirt, rng, *shirts.back());
+      render_histogram(hs, c.trousers, rng, *trousers.back());
+    }
+  }
+};
+
+// One person in one frame (owns the skeleton; histograms point into an Outfit).
+template <typename S>
+struct Observation {
+  pfollow::Skeleton<S> skeleton;
+  pfollow::TargetCandidate<S> candidate;
+};
+
+template <typename S>
+void observe(const Outfit& o, const Dims& d, std::uint64_t id, std::mt19937& rng, Observation<S>& out,
+             double noise_m = 0.002) {
+  out.skeleton = make_skeleton<S>(d, id, rng, noise_m);
+  const std::size_t k = rng() % o.shirts.size();
+  out.candidate = {};
+  out.candidate.tracking_id = id;
+  out.candidate.shirt = o.shirts[k].get();
+  out.candidate.trousers = o.trousers[k].get();
+  out.candidate.skeleton = &out.skeleton;
+}
+
+// Common fixture: the target (red shirt, navy trousers, Dims{}), a shorter twin in the same
+// clothes (6 % smaller: 10 cm shorter height) and a same-size person in other clothes.
+struct World {
+  std::uint32_t seed = 20261214;
+  std::mt19937 rng{seed};
+  pfollow::HsHistogrammer hs = *pfollow::HsHistogrammer::create({});
+  Outfit target_clothes{hs, {kRed, kNavy}, rng};
+  Outfit other_clothes{hs, {kGreen, kYellow}, rng};
+  Dims target_body{};
+  Dims short_body = Dims{}.scaled(0.94);
+};
+
+template <typename S>
+pfollow::TargetIdentifier<S> sampled(World& w, const pfollow::TargetIdentifierConfig<S>& config = {}) {
+  auto id = pfollow::TargetIdentifier<S>::create(config);
+  REQUIRE(id);
+  id->begin_sampling();
+  Observation<S> o;
+  std::size_t frames = 0;
+  while (!id->sampling_full()) {
+    observe(w.target_clothes, w.target_body, 1, w.rng, o);
+    REQUIRE(id->add_sample_frame(&o.candidate, 1) == SampleStatus::Ok);
+    ++frames;
+  }
+  CHECK(frames == config.sample_frames);
+  const auto r = id->finish_sampling();
+  REQUIRE(r.ok());
+  CHECK(r.frames == config.sample_frames);
+  CHECK(r.trousers_learned);
+  CHECK(id->state() == IdentityState::Searching);
+  return std::move(*id);
+}
+
+template <typename S>
+using Frame = std::array<pfollow::TargetCandidate<S>, pfollow::kMaxTargetCandidates>;
+
+}  // namespace
+
+TEST_CASE("target identifier: config validation", "[target_identifier]") {
+  const pfollow::TargetIdentifierConfigd ok{};
+  CHECK(ok.validate() == TargetIdentifierError::Ok);
+  CHECK(ok.beta == 0.5);
+  CHECK(ok.accept_threshold == 0.75);
+  CHECK(ok.sample_frames == 100);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto expect = [](const pfollow::TargetIdentifierConfigd& c, TargetIdentifierError e) {
+    INFO(pfollow::to_string(e));
+    CHECK(c.validate() == e);
+    CHECK_FALSE(pfollow::TargetIdentifierd::create(c).has_value());
+  };
+  auto c = ok;
+  c.beta = 1.1; expect(c, TargetIdentifierError::InvalidBeta);
+  c = ok; c.beta = nan; expect(c, TargetIdentifierError::InvalidBeta);
+  c = ok; c.accept_threshold = 0; expect(c, TargetIdentifierError::InvalidAcceptThreshold);
+  c = ok; c.accept_threshold = nan; expect(c, TargetIdentifierError::InvalidAcceptThreshold);
+  c = ok; c.keep_threshold = 0.8; expect(c, TargetIdentifierError::InvalidKeepThreshold);
+  c = ok; c.keep_threshold = -0.1; expect(c, TargetIdentifierError::InvalidKeepThreshold);
+  c = ok; c.switch_margin = -0.01; expect(c, TargetIdentifierError::InvalidSwitchMargin);
+  c = ok; c.drop_frames = 0; expect(c, TargetIdentifierError::InvalidFrameCounts);
+  c = ok; c.switch_frames = 0; expect(c, TargetIdentifierError::InvalidFrameCounts);
+  c = ok; c.reacquire_frames = 0; expect(c, TargetIdentifierError::InvalidFrameCounts);
+  c = ok; c.sample_frames = 0; expect(c, TargetIdentifierError::InvalidSampleFrames);
+  c = ok; c.min_clothing_samples = 101; expect(c, TargetIdentifierError::InvalidSampleFrames);
+  c = ok; c.shirt_weight = 0; expect(c, TargetIdentifierError::InvalidRegionWeights);
+  c = ok; c.trousers_weight = nan; expect(c, TargetIdentifierError::InvalidRegionWeights);
+  c = ok; c.body.capacity = 50; expect(c, TargetIdentifierError::InvalidBodyConfig);
+  c = ok; c.body.sigma_floor_m = 0; expect(c, TargetIdentifierError::InvalidBodyConfig);
+  c = ok; c.single_cue = static_cast<SingleCuePolicy>(9); expect(c, TargetIdentifierError::InvalidSingleCuePolicy);
+  CHECK(std::string(pfollow::to_string(TargetIdentifierError::InvalidBeta)) == "InvalidBeta");
+  CHECK(std::string(pfollow::to_string(IdentityState::Reacquired)) == "Reacquired");
+  CHECK(std::string(pfollow::to_string(CandidateVerdict::BelowThreshold)) == "BelowThreshold");
+  CHECK(std::string(pfollow::to_string(SamplingStatus::TooFewBodySamples)) == "TooFewBodySamples");
+  CHECK(std::string(pfollow::to_string(SampleStatus::NotSinglePerson)) == "NotSinglePerson");
+  CHECK(std::string(pfollow::to_string(IdentifyStatus::TooManyCandidates)) == "TooManyCandidates");
+}
+
+TEMPLATE_TEST_CASE("target identifier: Eq. (5) combination", "[target_identifier]", float, double) {
+  using S = TestType;
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  const S inf = std::numeric_limits<S>::infinity();
+  auto both = pfollow::combine_confidence<S>(S(0.9), true, S(0.6), true, S(0.5));
+  CHECK(both.cues == CueSet::Both);
+  CHECK(both.p == Approx(0.75).epsilon(1e-6));
+  CHECK_FALSE(both.single_cue());
+  auto w = pfollow::combine_confidence<S>(S(0.9), true, S(0.6), true, S(0.8));
+  CHECK(w.p == Approx(0.8 * 0.9 + 0.2 * 0.6).epsilon(1e-6));
+  CHECK(pfollow::combine_confidence<S>(S(0.9), true, S(0.6), true, S(1)).p == Approx(0.9).epsilon(1e-6));
+  CHECK(pfollow::combine_confidence<S>(S(0.9), true, S(0.6), true, S(0)).p == Approx(0.6).epsilon(1e-6));
+  // One cue: that score alone (not beta * score, which could never pass 0.75 with beta 0.5).
+  auto c_only = pfollow::combine_confidence<S>(S(0.9), true, S(0.6), false, S(0.5));
+  CHECK(c_only.cues == CueSet::ClothingOnly);
+  CHECK(c_only.p == S(0.9));
+  CHECK(c_only.single_cue());
+  for (S bad : {nan, inf, -inf, S(-0.1), S(1.5)}) {
+    INFO("bad score " << bad);
+    auto b_only = pfollow::combine_confidence<S>(bad, true, S(0.6), true, S(0.5));
+    CHECK(b_only.cues == CueSet::BodyOnly);
+    CHECK(b_only.p == S(0.6));
+    auto none = pfollow::combine_confidence<S>(bad, true, bad, true, S(0.5));
+    CHECK(none.cues == CueSet::None);
+    CHECK(none.p == S(0));
+  }
+  CHECK(pfollow::combine_confidence<S>(S(0.9), false, S(0.6), false, S(0.5)).cues == CueSet::None);
+}
+
+TEMPLATE_TEST_CASE("target identifier: Get Sample", "[target_identifier]", float, double) {
+  using S = TestType;
+  World w;
+  UNSCOPED_INFO("seed " << w.seed);
+  const pfollow::TargetIdentifierConfig<S> config{};
+  auto id = pfollow::TargetIdentifier<S>::create(config);
+  REQUIRE(id);
+  Observation<S> o;
+  observe(w.target_clothes, w.target_body, 1, w.rng, o);
+
+  SECTION("follow before sampling") {
+    const auto r = id->update(&o.candidate, 1);
+    CHECK(r.status == IdentifyStatus::NotSampled);
+    CHECK(r.state == IdentityState::NotSampled);
+    CHECK_FALSE(r.has_target());
+    CHECK(id->add_sample(o.candidate) == SampleStatus::NotSampling);
+    CHECK(id->finish_sampling().status == SamplingStatus::NotSampling);
+  }
+  SECTION("100 frames learn the clothing mean and the body") {
+    id->begin_sampling();
+    Observation<S> two[2];
+    observe(w.target_clothes, w.target_body, 1, w.rng, two[0]);
+    observe(w.target_clothes, w.target_body, 2, w.rng, two[1]);
+    const pfollow::TargetCandidate<S> pair[2] = {two[0].candidate, two[1].candidate};
+    CHECK(id->add_sample_frame(pair, 2) == SampleStatus::NotSinglePerson);
+    CHECK(id->add_sample_frame(pair, 0) == SampleStatus::NotSinglePerson);
+    CHECK(id->sample_count() == 0);
+    // Oracle for the mean histogram: the average of what was added, computed here.
+    std::vector<double> mean(static_cast<std::size_t>(pfollow::kMaxHsBins), 0.0);
+    for (int f = 0; f < 100; ++f) {
+      observe(w.target_clothes, w.target_body, 1, w.rng, o);
+      for (std::size_t k = 0; k < mean.size(); ++k) mean[k] += static_cast<double>(o.candidate.shirt->bins[k]) / 100.0;
+      REQUIRE(id->add_sample(o.candidate) == SampleStatus::Ok);
+    }
+    CHECK(id->sampling_full());
+    CHECK(id->add_sample(o.candidate) == SampleStatus::Full);
+    const auto r = id->finish_sampling();
+    REQUIRE(r.ok());
+    CHECK(r.shirt_samples == 100);
+    CHECK(r.trousers_samples == 100);
+    const HsHistogram& m = id->shirt_model();
+    REQUIRE(m.ok());
+    double sum = 0;
+    double max_err = 0;
+    for (int k = 0; k < m.bin_count(); ++k) {
+      sum += static_cast<double>(m.bins[static_cast<std::size_t>(k)]);
+      max_err = std::max(max_err, std::abs(static_cast<double>(m.bins[static_cast<std::size_t>(k)]) - mean[static_cast<std::size_t>(k)]));
+    }
+    CHECK(sum == Approx(1.0).epsilon(1e-5));
+    CHECK(max_err < 1e-5);
+    const auto& bm = id->body_model();
+    REQUIRE(bm[BodyLength::Height].learned);
+    CHECK(static_cast<double>(bm[BodyLength::Height].mean_m) == Approx(w.target_body.height()).margin(0.005));
+    CHECK(static_cast<double>(bm[BodyLength::Arm].mean_m) == Approx(w.target_body.arm()).margin(0.005));
+    CHECK(static_cast<double>(bm[BodyLength::ShoulderWidth].mean_m) == Approx(w.target_body.shoulder_width()).margin(0.005));
+    CHECK(id->state() == IdentityState::Searching);
+    CHECK(id->finish_sampling().status == SamplingStatus::NotSampling);  // already finished
+  }
+  SECTION("too few frames, or no body") {
+    id->begin_sampling();
+    for (int f = 0; f < 10; ++f) {
+      observe(w.target_clothes, w.target_body, 1, w.rng, o);
+      REQUIRE(id->add_sample(o.candidate) == SampleStatus::Ok);
+    }
+    CHECK(id->finish_sampling().status == SamplingStatus::TooFewClothingSamples);
+    CHECK_FALSE(id->ready());
+    CHECK(id->update(&o.candidate, 1).status == IdentifyStatus::NotSampled);
+    id->begin_sampling();
+    for (int f = 0; f < 100; ++f) {
+      observe(w.target_clothes, w.target_body, 1, w.rng, o);
+      o.candidate.skeleton = nullptr;  // clothing only
+      REQUIRE(id->add_sample(o.candidate) == SampleStatus::Partial);
+    }
+    const auto r = id->finish_sampling();
+    CHECK(r.status == SamplingStatus::TooFewBodySamples);
+    CHECK(r.body_status == pfollow::BodyFitStatus::TooFewSamples);
+  }
+  SECTION("unusable sample frames are not counted") {
+    id->begin_sampling();
+    pfollow::TargetCandidate<S> none{};
+    CHECK(id->add_sample(none) == SampleStatus::NoFeatures);
+    HsHistogram bad = *w.target_clothes.shirts[0];
+    bad.bins[3] = std::numeric_limits<float>::quiet_NaN();
+    observe(w.target_clothes, w.target_body, 1, w.rng, o);
+    o.candidate.shirt = &bad;
+    CHECK(id->add_sample(o.candidate) == SampleStatus::InvalidFeatures);
+    pfollow::BodyLengths<S> nan_lengths = pfollow::measure_body_lengths(o.skeleton);
+    nan_lengths[BodyLength::Arm].length_m = std::numeric_limits<S>::quiet_NaN();  // status still Ok
+    observe(w.target_clothes, w.target_body, 1, w.rng, o);
+    o.candidate.lengths = &nan_lengths;
+    CHECK(id->add_sample(o.candidate) == SampleStatus::InvalidFeatures);
+    // Histograms with another bin layout than the first sample's.
+    observe(w.target_clothes, w.target_body, 1, w.rng, o);
+    REQUIRE(id->add_sample(o.candidate) == SampleStatus::Ok);
+    pfollow::HsHistogramConfig other;
+    other.h_bins = 16;
+    const auto hs16 = *pfollow::HsHistogrammer::create(other);
+    HsHistogram h16;
+    render_histogram(hs16, kRed, w.rng, h16);
+    o.candidate.shirt = &h16;
+    CHECK(id->add_sample(o.candidate) == SampleStatus::InvalidFeatures);
+    CHECK(id->sample_count() == 1);
+  }
+}
+
+TEMPLATE_TEST_CASE("target identifier: follows through noise, rejects look-alikes", "[target_identifier]", float,
+                   double) {
+  using S = TestType;
+  World w;
+  UNSCOPED_INFO("seed " << w.seed);
+  auto id = sampled<S>(w);
+  Observation<S> target, twin, other;
+  Frame<S> frame{};
+  double min_target = 1, max_twin = 0, max_other = 0;
+  int following = 0;
+  for (int f = 0; f < 300; ++f) {
+    observe(w.target_clothes, w.target_body, 1, w.rng, target);
+    observe(w.target_clothes, w.short_body, 2, w.rng, twin);
+    observe(w.other_clothes, w.target_body, 3, w.rng, other);
+    // Rotate the order so that the index is not what identifies the target.
+    frame[static_cast<std::size_t>(f % 3)] = target.candidate;
+    frame[static_cast<std::size_t>((f + 1) % 3)] = twin.candidate;
+    frame[static_cast<std::size_t>((f + 2) % 3)] = other.candidate;
+    const auto r = id.update(frame, 3);
+    REQUIRE(r.ok());
+    REQUIRE(r.candidate_count == 3);
+    const auto& t = r.candidates[static_cast<std::size_t>(f % 3)];
+    const auto& a = r.candidates[static_cast<std::size_t>((f + 1) % 3)];
+    const auto& b = r.candidates[static_cast<std::size_t>((f + 2) % 3)];
+    REQUIRE(t.cues == CueSet::Both);
+    CHECK(t.p == Approx(0.5 * static_cast<double>(t.pc) + 0.5 * static_cast<double>(t.pb)).epsilon(1e-5));
+    min_target = std::min(min_target, static_cast<double>(t.p));
+    max_twin = std::max(max_twin, static_cast<double>(a.p));
+    max_other = std::max(max_other, static_cast<double>(b.p));
+    CHECK(a.verdict == CandidateVerdict::BelowThreshold);
+    CHECK(b.verdict == CandidateVerdict::BelowThreshold);
+    CHECK(a.pc > S(0.8));   // same clothes ...
+    CHECK(a.pb < S(0.3));   // ... but 6 % smaller
+    CHECK(b.pb > S(0.6));   // same body ...
+    CHECK(b.pc < S(0.1));   // ... other clothes
+    if (f < 2) {  // reacquire_frames = 3 accepted frames to acquire
+      CHECK(r.state == IdentityState::Searching);
+      CHECK_FALSE(r.has_target());
+      CHECK(t.verdict == CandidateVerdict::Accepted);
+    } else if (f == 2) {
+      CHECK(r.state == IdentityState::Acquired);
+      CHECK(r.target_index == f % 3);
+    } else {
+      following += r.state == IdentityState::Following ? 1 : 0;
+      CHECK(r.target_index == f % 3);
+      CHECK(r.target_id == 1);
+      CHECK(t.verdict == CandidateVerdict::Target);
+    }
+  }
+  CHECK(following == 297);
+  INFO("min target P " << min_target << ", max twin P " << max_twin << ", max other-clothes P " << max_other);
+  CHECK(min_target > 0.75);
+  CHECK(max_twin < 0.75);
+  CHECK(max_other < 0.75);
+}
+
+TEMPLATE_TEST_CASE("target identifier: lost, impostors ignored, re-identified", "[target_identifier]", float, double) {
+  using S = TestType;
+  World w;
+  UNSCOPED_INFO("seed " << w.seed);
+  const pfollow::TargetIdentifierConfig<S> config{};
+  auto id = sampled<S>(w, config);
+  Observation<S> target, twin, other;
+  Frame<S> frame{};
+  auto with_target = [&](std::uint64_t tid) {
+    observe(w.target_clothes, w.target_body, tid, w.rng, target);
+    observe(w.target_clothes, w.short_body, 2, w.rng, twin);
+    frame[0] = twin.candidate;
+    frame[1] = target.candidate;
+    return id.update(frame, 2);
+  };
+  for (int f = 0; f < 20; ++f) static_cast<void>(with_target(1));
+  REQUIRE(id.state() == IdentityState::Following);
+
+  // The target leaves; the twin (and sometimes the other) stays.
+  for (std::size_t f = 1; f <= 60; ++f) {
+    observe(w.target_clothes, w.short_body, 2, w.rng, twin);
+    observe(w.other_clothes, w.target_body, 3, w.rng, other);
+    frame[0] = twin.candidate;
+    frame[1] = other.candidate;
+    const auto r = id.update(frame, f % 2 == 0 ? 2 : 1);
+    REQUIRE(r.ok());
+    CHECK_FALSE(r.has_target());
+    CHECK(r.candidates[0].verdict == CandidateVerdict::BelowThreshold);
+    if (f < config.drop_frames) {
+      CHECK(r.state == IdentityState::Uncertain);
+      CHECK(r.target_id == 1);
+      CHECK(r.bad_frames == f);
+    } else {
+      CHECK(r.state == IdentityState::Lost);
+      CHECK(r.target_id == 0);
+    }
+  }
+  // Empty frames too.
+  const auto empty = id.update(frame, 0);
+  CHECK(empty.ok());
+  CHECK(empty.state == IdentityState::Lost);
+
+  // Back with a new tracking id (the Kinect assigns a new one).
+  for (std::size_t f = 1; f <= 10; ++f) {
+    const auto r = with_target(9);
+    if (f < config.reacquire_frames) {
+      CHECK(r.state == IdentityState::Lost);
+      CHECK_FALSE(r.has_target());
+      CHECK(r.candidates[1].verdict == CandidateVerdict::Accepted);
+    } else if (f == config.reacquire_frames) {
+      CHECK(r.state == IdentityState::Reacquired);
+      CHECK(r.target_index == 1);
+      CHECK(r.target_id == 9);
+    } else {
+      CHECK(r.state == IdentityState::Following);
+      CHECK(r.target_index == 1);
+    }
+  }
+}
+
+TEMPLATE_TEST_CASE("target identifier: hysteresis on noisy frames and id swaps", "[target_identifier]", float, double) {
+  using S = TestType;
+  World w;
+  UNSCOPED_INFO("seed " << w.seed);
+  const pfollow::TargetIdentifierConfig<S> config{};
+  auto id = sampled<S>(w, config);
+  Observation<S> target, twin;
+  Frame<S> frame{};
+  auto step = [&](const Outfit& t_clothes, const Dims& t_body, std::uint64_t t_id, std::uint64_t twin_id) {
+    observe(t_clothes, t_body, t_id, w.rng, target);
+    observe(w.target_clothes, w.short_body, twin_id, w.rng, twin);
+    frame[0] = target.candidate;
+    frame[1] = twin.candidate;
+    return id.update(frame, 2);
+  };
+  for (int f = 0; f < 10; ++f) static_cast<void>(step(w.target_clothes, w.target_body, 1, 2));
+  REQUIRE(id.state() == IdentityState::Following);
+
+  SECTION("one mis-segmented frame of the target") {
+    auto r = step(w.other_clothes, w.short_body, 1, 2);  // garbage features under the target's id
+    CHECK(r.candidates[0].p < S(0.65));
+    CHECK(r.state == IdentityState::Uncertain);
+    CHECK(r.target_index == 0);
+    CHECK(r.target_id == 1);
+    r = step(w.target_clothes, w.target_body, 1, 2);
+    CHECK(r.state == IdentityState::Following);
+    CHECK(r.bad_frames == 0);
+  }
+  SECTION("one frame missing") {
+    observe(w.target_clothes, w.short_body, 2, w.rng, twin);
+    auto r = id.update(&twin.candidate, 1);
+    CHECK(r.state == IdentityState::Uncertain);
+    CHECK_FALSE(r.has_target());
+    r = step(w.target_clothes, w.target_body, 1, 2);
+    CHECK(r.state == IdentityState::Following);
+    CHECK(r.target_id == 1);
+  }
+  SECTION("one swapped-id frame does not switch, a persistent swap does") {
+    // Ids swapped: the target's features come as id 2, the twin's as id 1.
+    auto r = step(w.target_clothes, w.target_body, 2, 1);
+    CHECK(r.state == IdentityState::Uncertain);
+    CHECK(r.target_id == 1);
+    CHECK(r.target_index == 1);  // still the id-1 candidate for now
+    CHECK(r.candidates[0].verdict == CandidateVerdict::Accepted);
+    r = step(w.target_clothes, w.target_body, 1, 2);
+    CHECK(r.state == IdentityState::Following);
+    CHECK(r.target_id == 1);
+    for (std::size_t f = 1; f <= config.switch_frames; ++f) {
+      r = step(w.target_clothes, w.target_body, 2, 1);
+      if (f < config.switch_frames) {
+        CHECK(r.state == IdentityState::Uncertain);
+        CHECK(r.target_id == 1);
+      } else {
+        CHECK(r.state == IdentityState::Switched);
+        CHECK(r.target_id == 2);
+        CHECK(r.target_index == 0);
+      }
+    }
+    r = step(w.target_clothes, w.target_body, 2, 1);
+    CHECK(r.state == IdentityState::Following);
+    CHECK(r.target_id == 2);
+  }
+  SECTION("a better candidate must win by the margin for switch_frames frames") {
+    // Hand-made lengths z sigmas from the learned means, with the model's own histograms (Pc = 1):
+    // P = 0.5 + 0.5 exp(-z^2 / 2) in closed form.
+    const auto& st = id.body_model().stats;
+    auto lengths_at = [&](S z) {
+      pfollow::BodyLengths<S> l;
+      for (std::size_t i = 0; i < pfollow::kBodyLengthCount; ++i) {
+        l.lengths[i].status = pfollow::LengthStatus::Ok;
+        l.lengths[i].length_m = st[i].mean_m + z * st[i].sigma_m;
+      }
+      return l;
+    };
+    const pfollow::BodyLengths<S> exact = lengths_at(S(0));
+    const pfollow::BodyLengths<S> good = lengths_at(S(0.5));          // P = 0.5 + 0.5 * 0.8825 = 0.941
+    const pfollow::BodyLengths<S> mediocre = lengths_at(S(1.17741));  // exp(-z^2/2) = 0.5: P = 0.75
+    auto make = [&](std::uint64_t tid, const pfollow::BodyLengths<S>& l) {
+      pfollow::TargetCandidate<S> c{};
+      c.tracking_id = tid;
+      c.shirt = &id.shirt_model();
+      c.trousers = &id.trousers_model();
+      c.lengths = &l;
+      return c;
+    };
+    frame[0] = make(1, good);
+    frame[1] = make(5, exact);
+    for (int f = 0; f < 20; ++f) {  // 1.0 < 0.941 + 0.1: never switches
+      const auto r = id.update(frame, 2);
+      CHECK(r.candidates[0].p == Approx(0.5 + 0.5 * std::exp(-0.125)).epsilon(1e-4));
+      CHECK(r.candidates[1].p == Approx(1.0).epsilon(1e-5));
+      CHECK(r.state == IdentityState::Following);
+      CHECK(r.target_id == 1);
+      CHECK(r.candidates[1].verdict == CandidateVerdict::Accepted);
+    }
+    frame[0] = make(1, mediocre);  // 1.0 >= 0.75 + 0.1, while the target stays above keep (0.65)
+    for (std::size_t f = 1; f <= config.switch_frames; ++f) {
+      const auto r = id.update(frame, 2);
+      CHECK(r.candidates[0].p == Approx(0.75).epsilon(1e-3));
+      if (f < config.switch_frames) {
+        CHECK(r.state == IdentityState::Following);
+        CHECK(r.target_id == 1);
+        CHECK(r.target_index == 0);
+      } else {
+        CHECK(r.state == IdentityState::Switched);
+        CHECK(r.target_id == 5);
+        CHECK(r.target_index == 1);
+      }
+    }
+  }
+}
+
+TEMPLATE_TEST_CASE("target identifier: single-cue policies and bad inputs", "[target_identifier]", float, double) {
+  using S = TestType;
+  World w;
+  UNSCOPED_INFO("seed " << w.seed);
+  pfollow::TargetIdentifierConfig<S> config{};
+  Observation<S> target, twin;
+  Frame<S> frame{};
+
+  SECTION("bad frames are ignored, bad candidates flagged") {
+    auto id = sampled<S>(w, config);
+    for (int f = 0; f < 5; ++f) {
+      observe(w.target_clothes, w.target_body, 1, w.rng, target);
+      static_cast<void>(id.update(&target.candidate, 1));
+    }
+    REQUIRE(id.state() == IdentityState::Following);
+    std::array<pfollow::TargetCandidate<S>, 7> seven{};
+    for (auto& c : seven) c = target.candidate;
+    auto r = id.update(seven.data(), 7);
+    CHECK(r.status == IdentifyStatus::TooManyCandidates);
+    CHECK(r.state == IdentityState::Following);  // unchanged, the frame does not count
+    CHECK(r.candidate_count == 0);
+    r = id.update(frame, 7);
+    CHECK(r.status == IdentifyStatus::TooManyCandidates);
+    r = id.update(nullptr, 2);
+    CHECK(r.status == IdentifyStatus::InvalidInput);
+    CHECK(id.state() == IdentityState::Following);
+
+    // Null histograms and no body: NoFeatures, P = 0.
+    pfollow::TargetCandidate<S> nothing{};
+    nothing.tracking_id = 4;
+    // NaN bins: InvalidFeatures (a NaN-poisoned intersection must not pass as a match).
+    HsHistogram nan_hist = *w.target_clothes.shirts[0];
+    nan_hist.bins[0] = std::numeric_limits<float>::quiet_NaN();
+    observe(w.target_clothes, w.target_body, 5, w.rng, twin);
+    pfollow::TargetCandidate<S> nan_shirt = twin.candidate;
+    nan_shirt.shirt = &nan_hist;
+    // NaN lengths claiming Ok: InvalidFeatures (score_body alone would score exp(NaN)).
+    pfollow::BodyLengths<S> nan_lengths = pfollow::measure_body_lengths(twin.skeleton);
+    nan_lengths[BodyLength::Height].length_m = std::numeric_limits<S>::quiet_NaN();
+    pfollow::TargetCandidate<S> nan_body = twin.candidate;
+    nan_body.tracking_id = 6;
+    nan_body.lengths = &nan_lengths;
+    // A wrong bin layout.
+    pfollow::HsHistogramConfig c16;
+    c16.h_bins = 16;
+    HsHistogram h16;
+    render_histogram(*pfollow::HsHistogrammer::create(c16), kRed, w.rng, h16);
+    pfollow::TargetCandidate<S> wrong_bins = twin.candidate;
+    wrong_bins.tracking_id = 7;
+    wrong_bins.shirt = &h16;
+    observe(w.target_clothes, w.target_body, 1, w.rng, target);
+    pfollow::TargetCandidate<S> dup = target.candidate;  // same id 1 again
+    frame = {{target.candidate, nothing, nan_shirt, nan_body, wrong_bins, dup}};
+    r = id.update(frame, 6);
+    REQUIRE(r.ok());
+    CHECK(r.state == IdentityState::Following);
+    CHECK(r.target_index == 0);
+    CHECK(r.candidates[1].verdict == CandidateVerdict::NoFeatures);
+    CHECK(r.candidates[1].p == S(0));
+    CHECK(r.candidates[2].verdict == CandidateVerdict::InvalidFeatures);
+    CHECK(r.candidates[2].p == S(0));
+    CHECK(r.candidates[3].verdict == CandidateVerdict::InvalidFeatures);
+    CHECK(r.candidates[4].verdict == CandidateVerdict::InvalidFeatures);
+    CHECK(r.candidates[5].verdict == CandidateVerdict::DuplicateId);
+    for (std::size_t i = 0; i < 6; ++i) CHECK(std::isfinite(r.candidates[i].p));
+  }
+  SECTION("missing trousers region: Pc from the shirt (Partial)") {
+    auto id = sampled<S>(w, config);
+    observe(w.target_clothes, w.target_body, 1, w.rng, target);
+    target.candidate.trousers = nullptr;
+    const auto s = id.score(target.candidate);
+    CHECK(s.clothing_status == pfollow::ClothingSimilarityStatus::Partial);
+    CHECK(s.cues == CueSet::Both);
+    CHECK(s.pc > S(0.8));
+  }
+  auto skeleton_only = [&](std::uint64_t tid) {
+    observe(w.target_clothes, w.target_body, tid, w.rng, target);
+    target.candidate.shirt = nullptr;
+    target.candidate.trousers = nullptr;
+    return target.candidate;
+  };
+  SECTION("KeepOnly: a body-only target is kept, a body-only stranger never acquired") {
+    auto id = sampled<S>(w, config);
+    for (int f = 0; f < 10; ++f) {
+      auto c = skeleton_only(1);
+      const auto r = id.update(&c, 1);
+      CHECK(r.candidates[0].cues == CueSet::BodyOnly);
+      CHECK(r.candidates[0].verdict == CandidateVerdict::SingleCue);
+      CHECK(r.state == IdentityState::Searching);
+    }
+    for (int f = 0; f < 5; ++f) {
+      observe(w.target_clothes, w.target_body, 1, w.rng, target);
+      static_cast<void>(id.update(&target.candidate, 1));
+    }
+    REQUIRE(id.state() == IdentityState::Following);
+    for (int f = 0; f < 30; ++f) {  // e.g. colour frame dropped: body alone keeps the same id
+      auto c = skeleton_only(1);
+      const auto r = id.update(&c, 1);
+      CHECK(r.state == IdentityState::Following);
+      CHECK(r.candidates[0].verdict == CandidateVerdict::Target);
+    }
+    // But a body-only candidate with another id is not taken after the target is lost.
+    for (int f = 0; f < 30; ++f) {
+      auto c = skeleton_only(8);
+      static_cast<void>(id.update(&c, 1));
+    }
+    CHECK(id.state() == IdentityState::Lost);
+  }
+  SECTION("UseAlone acquires on one cue; Reject never keeps it") {
+    config.single_cue = SingleCuePolicy::UseAlone;
+    auto id = sampled<S>(w, config);
+    for (int f = 0; f < 3; ++f) {
+      auto c = skeleton_only(1);
+      static_cast<void>(id.update(&c, 1));
+    }
+    CHECK(id.state() == IdentityState::Acquired);
+    config.single_cue = SingleCuePolicy::Reject;
+    auto rej = sampled<S>(w, config);
+    for (int f = 0; f < 5; ++f) {
+      observe(w.target_clothes, w.target_body, 1, w.rng, target);
+      static_cast<void>(rej.update(&target.candidate, 1));
+    }
+    REQUIRE(rej.state() == IdentityState::Following);
+    auto c = skeleton_only(1);
+    const auto r = rej.update(&c, 1);
+    CHECK(r.candidates[0].verdict == CandidateVerdict::SingleCue);
+    CHECK(r.candidates[0].p == S(0));
+    CHECK(r.state == IdentityState::Uncertain);
+  }
+}
+
+TEMPLATE_TEST_CASE("target identifier: no allocation per frame", "[target_identifier]", float, double) {
+  using S = TestType;
+  World w;
+  UNSCOPED_INFO("seed " << w.seed);
+  auto id = pfollow::TargetIdentifier<S>::create({});
+  REQUIRE(id);
+  constexpr int kFrames = 120;
+  std::vector<Observation<S>> obs(kFrames * 3);
+  for (int f = 0; f < kFrames; ++f) {
+    observe(w.target_clothes, w.target_body, 1, w.rng, obs[static_cast<std::size_t>(3 * f)]);
+    observe(w.target_clothes, w.short_body, 2, w.rng, obs[static_cast<std::size_t>(3 * f + 1)]);
+    observe(w.other_clothes, w.target_body, 3, w.rng, obs[static_cast<std::size_t>(3 * f + 2)]);
+  }
+  pfollow::test::AllocationCounter counter;
+  id->begin_sampling();
+  for (int f = 0; f < 100; ++f) REQUIRE(id->add_sample(obs[static_cast<std::size_t>(3 * f)].candidate) == SampleStatus::Ok);
+  REQUIRE(id->finish_sampling().ok());
+  int targets = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    Frame<S> frame{};
+    for (std::size_t k = 0; k < 3; ++k) frame[k] = obs[static_cast<std::size_t>(3 * f) + k].candidate;
+    const auto r = id->update(frame, f % 10 < 7 ? 3 : 0);
+    targets += r.has_target() ? 1 : 0;
+  }
+  CHECK(counter.allocations() == 0);
+  CHECK(targets > 0);
+}
+
+TEMPLATE_TEST_CASE("target identifier: beta and the height-only look-alike", "[target_identifier]", float, double) {
+  using S = TestType;
+  World w;
+  UNSCOPED_INFO("seed " << w.seed);
+  pfollow::TargetIdentifierConfig<S> config{};
+  config.beta = S(0.8);
+  auto id = sampled<S>(w, config);
+  Observation<S> o;
+  observe(w.target_clothes, w.short_body, 2, w.rng, o);
+  const auto s = id.score(o.candidate);
+  REQUIRE(s.cues == CueSet::Both);
+  CHECK(s.p == Approx(0.8 * static_cast<double>(s.pc) + 0.2 * static_cast<double>(s.pb)).epsilon(1e-5));
+
+  // Same clothes (Pc = 1) and a body that differs in height only (10 cm, >> sigma): with equal
+  // alpha_i, P_B = (0 + 1 + 1) / 3 and P = 0.5 + 0.5 * 2/3 = 0.833 >= 0.75, i.e. ACCEPTED (a
+  // limitation of Eq. (4)-(5) with the paper's threshold); alpha = (3, 1, 1) gives P_B = 0.4, P = 0.7.
+  for (const bool heavy_height : {false, true}) {
+    pfollow::TargetIdentifierConfig<S> c{};
+    if (heavy_height) c.body.weights = {S(3), S(1), S(1)};
+    auto ident = sampled<S>(w, c);
+    pfollow::BodyLengths<S> l;
+    for (std::size_t i = 0; i < pfollow::kBodyLengthCount; ++i) {
+      l.lengths[i].status = pfollow::LengthStatus::Ok;
+      l.lengths[i].length_m = ident.body_model().stats[i].mean_m;
+    }
+    l[BodyLength::Height].length_m -= S(0.10);
+    pfollow::TargetCandidate<S> cand{};
+    cand.tracking_id = 4;
+    cand.shirt = &ident.shirt_model();
+    cand.trousers = &ident.trousers_model();
+    cand.lengths = &l;
+    const auto sc = ident.score(cand);
+    INFO("alpha_height " << (heavy_height ? 3 : 1));
+    CHECK(sc.pc == Approx(1.0).epsilon(1e-6));
+    CHECK(sc.p == Approx(heavy_height ? 0.7 : 0.5 + 0.5 * 2.0 / 3.0).epsilon(1e-4));
+    CHECK(sc.verdict == (heavy_height ? CandidateVerdict::BelowThreshold : CandidateVerdict::Accepted));
+  }
+}
