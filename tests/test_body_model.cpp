@@ -692,6 +692,15 @@ TEMPLATE_TEST_CASE("score_body: Eq. (4) weights renormalised over available leng
   CHECK(all.score == Approx((2 * 1.0 + sa + sw) / 4).epsilon(1e-4));
   CHECK(all[BodyLength::Height].weight == Approx(0.5));
 
+  // A hand-made length marked Ok but NaN is skipped, never scored 1.
+  auto nan_height = l;
+  nan_height[BodyLength::Height] = {LengthStatus::Ok, std::numeric_limits<S>::quiet_NaN(), BodySide::Right};
+  const auto rn = pfollow::score_body_lengths(model, nan_height);
+  REQUIRE(rn.ok());
+  CHECK(rn[BodyLength::Height].status == LengthStatus::NonFinitePosition);
+  CHECK(rn.scored_count == 2);
+  CHECK(rn.score == Approx((sa + sw) / 2).epsilon(1e-4));
+
   auto legs_hidden = l;
   legs_hidden[BodyLength::Height] = {LengthStatus::JointNotTracked, S(0), BodySide::None};
   const auto r = pfollow::score_body_lengths(model, legs_hidden);

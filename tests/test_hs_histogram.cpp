@@ -457,6 +457,15 @@ TEST_CASE("intersection properties: identity, disjoint, range, statuses", "[hs_h
   CHECK(histogram_intersection(hr, hr).value == 1.0);
   CHECK(histogram_intersection(hr, hbl).ok());
   CHECK(histogram_intersection(hr, hbl).value == 0.0);
+  // A hand-made histogram with a NaN, negative or infinite bin is rejected, never scored 1.
+  for (const float bad : {std::numeric_limits<float>::quiet_NaN(), -0.25f, std::numeric_limits<float>::infinity()}) {
+    HsHistogram hx = hr;
+    hx.bins[3] = bad;
+    CHECK(histogram_intersection(hx, hr).status == HsIntersectionStatus::InvalidHistogram);
+    CHECK(histogram_intersection(hr, hx).status == HsIntersectionStatus::InvalidHistogram);
+    CHECK(histogram_intersection(hx, hr).value == 0.0);
+    CHECK(std::string(pfollow::to_string(HsIntersectionStatus::InvalidHistogram)) == "InvalidHistogram");
+  }
   // Random images: [0, 1], symmetric, identity exactly 1 (also with Epanechnikov weights).
   const HsHistogrammer epa = make_histogrammer(30, 32, HsWeighting::Epanechnikov);
   for (int trial = 0; trial < 10; ++trial) {

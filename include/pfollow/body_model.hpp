@@ -405,6 +405,8 @@ template <typename Scalar>
       ls.status = LengthStatus::ZeroWeight;
     } else if (!m.ok()) {
       ls.status = m.status;
+    } else if (!std::isfinite(m.length_m)) {
+      ls.status = LengthStatus::NonFinitePosition;  // a hand-made measurement marked Ok but not finite
     } else {
       ls.status = LengthStatus::Ok;
       ls.z = (m.length_m - st.mean_m) / st.sigma_m;

@@ -38,6 +38,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 
 #include "pfollow/detail/assert.hpp"
@@ -377,6 +378,7 @@ enum class HsIntersectionStatus : std::uint8_t {
   Ok,
   EmptyHistogram,  ///< a histogram is not ok() (nothing counted): no similarity can be measured
   BinMismatch,     ///< the two histograms have different h_bins or s_bins
+  InvalidHistogram,  ///< a bin is negative, NaN or infinite (a histogram not made by HsHistogrammer)
 };
 
 [[nodiscard]] constexpr const char* to_string(HsIntersectionStatus s) noexcept {
@@ -384,6 +386,7 @@ enum class HsIntersectionStatus : std::uint8_t {
     case HsIntersectionStatus::Ok: return "Ok";
     case HsIntersectionStatus::EmptyHistogram: return "EmptyHistogram";
     case HsIntersectionStatus::BinMismatch: return "BinMismatch";
+    case HsIntersectionStatus::InvalidHistogram: return "InvalidHistogram";
   }
   return "Unknown";
 }
@@ -413,6 +416,10 @@ struct HsIntersection {
   for (int k = 0; k < n; ++k) {
     const float x = a.bins[static_cast<std::size_t>(k)];
     const float y = b.bins[static_cast<std::size_t>(k)];
+    if (!(x >= 0.0f && y >= 0.0f && x <= std::numeric_limits<float>::max() && y <= std::numeric_limits<float>::max())) {
+      out.status = HsIntersectionStatus::InvalidHistogram;  // NaN would otherwise score as a perfect match
+      return out;
+    }
     sum_min += static_cast<double>(std::min(x, y));
     sum_a += static_cast<double>(x);
     sum_b += static_cast<double>(y);
