@@ -29,6 +29,7 @@
 #include <optional>
 
 #include "pfollow/detail/assert.hpp"
+#include "pfollow/detail/mean.hpp"
 #include "pfollow/detail/clut_kernel.hpp"
 #include "pfollow/image_view.hpp"
 
@@ -136,14 +137,12 @@ struct ClutSegmentation {
   /// integers); NaN when there is no target pixel.
   template <typename Scalar = double>
   [[nodiscard]] Scalar centroid_u() const noexcept {
-    return pixel_count > 0 ? static_cast<Scalar>(static_cast<double>(sum_u) / static_cast<double>(pixel_count))
-                           : std::numeric_limits<Scalar>::quiet_NaN();
+    return detail::mean_or_nan<Scalar>(sum_u, pixel_count);
   }
   /// Centre of mass v = sum_v / pixel_count (px); NaN when there is no target pixel.
   template <typename Scalar = double>
   [[nodiscard]] Scalar centroid_v() const noexcept {
-    return pixel_count > 0 ? static_cast<Scalar>(static_cast<double>(sum_v) / static_cast<double>(pixel_count))
-                           : std::numeric_limits<Scalar>::quiet_NaN();
+    return detail::mean_or_nan<Scalar>(sum_v, pixel_count);
   }
 };
 

@@ -35,6 +35,7 @@
 #include <type_traits>
 
 #include "pfollow/detail/assert.hpp"
+#include "pfollow/detail/mean.hpp"
 #include "pfollow/image_view.hpp"
 
 namespace pfollow {
@@ -219,21 +220,17 @@ struct PlayerStats {
   /// Mean of the valid depths, mm; NaN when there is none.
   template <typename Scalar = double>
   [[nodiscard]] Scalar mean_depth_mm() const noexcept {
-    return valid_depth_count > 0
-               ? static_cast<Scalar>(static_cast<double>(sum_depth_mm) / static_cast<double>(valid_depth_count))
-               : std::numeric_limits<Scalar>::quiet_NaN();
+    return detail::mean_or_nan<Scalar>(sum_depth_mm, valid_depth_count);
   }
   /// Centroid column of all labelled pixels (px); NaN when the player is absent.
   template <typename Scalar = double>
   [[nodiscard]] Scalar centroid_u() const noexcept {
-    return pixel_count > 0 ? static_cast<Scalar>(static_cast<double>(sum_u) / static_cast<double>(pixel_count))
-                           : std::numeric_limits<Scalar>::quiet_NaN();
+    return detail::mean_or_nan<Scalar>(sum_u, pixel_count);
   }
   /// Centroid row of all labelled pixels (px); NaN when the player is absent.
   template <typename Scalar = double>
   [[nodiscard]] Scalar centroid_v() const noexcept {
-    return pixel_count > 0 ? static_cast<Scalar>(static_cast<double>(sum_v) / static_cast<double>(pixel_count))
-                           : std::numeric_limits<Scalar>::quiet_NaN();
+    return detail::mean_or_nan<Scalar>(sum_v, pixel_count);
   }
 };
 
