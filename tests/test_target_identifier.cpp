@@ -791,3 +791,325 @@ TEMPLATE_TEST_CASE("target identifier: beta and the height-only look-alike", "[t
     CHECK(sc.verdict == (heavy_height ? CandidateVerdict::BelowThreshold : CandidateVerdict::Accepted));
   }
 }
+
+// --- End to end on rendered RGB-D frames ----------------------------------------------------------
+// The real pipeline: packed Kinect depth frame -> segment_players_packed (player masks) -> clothing
+// regions from the skeleton's 2-D joints -> HS histograms with the frame-sized player mask ->
+// identifier. People are drawn as coloured rectangles (head, shirt torso, sleeves, two trouser legs
+// with background between them, shoes) on a noisy wall; the skeleton reports the body model's joints
+// with pose noise, projected with a Kinect-like pinhole.
+
+#include <opencv2/imgproc.hpp>
+
+#include "pfollow/clothing_regions.hpp"
+#include "pfollow/depth_frame.hpp"
+
+namespace {
+
+constexpr int kRgbdW = 640;
+constexpr int kRgbdH = 480;
+constexpr double kRgbdF = 525.0;  // px, Kinect v1 colour camera at 640 x 480
+constexpr double kRgbdHipY = -0.1;  // m, hips 10 cm below the sensor (Kinect frame, y up)
+
+struct RgbdPerson {
+  Dims body;
+  cv::Scalar shirt;
+  cv::Scalar trousers;
+  double x_m;  // lateral position (Kinect frame, x right)
+  double z_m;  // distance
+  std::uint64_t tracking_id;
+  int player;  // 1..6
+};
+
+cv::Point2d rgbd_project(const V3& p) {
+  return {(kRgbdW - 1) / 2.0 + kRgbdF * p.x() / p.z(), (kRgbdH - 1) / 2.0 - kRgbdF * p.y() / p.z()};
+}
+
+// Renders people into BGR / labels / depth and returns their skeletons (noisy joints).
+struct RgbdScene {
+  cv::Mat bgr = cv::Mat(kRgbdH, kRgbdW, CV_8UC3);  // not {}: initializer_list
+  cv::Mat labels = cv::Mat(kRgbdH, kRgbdW, CV_8UC1);  // not {}: initializer_list
+  cv::Mat depth = cv::Mat(kRgbdH, kRgbdW, CV_16UC1);  // not {}: initializer_list
+  cv::Mat packed = cv::Mat(kRgbdH, kRgbdW, CV_16UC1);  // not {}: initializer_list
+  cv::Mat noise = cv::Mat(kRgbdH, kRgbdW, CV_16SC3);  // not {}: initializer_list
+  cv::RNG cv_rng;
+  explicit RgbdScene(std::uint64_t seed) : cv_rng(seed) {}
+
+  template <typename S>
+  void render(const RgbdPerson* people, std::size_t n, std::mt19937& rng, pfollow::Skeleton<S>* skeletons) {
+    bgr.setTo(cv::Scalar(165, 160, 150));
+    labels.setTo(cv::Scalar(0));
+    depth.setTo(cv::Scalar(3800));  // the wall
+    std::uniform_real_distribution<double> sway(-0.03, 0.03);
+    std::uniform_real_distribution<double> yaw_d(-0.15, 0.15);
+    std::uniform_real_distribution<double> gain_d(0.9, 1.1);
+    std::normal_distribution<double> jitter(0.0, 0.01);  // Kinect joint noise, m per coordinate
+    for (std::size_t k = 0; k < n; ++k) {
+      const RgbdPerson& pp = people[k];
+      const Dims& d = pp.body;
+      const Eigen::Matrix3d r = Eigen::AngleAxisd(yaw_d(rng), V3::UnitY()).toRotationMatrix();
+      const V3 root(pp.x_m + sway(rng), kRgbdHipY, pp.z_m + sway(rng));
+      std::array<V3, 20> p;
+      auto at = [&](Joint j) -> V3& { return p[pfollow::joint_index(j)]; };
+      const V3 down(0, -1, 0);
+      at(Joint::HipCenter) = V3(0, 0, 0);
+      at(Joint::Spine) = V3(0, d.spine / 2, 0);
+      at(Joint::ShoulderCenter) = V3(0, d.spine, 0);
+      at(Joint::Head) = V3(0, d.spine + d.head, 0);
+      for (int side = 0; side < 2; ++side) {
+        const double sx = side == 0 ? 1.0 : -1.0;
+        const Joint sh = side == 0 ? Joint::ShoulderRight : Joint::ShoulderLeft;
+        const Joint el = side == 0 ? Joint::ElbowRight : Joint::ElbowLeft;
+        const Joint wr = side == 0 ? Joint::WristRight : Joint::WristLeft;
+        const Joint ha = side == 0 ? Joint::HandRight : Joint::HandLeft;
+        const Joint hi = side == 0 ? Joint::HipRight : Joint::HipLeft;
+        const Joint kn = side == 0 ? Joint::KneeRight : Joint::KneeLeft;
+        const Joint an = side == 0 ? Joint::AnkleRight : Joint::AnkleLeft;
+        const Joint fo = side == 0 ? Joint::FootRight : Joint::FootLeft;
+        at(sh) = V3(sx * d.shoulder_half, d.spine, 0);
+        at(el) = at(sh) + d.upper_arm * down;
+        at(wr) = at(el) + d.forearm * down;
+        at(ha) = at(wr) + d.hand * down;
+        at(hi) = V3(sx * d.hip_half, 0, 0);
+        at(kn) = at(hi) + d.thigh * down;
+        at(an) = at(kn) + d.shin * down;
+        at(fo) = at(an) + V3(0, 0, -d.foot);
+      }
+      std::array<cv::Point2d, 20> px;
+      for (std::size_t i = 0; i < 20; ++i) {
+        const V3 world = root + r * p[i];
+        px[i] = rgbd_project(world);
+        const V3 noisy = world + V3(jitter(rng), jitter(rng), jitter(rng));
+        const cv::Point2d q = rgbd_project(noisy);
+        skeletons[k].joints[i].position_m = noisy.cast<S>();
+        skeletons[k].joints[i].image_px = Eigen::Vector2d(q.x, q.y).cast<S>();
+        skeletons[k].joints[i].state = TrackingState::Tracked;
+      }
+      skeletons[k].tracking_id = pp.tracking_id;
+      auto ip = [&](Joint j) { return px[pfollow::joint_index(j)]; };
+      const double m2px = kRgbdF / pp.z_m;
+      const double gain = gain_d(rng);
+      const int depth_mm = static_cast<int>(std::lround(root.z() * 1000.0));
+      auto box = [&](double u0, double v0, double u1, double v1, const cv::Scalar& colour) {
+        const cv::Point a(static_cast<int>(std::lround(std::min(u0, u1))), static_cast<int>(std::lround(std::min(v0, v1))));
+        const cv::Point b(static_cast<int>(std::lround(std::max(u0, u1))), static_cast<int>(std::lround(std::max(v0, v1))));
+        cv::rectangle(bgr, a, b, colour * gain, cv::FILLED);
+        cv::rectangle(labels, a, b, cv::Scalar(pp.player), cv::FILLED);
+        cv::rectangle(depth, a, b, cv::Scalar(depth_mm), cv::FILLED);
+      };
+      const cv::Scalar skin(120, 150, 200);
+      const cv::Scalar shoes(30, 30, 30);
+      const double head_half = 0.09 * m2px;
+      box(ip(Joint::Head).x - head_half, ip(Joint::Head).y - 0.12 * m2px, ip(Joint::Head).x + head_half,
+          ip(Joint::ShoulderCenter).y, skin);
+      const double sl = std::min(ip(Joint::ShoulderLeft).x, ip(Joint::ShoulderRight).x);
+      const double sr = std::max(ip(Joint::ShoulderLeft).x, ip(Joint::ShoulderRight).x);
+      box(sl, ip(Joint::ShoulderCenter).y, sr, ip(Joint::HipCenter).y + 0.03 * m2px, pp.shirt);
+      const double arm_w = 0.09 * m2px;
+      for (const auto& arm : {std::array<Joint, 3>{Joint::ShoulderLeft, Joint::ElbowLeft, Joint::HandLeft},
+                              std::array<Joint, 3>{Joint::ShoulderRight, Joint::ElbowRight, Joint::HandRight}}) {
+        const double u = ip(arm[0]).x;
+        const double out = u < (sl + sr) / 2 ? -arm_w : arm_w;  // the arm hangs outside the shoulder joint
+        box(u - out / 2, ip(arm[0]).y, u + out / 2, ip(arm[1]).y, pp.shirt);  // sleeve
+        box(u - out / 2, ip(arm[1]).y, u + out / 2, ip(arm[2]).y, skin);
+      }
+      const double leg_half = 0.07 * m2px;
+      for (const auto& leg : {std::array<Joint, 3>{Joint::HipLeft, Joint::AnkleLeft, Joint::FootLeft},
+                              std::array<Joint, 3>{Joint::HipRight, Joint::AnkleRight, Joint::FootRight}}) {
+        const double u = ip(leg[0]).x;
+        box(u - leg_half, ip(leg[0]).y, u + leg_half, ip(leg[1]).y, pp.trousers);
+        box(u - leg_half, ip(leg[1]).y, u + leg_half, ip(leg[1]).y + 0.06 * m2px, shoes);
+      }
+    }
+    cv_rng.fill(noise, cv::RNG::NORMAL, 0.0, 6.0);
+    cv::Mat noisy;
+    bgr.convertTo(noisy, CV_16SC3);
+    noisy += noise;
+    noisy.convertTo(bgr, CV_8UC3);  // saturating
+    for (int v = 0; v < kRgbdH; ++v)
+      for (int u = 0; u < kRgbdW; ++u)
+        packed.at<std::uint16_t>(v, u) = pfollow::pack_kinect_depth(depth.at<std::uint16_t>(v, u), labels.at<std::uint8_t>(v, u));
+  }
+};
+
+// The per-frame pipeline state (masks, histograms, skeletons; allocated once).
+template <typename S>
+struct RgbdPipeline {
+  std::unique_ptr<pfollow::DepthHistograms> depth_hist = std::make_unique<pfollow::DepthHistograms>();
+  std::array<cv::Mat, pfollow::max_players> masks;
+  pfollow::PlayerMasks player_masks{};
+  pfollow::ClothingRegionExtractor regions = *pfollow::ClothingRegionExtractor::create({});
+  pfollow::HsHistogrammer hs = *pfollow::HsHistogrammer::create({});
+  std::array<std::unique_ptr<HsHistogram>, pfollow::kMaxTargetCandidates> shirts, trousers;
+  std::array<pfollow::Skeleton<S>, pfollow::kMaxTargetCandidates> skeletons{};
+  Frame<S> candidates{};
+
+  RgbdPipeline() {
+    for (std::size_t i = 0; i < masks.size(); ++i) {
+      masks[i] = cv::Mat(kRgbdH, kRgbdW, CV_8UC1);
+      player_masks.player[i] = *pfollow::opencv::to_mutable_view(masks[i], pfollow::PixelFormat::Gray8);
+      shirts[i] = std::make_unique<HsHistogram>();
+      trousers[i] = std::make_unique<HsHistogram>();
+    }
+  }
+
+  // Segments the frame and fills candidates[0..n) for people[0..n) (skeletons already in place).
+  void extract(const RgbdScene& scene, const RgbdPerson* people, std::size_t n) {
+    const pfollow::DepthView depth = pfollow::DepthView::packed(
+        reinterpret_cast<const std::uint16_t*>(scene.packed.data), scene.packed.cols, scene.packed.rows);
+    const pfollow::PlayerSegmentation seg =
+        pfollow::segment_players_packed(depth, pfollow::DepthConfig{}, *depth_hist, player_masks);
+    INFO("segmentation " << pfollow::to_string(seg.status));
+    REQUIRE(seg.ok());
+    REQUIRE(seg.player_count() == static_cast<int>(n));
+    const auto image = pfollow::opencv::to_view(scene.bgr, pfollow::PixelFormat::Bgr8);
+    REQUIRE(image);
+    for (std::size_t i = 0; i < n; ++i) {
+      const int p = people[i].player;
+      REQUIRE(seg.player(p).present());
+      const pfollow::ClothingRegions r = regions.regions(skeletons[i], kRgbdW, kRgbdH);
+      REQUIRE(r.shirt.ok());
+      REQUIRE(r.trousers.ok());
+      const pfollow::ImageView mask = player_masks.player[static_cast<std::size_t>(p - 1)];
+      REQUIRE(hs.compute_into(*image, r.shirt.rect, *shirts[i], mask) == pfollow::HsHistogramStatus::Ok);
+      REQUIRE(hs.compute_into(*image, r.trousers.rect, *trousers[i], mask) == pfollow::HsHistogramStatus::Ok);
+      // The mask dropped the background between the legs: fewer pixels than the box.
+      CHECK(trousers[i]->pixel_count < r.trousers.rect.area());
+      candidates[i] = {};
+      candidates[i].tracking_id = people[i].tracking_id;
+      candidates[i].shirt = shirts[i].get();
+      candidates[i].trousers = trousers[i].get();
+      candidates[i].skeleton = &skeletons[i];
+    }
+  }
+};
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("target identifier: end to end on rendered RGB-D frames", "[target_identifier][rgbd]", float,
+                   double) {
+  using S = TestType;
+  const std::uint32_t seed = 7130;
+  UNSCOPED_INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  RgbdScene scene(seed);
+  RgbdPipeline<S> pipe;
+  const Dims body{};
+  const Dims short_body = Dims{}.scaled(1.52 / 1.62);  // 10 cm shorter, proportionally
+  REQUIRE(short_body.height() == Approx(body.height() - 0.10));
+  // Target (red / navy) in front for Get Sample, then at the left; the twin in the same clothes but
+  // 10 cm shorter in the middle; a same-size person in green / yellow at the right.
+  const RgbdPerson target_alone{body, kRed, kNavy, 0.0, 3.0, 101, 1};
+  const std::array<RgbdPerson, 3> crowd{{{body, kRed, kNavy, -1.0, 3.0, 101, 1},
+                                         {short_body, kRed, kNavy, 0.0, 3.0, 202, 2},
+                                         {body, kGreen, kYellow, 1.0, 3.0, 303, 3}}};
+
+  const pfollow::TargetIdentifierConfig<S> config{};
+  auto id = pfollow::TargetIdentifier<S>::create(config);
+  REQUIRE(id);
+  id->begin_sampling();
+  for (std::size_t f = 0; f < config.sample_frames; ++f) {
+    scene.render(&target_alone, 1, rng, pipe.skeletons.data());
+    pipe.extract(scene, &target_alone, 1);
+    REQUIRE(id->add_sample_frame(pipe.candidates.data(), 1) == SampleStatus::Ok);
+  }
+  const auto sampling = id->finish_sampling();
+  REQUIRE(sampling.ok());
+  CHECK(sampling.trousers_learned);
+  CHECK(id->body_model()[BodyLength::Height].mean_m == Approx(body.height()).margin(0.02));
+
+  // Follow me: the target alone is acquired after reacquire_frames frames.
+  for (std::size_t f = 1; f <= config.reacquire_frames; ++f) {
+    scene.render(&target_alone, 1, rng, pipe.skeletons.data());
+    pipe.extract(scene, &target_alone, 1);
+    const auto r = id->update(pipe.candidates, 1);
+    REQUIRE(r.ok());
+    CHECK(r.state == (f < config.reacquire_frames ? IdentityState::Searching : IdentityState::Acquired));
+  }
+  REQUIRE(id->target_id() == 101);
+
+  // 100 frames with all three: the target keeps its id every frame, both distractors are rejected.
+  // The target's own P varies with the joint noise (its P_B is a Gaussian of noisy lengths): a frame
+  // below keep_threshold makes it Uncertain, which still keeps the target and its id.
+  double max_twin_p = 0.0, max_other_p = 0.0, min_target_p = 1.0, sum_target_p = 0.0;
+  double sum_twin_pc = 0.0, sum_twin_pb = 0.0, sum_other_pc = 0.0, sum_other_pb = 0.0;
+  int uncertain = 0;
+  for (int f = 0; f < 100; ++f) {
+    INFO("frame " << f);
+    scene.render(crowd.data(), crowd.size(), rng, pipe.skeletons.data());
+    pipe.extract(scene, crowd.data(), crowd.size());
+    const auto r = id->update(pipe.candidates, crowd.size());
+    REQUIRE(r.ok());
+    CHECK((r.state == IdentityState::Following || r.state == IdentityState::Uncertain));
+    uncertain += r.state == IdentityState::Uncertain ? 1 : 0;
+    CHECK(r.target_index == 0);
+    CHECK(r.target_id == 101);
+    CHECK(r.candidates[0].cues == CueSet::Both);
+    CHECK(r.candidates[1].p < S(0.75));
+    CHECK(r.candidates[2].p < S(0.75));
+    CHECK(r.candidates[1].verdict == CandidateVerdict::BelowThreshold);
+    CHECK(r.candidates[2].verdict == CandidateVerdict::BelowThreshold);
+    min_target_p = std::min(min_target_p, static_cast<double>(r.candidates[0].p));
+    sum_target_p += static_cast<double>(r.candidates[0].p);
+    max_twin_p = std::max(max_twin_p, static_cast<double>(r.candidates[1].p));
+    max_other_p = std::max(max_other_p, static_cast<double>(r.candidates[2].p));
+    sum_twin_pc += static_cast<double>(r.candidates[1].pc);
+    sum_twin_pb += static_cast<double>(r.candidates[1].pb);
+    sum_other_pc += static_cast<double>(r.candidates[2].pc);
+    sum_other_pb += static_cast<double>(r.candidates[2].pb);
+  }
+  UNSCOPED_INFO("target P min " << min_target_p << " mean " << sum_target_p / 100 << ", uncertain frames "
+                                << uncertain << "; twin P max " << max_twin_p << " (mean Pc " << sum_twin_pc / 100
+                                << ", Pb " << sum_twin_pb / 100 << "); other P max " << max_other_p << " (mean Pc "
+                                << sum_other_pc / 100 << ", Pb " << sum_other_pb / 100 << ")");
+  CHECK(sum_target_p / 100 >= 0.75);
+  CHECK(uncertain <= 10);
+  // Which cue rejects whom: the twin's clothes match but its body does not; the other's the reverse.
+  CHECK(sum_twin_pc / 100 > 0.8);
+  CHECK(sum_twin_pb / 100 < 0.2);
+  CHECK(sum_other_pc / 100 < 0.2);
+  CHECK(sum_other_pb / 100 > 0.5);
+
+  // 20 frames without the target: Lost after drop_frames; the distractors are never taken.
+  const std::array<RgbdPerson, 2> distractors{crowd[1], crowd[2]};
+  for (std::size_t f = 1; f <= 20; ++f) {
+    scene.render(distractors.data(), distractors.size(), rng, pipe.skeletons.data());
+    pipe.extract(scene, distractors.data(), distractors.size());
+    const auto r = id->update(pipe.candidates, distractors.size());
+    REQUIRE(r.ok());
+    CHECK_FALSE(r.has_target());
+    CHECK(r.state == (f < config.drop_frames ? IdentityState::Uncertain : IdentityState::Lost));
+  }
+  CHECK(id->state() == IdentityState::Lost);
+
+  // The target returns with a new tracking id (and player index), at the left: re-identified once it
+  // has been accepted (P >= 0.75) in reacquire_frames consecutive frames; never a distractor.
+  const std::array<RgbdPerson, 3> back{{{body, kRed, kNavy, -1.0, 3.0, 404, 4}, crowd[1], crowd[2]}};
+  int reacquired_at = -1;
+  for (int f = 1; f <= 40; ++f) {
+    INFO("return frame " << f);
+    scene.render(back.data(), back.size(), rng, pipe.skeletons.data());
+    pipe.extract(scene, back.data(), back.size());
+    const auto r = id->update(pipe.candidates, back.size());
+    REQUIRE(r.ok());
+    CHECK(r.candidates[1].verdict != CandidateVerdict::Target);
+    CHECK(r.candidates[2].verdict != CandidateVerdict::Target);
+    if (reacquired_at < 0) {
+      if (r.state == IdentityState::Reacquired) {
+        reacquired_at = f;
+        CHECK(f >= static_cast<int>(config.reacquire_frames));
+      } else {
+        CHECK(r.state == IdentityState::Lost);
+        CHECK_FALSE(r.has_target());
+        continue;
+      }
+    } else {
+      CHECK((r.state == IdentityState::Following || r.state == IdentityState::Uncertain));
+    }
+    CHECK(r.target_index == 0);
+    CHECK(r.target_id == 404);
+  }
+  UNSCOPED_INFO("re-identified at return frame " << reacquired_at);
+  CHECK(reacquired_at >= static_cast<int>(config.reacquire_frames));
+  CHECK(reacquired_at <= 20);
+}
