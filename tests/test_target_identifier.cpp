@@ -52,16 +52,9 @@ struct Dims {
   }
 };
 
-// A skeleton of `d`, yawed, with arms down or bent (rigid segments: same lengths), and Gaussian
-// joint noise of `noise_m` per coordinate (the Kinect's jitter).
-template <typename S>
-pfollow::Skeleton<S> make_skeleton(const Dims& d, std::uint64_t id, std::mt19937& rng, double noise_m) {
-  std::uniform_real_distribution<double> yaw_d(-0.6, 0.6);
-  std::uniform_real_distribution<double> x_d(-0.5, 0.5);
-  std::normal_distribution<double> n(0.0, noise_m);
-  const bool bent = (rng() & 1U) != 0;
-  const Eigen::Matrix3d r = Eigen::AngleAxisd(yaw_d(rng), V3::UnitY()).toRotationMatrix();
-  const V3 root(x_d(rng), 0.0, 2.0 + x_d(rng));
+// Joints of an upright body `d` in its own frame (Kinect axes, hip centre at the origin), arms down,
+// or forearms and hands pointing forward when `bent` (rigid segments: the same lengths either way).
+std::array<V3, 20> body_joints(const Dims& d, bool bent) {
   const V3 down(0, -1, 0);
   const V3 fwd(0, 0, -1);
   std::array<V3, 20> p;
@@ -89,6 +82,20 @@ pfollow::Skeleton<S> make_skeleton(const Dims& d, std::uint64_t id, std::mt19937
     at(an) = at(kn) + d.shin * down;
     at(fo) = at(an) + d.foot * fwd;
   }
+  return p;
+}
+
+// A skeleton of `d`, yawed, with arms down or bent (rigid segments: same lengths), and Gaussian
+// joint noise of `noise_m` per coordinate (the Kinect's jitter).
+template <typename S>
+pfollow::Skeleton<S> make_skeleton(const Dims& d, std::uint64_t id, std::mt19937& rng, double noise_m) {
+  std::uniform_real_distribution<double> yaw_d(-0.6, 0.6);
+  std::uniform_real_distribution<double> x_d(-0.5, 0.5);
+  std::normal_distribution<double> n(0.0, noise_m);
+  const bool bent = (rng() & 1U) != 0;
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(yaw_d(rng), V3::UnitY()).toRotationMatrix();
+  const V3 root(x_d(rng), 0.0, 2.0 + x_d(rng));
+  const std::array<V3, 20> p = body_joints(d, bent);
   pfollow::Skeleton<S> s;
   s.tracking_id = id;
   for (std::size_t i = 0; i < 20; ++i) {
@@ -849,32 +856,7 @@ struct RgbdScene {
       const Dims& d = pp.body;
       const Eigen::Matrix3d r = Eigen::AngleAxisd(yaw_d(rng), V3::UnitY()).toRotationMatrix();
       const V3 root(pp.x_m + sway(rng), kRgbdHipY, pp.z_m + sway(rng));
-      std::array<V3, 20> p;
-      auto at = [&](Joint j) -> V3& { return p[pfollow::joint_index(j)]; };
-      const V3 down(0, -1, 0);
-      at(Joint::HipCenter) = V3(0, 0, 0);
-      at(Joint::Spine) = V3(0, d.spine / 2, 0);
-      at(Joint::ShoulderCenter) = V3(0, d.spine, 0);
-      at(Joint::Head) = V3(0, d.spine + d.head, 0);
-      for (int side = 0; side < 2; ++side) {
-        const double sx = side == 0 ? 1.0 : -1.0;
-        const Joint sh = side == 0 ? Joint::ShoulderRight : Joint::ShoulderLeft;
-        const Joint el = side == 0 ? Joint::ElbowRight : Joint::ElbowLeft;
-        const Joint wr = side == 0 ? Joint::WristRight : Joint::WristLeft;
-        const Joint ha = side == 0 ? Joint::HandRight : Joint::HandLeft;
-        const Joint hi = side == 0 ? Joint::HipRight : Joint::HipLeft;
-        const Joint kn = side == 0 ? Joint::KneeRight : Joint::KneeLeft;
-        const Joint an = side == 0 ? Joint::AnkleRight : Joint::AnkleLeft;
-        const Joint fo = side == 0 ? Joint::FootRight : Joint::FootLeft;
-        at(sh) = V3(sx * d.shoulder_half, d.spine, 0);
-        at(el) = at(sh) + d.upper_arm * down;
-        at(wr) = at(el) + d.forearm * down;
-        at(ha) = at(wr) + d.hand * down;
-        at(hi) = V3(sx * d.hip_half, 0, 0);
-        at(kn) = at(hi) + d.thigh * down;
-        at(an) = at(kn) + d.shin * down;
-        at(fo) = at(an) + V3(0, 0, -d.foot);
-      }
+      const std::array<V3, 20> p = body_joints(d, false);
       std::array<cv::Point2d, 20> px;
       for (std::size_t i = 0; i < 20; ++i) {
         const V3 world = root + r * p[i];
