@@ -337,13 +337,19 @@ int run_table(const Options& o, ex::SimStereoRig& rig, sim::ManualClock& clock, 
     return kDevice;
   }
   std::FILE* csv = open_csv(o, "distance_table.csv",
-                            "true_m,mean_m,sd_m,frames,failed_frames,paper_mean_m,paper_sd_m");
+                            "true_m,mean_m,sd_m,frames,failed_frames,uncorrected_mean_m,"
+                            "uncorrected_sd_m,paper_mean_m,paper_sd_m");
   std::printf(
-      "  true (m) | mean (m)  error (m)  sd (m)   sd %% | paper: mean (m)  error (m)  sd (m)   sd "
-      "%%\n");
+      "  the flat sheet's centroid eccentricity corrected (triangulate_planar_target); "
+      "'uncorrected' is\n  plain triangulate(), paper 1's method\n");
   std::printf(
-      "  ---------+------------------------------------+--------------------------------------\n");
+      "  true (m) | mean (m)  error (m)  sd (m)   sd %% | uncorrected error (m) | paper: mean (m)  "
+      "error (m)  sd (m)   sd %%\n");
+  std::printf(
+      "  ---------+------------------------------------+-----------------------+--------------------"
+      "------------------\n");
   pfollow::examples::Series ours{"pfollow (simulated)", {}, {}, {200, 80, 30}, true, 2};
+  pfollow::examples::Series raw{"pfollow, uncorrected", {}, {}, {60, 160, 60}, true, 2};
   pfollow::examples::Series paper{"paper 1, Table I", {}, {}, {40, 40, 200}, true, 2};
   for (const auto& row : r.rows) {
     if (!row.error.empty()) {
@@ -351,8 +357,9 @@ int run_table(const Options& o, ex::SimStereoRig& rig, sim::ManualClock& clock, 
       continue;
     }
     const auto& e = row.estimate;
-    std::printf("  %8.1f | %8.4f  %+8.4f  %6.4f  %5.2f |", row.true_m, e.mean, e.mean - row.true_m,
-                e.sd, 100 * e.sd / row.true_m);
+    std::printf("  %8.1f | %8.4f  %+8.4f  %6.4f  %5.2f |            %+8.4f   |", row.true_m,
+                e.mean, e.mean - row.true_m, e.sd, 100 * e.sd / row.true_m,
+                row.uncorrected.mean - row.true_m);
     if (row.paper)
       std::printf(" %15.4f  %+8.4f  %6.4f  %5.2f\n", row.paper->mean_m,
                   row.paper->mean_m - row.true_m, row.paper->sd_m,
@@ -360,11 +367,14 @@ int run_table(const Options& o, ex::SimStereoRig& rig, sim::ManualClock& clock, 
     else
       std::printf("\n");
     if (csv)
-      std::fprintf(csv, "%.2f,%.6f,%.6f,%zu,%d,%.4f,%.4f\n", row.true_m, e.mean, e.sd, e.n,
-                   row.frames_failed, row.paper ? row.paper->mean_m : std::nan(""),
+      std::fprintf(csv, "%.2f,%.6f,%.6f,%zu,%d,%.6f,%.6f,%.4f,%.4f\n", row.true_m, e.mean, e.sd,
+                   e.n, row.frames_failed, row.uncorrected.mean, row.uncorrected.sd,
+                   row.paper ? row.paper->mean_m : std::nan(""),
                    row.paper ? row.paper->sd_m : std::nan(""));
     ours.x.push_back(row.true_m);
     ours.y.push_back(e.mean - row.true_m);
+    if (std::isfinite(row.uncorrected.mean))
+      raw.x.push_back(row.true_m), raw.y.push_back(row.uncorrected.mean - row.true_m);
     if (row.paper) paper.x.push_back(row.true_m), paper.y.push_back(row.paper->mean_m - row.true_m);
   }
   if (csv) std::fclose(csv);
@@ -372,7 +382,7 @@ int run_table(const Options& o, ex::SimStereoRig& rig, sim::ManualClock& clock, 
   plot.title = "Table I: mean distance error vs distance";
   plot.x_label = "true distance (m)";
   plot.y_label = "mean error (m)";
-  plot.series = {ours, paper};
+  plot.series = {ours, raw, paper};
   plot.hlines = {{0.0, "", {120, 120, 120}}};
   pfollow::examples::write_png(plot, o.out_dir + "/distance_table.png");
   std::printf("  (%.1f s)\n", seconds_since(t0));

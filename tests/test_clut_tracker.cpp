@@ -55,6 +55,8 @@ struct ReferenceSegmentation {
   std::int64_t count = 0;
   std::int64_t sum_u = 0;
   std::int64_t sum_v = 0;
+  std::int64_t sum_uu = 0;
+  std::int64_t sum_vv = 0;
   cv::Mat mask;  // CV_8U, window size
 };
 
@@ -84,6 +86,8 @@ ReferenceSegmentation reference_segment(const cv::Mat& img, PixelFormat f, const
       ++out.count;
       out.sum_u += u;
       out.sum_v += v;
+      out.sum_uu += static_cast<std::int64_t>(u) * u;
+      out.sum_vv += static_cast<std::int64_t>(v) * v;
       out.mask.at<std::uint8_t>(v - y0, u - x0) = 255;
     }
   }
@@ -114,8 +118,45 @@ struct Frame {
   cv::Mat image;  // CV_8UC3, RGB order
   double true_u = std::numeric_limits<double>::quiet_NaN();
   double true_v = std::numeric_limits<double>::quiet_NaN();
-  std::int64_t true_count = 0;  // visible shirt pixels
+  std::int64_t true_count = 0;                                     // visible shirt pixels
+  double true_sigma_u = std::numeric_limits<double>::quiet_NaN();  // of the visible shirt pixels
+  double true_sigma_v = std::numeric_limits<double>::quiet_NaN();
 };
+
+// Population standard deviations of the columns and rows of the non-zero pixels of a CV_8U mask
+// whose pixel (0, 0) is image pixel (x0, y0): two passes in long double. NaN when there is none.
+struct MaskSpread {
+  std::int64_t count = 0;
+  double sigma_u = std::numeric_limits<double>::quiet_NaN();
+  double sigma_v = std::numeric_limits<double>::quiet_NaN();
+};
+MaskSpread brute_force_spread(const cv::Mat& mask, int x0, int y0) {
+  MaskSpread out;
+  long double su = 0;
+  long double sv = 0;
+  for (int j = 0; j < mask.rows; ++j)
+    for (int i = 0; i < mask.cols; ++i)
+      if (mask.at<std::uint8_t>(j, i) != 0) {
+        ++out.count;
+        su += x0 + i;
+        sv += y0 + j;
+      }
+  if (out.count == 0) return out;
+  const long double n = static_cast<long double>(out.count);
+  const long double mu = su / n;
+  const long double mv = sv / n;
+  long double du = 0;
+  long double dv = 0;
+  for (int j = 0; j < mask.rows; ++j)
+    for (int i = 0; i < mask.cols; ++i)
+      if (mask.at<std::uint8_t>(j, i) != 0) {
+        du += (x0 + i - mu) * (x0 + i - mu);
+        dv += (y0 + j - mv) * (y0 + j - mv);
+      }
+  out.sigma_u = static_cast<double>(std::sqrt(du / n));
+  out.sigma_v = static_cast<double>(std::sqrt(dv / n));
+  return out;
+}
 
 class Scene {
  public:
@@ -169,6 +210,9 @@ class Scene {
     if (f.true_count > 0) {
       f.true_u = su / static_cast<double>(f.true_count);
       f.true_v = sv / static_cast<double>(f.true_count);
+      const MaskSpread spread = brute_force_spread(mask, 0, 0);
+      f.true_sigma_u = spread.sigma_u;
+      f.true_sigma_v = spread.sigma_v;
     }
     return f;
   }
@@ -379,6 +423,8 @@ TEST_CASE("segment_clut equals a per-pixel reference on random images, windows, 
     CHECK(seg.pixel_count == ref.count);
     CHECK(seg.sum_u == ref.sum_u);
     CHECK(seg.sum_v == ref.sum_v);
+    CHECK(seg.sum_uu == ref.sum_uu);
+    CHECK(seg.sum_vv == ref.sum_vv);
     CHECK(cv::countNonZero(mask != ref.mask) == 0);
     CHECK(cv::countNonZero(mask_big != 77) <=
           ref.window.area());  // nothing written outside the mask
@@ -386,6 +432,8 @@ TEST_CASE("segment_clut equals a per-pixel reference on random images, windows, 
     CHECK(no_mask.pixel_count == ref.count);
     CHECK(no_mask.sum_u == ref.sum_u);
     CHECK(no_mask.sum_v == ref.sum_v);
+    CHECK(no_mask.sum_uu == ref.sum_uu);
+    CHECK(no_mask.sum_vv == ref.sum_vv);
     // The one-pixel-at-a-time kernel gives the same.
     cv::Mat mask_scalar(ref.window.height, ref.window.width, CV_8U, cv::Scalar(77));
     const auto sc = pfollow::detail::clut_scan_view<pfollow::detail::ClutKernel::Scalar>(
@@ -394,6 +442,8 @@ TEST_CASE("segment_clut equals a per-pixel reference on random images, windows, 
     CHECK(sc.count == ref.count);
     CHECK(sc.sum_u == ref.sum_u);
     CHECK(sc.sum_v == ref.sum_v);
+    CHECK(sc.sum_uu == ref.sum_uu);
+    CHECK(sc.sum_vv == ref.sum_vv);
     CHECK(cv::countNonZero(mask_scalar != ref.mask) == 0);
     if (ref.count > 0) {
       CHECK(seg.centroid_u() ==
@@ -403,6 +453,8 @@ TEST_CASE("segment_clut equals a per-pixel reference on random images, windows, 
     } else {
       CHECK(std::isnan(seg.centroid_u()));
       CHECK(std::isnan(seg.centroid_v<float>()));
+      CHECK(std::isnan(seg.sigma_u()));
+      CHECK(std::isnan(seg.sigma_v<float>()));
     }
     compared_pixels += static_cast<int>(ref.window.area());
   }
@@ -730,6 +782,13 @@ TEMPLATE_TEST_CASE(
     CHECK(r.confidence <= TestType(1));
     CHECK(r.lost_frames == 0);
     CHECK(std::abs(static_cast<double>(tracker->centre_u()) - static_cast<double>(r.u)) == 0.0);
+    // The spread is segment_clut's on the scanned window, and close to the rendered blob's.
+    const auto seg = pfollow::segment_clut(view_of(f.image, PixelFormat::Rgb8), r.search_window,
+                                           tracker->clut());
+    CHECK(r.sigma_u == seg.template sigma_u<TestType>());
+    CHECK(r.sigma_v == seg.template sigma_v<TestType>());
+    CHECK(std::abs(static_cast<double>(r.sigma_u) - f.true_sigma_u) <= 0.5);
+    CHECK(std::abs(static_cast<double>(r.sigma_v) - f.true_sigma_v) <= 0.5);
     max_err = std::max({max_err, std::abs(static_cast<double>(r.u) - f.true_u),
                         std::abs(static_cast<double>(r.v) - f.true_v)});
     return r;
@@ -762,6 +821,8 @@ TEMPLATE_TEST_CASE(
     CHECK_FALSE(r.ok());
     CHECK(std::isnan(r.u));
     CHECK(std::isnan(r.v));
+    CHECK(std::isnan(r.sigma_u));
+    CHECK(std::isnan(r.sigma_v));
     CHECK(r.lost_frames == k + 1);
     CHECK(r.search_window.width > previous_width);  // grows each lost frame
     previous_width = r.search_window.width;
@@ -791,6 +852,8 @@ TEMPLATE_TEST_CASE(
     CHECK(r.status == ClutTrackStatus::Lost);
     CHECK(r.pixel_count == 0);
     CHECK(r.confidence == TestType(0));
+    CHECK(std::isnan(r.sigma_u));
+    CHECK(std::isnan(r.sigma_v));
     last = r.search_window;
   }
   CHECK(last == (Rect{0, 0, kSceneW, kSceneH}));
@@ -936,6 +999,8 @@ TEMPLATE_TEST_CASE("ClutTracker: bad inputs give documented outcomes and leave t
   const auto before = tracker->update(v0);
   CHECK(before.status == ClutTrackStatus::NotLearned);
   CHECK(std::isnan(before.u));
+  CHECK(std::isnan(before.sigma_u));
+  CHECK(std::isnan(before.sigma_v));
   CHECK(before.search_window.empty());
   CHECK_FALSE(tracker->learned());
   CHECK(tracker->search_window().empty());
@@ -966,6 +1031,7 @@ TEMPLATE_TEST_CASE("ClutTracker: bad inputs give documented outcomes and leave t
   const auto invalid = tracker->update(ImageView{});
   CHECK(invalid.status == ClutTrackStatus::InvalidImage);
   CHECK(invalid.pixel_count == 0);
+  CHECK(std::isnan(invalid.sigma_u));
   CHECK(tracker->update(view_of(gray, PixelFormat::Gray8)).status ==
         ClutTrackStatus::UnsupportedFormat);
   const cv::Mat smaller = f0.image(cv::Rect(0, 0, kSceneW - 1, kSceneH));
@@ -985,6 +1051,8 @@ TEMPLATE_TEST_CASE("ClutTracker: bad inputs give documented outcomes and leave t
   REQUIRE(r_bgr.ok());
   CHECK(r_rgb.u == r_bgr.u);
   CHECK(r_rgb.v == r_bgr.v);
+  CHECK(r_rgb.sigma_u == r_bgr.sigma_u);
+  CHECK(r_rgb.sigma_v == r_bgr.sigma_v);
   CHECK(r_rgb.pixel_count == r_bgr.pixel_count);
   CHECK(std::abs(static_cast<double>(r_rgb.u) - f0.true_u) <= 1.0);
 
@@ -1151,10 +1219,15 @@ TEST_CASE(
       CHECK(got.count == ref.count);
       CHECK(got.sum_u == ref.sum_u);
       CHECK(got.sum_v == ref.sum_v);
+      CHECK(got.sum_uu == ref.sum_uu);
+      CHECK(got.sum_vv == ref.sum_vv);
       CHECK(cv::countNonZero(mask != ref_mask) == 0);
       const auto no_mask = p.fn(view, whole, k.r.data(), k.g.data(), k.min_sum, nullptr, 0);
       CHECK(no_mask.count == ref.count);
       CHECK(no_mask.sum_u == ref.sum_u);
+      CHECK(no_mask.sum_v == ref.sum_v);
+      CHECK(no_mask.sum_uu == ref.sum_uu);
+      CHECK(no_mask.sum_vv == ref.sum_vv);
     }
   }
 }
@@ -1193,6 +1266,8 @@ TEST_CASE(
         CHECK(got.count == ref.count);
         CHECK(got.sum_u == ref.sum_u);
         CHECK(got.sum_v == ref.sum_v);
+        CHECK(got.sum_uu == ref.sum_uu);
+        CHECK(got.sum_vv == ref.sum_vv);
         CHECK(cv::countNonZero(mask != ref.mask) == 0);
       }
     }
@@ -1278,6 +1353,8 @@ TEST_CASE(
       CHECK(got.count == ref.count);
       CHECK(got.sum_u == ref.sum_u);
       CHECK(got.sum_v == ref.sum_v);
+      CHECK(got.sum_uu == ref.sum_uu);
+      CHECK(got.sum_vv == ref.sum_vv);
       CHECK(cv::countNonZero(mask != ref.mask) == 0);
       CHECK(cv::countNonZero(mask_big != 77) <= ref.window.area());  // nothing written outside
       const auto no_mask =
@@ -1285,6 +1362,8 @@ TEST_CASE(
       CHECK(no_mask.count == ref.count);
       CHECK(no_mask.sum_u == ref.sum_u);
       CHECK(no_mask.sum_v == ref.sum_v);
+      CHECK(no_mask.sum_uu == ref.sum_uu);
+      CHECK(no_mask.sum_vv == ref.sum_vv);
     }
     compared += ref.window.area();
     targets += ref.count;
@@ -1314,6 +1393,51 @@ TEST_CASE("SIMD paths: wide rows (several AVX-512 chunks) and a Gray8 image is r
     CHECK(got.count == ref.count);
     CHECK(got.sum_u == ref.sum_u);
     CHECK(got.sum_v == ref.sum_v);
+    CHECK(got.sum_uu == ref.sum_uu);
+    CHECK(got.sum_vv == ref.sum_vv);
+  }
+  // Windows of many rows: the AVX-512 kernel reduces its lane sums once per group of rows (11 rows
+  // of 2048 px, 380 rows of 640 px), here with groups ending inside the window.
+  for (const cv::Size size : {cv::Size(2048, 30), cv::Size(640, 800), cv::Size(33, 3000)}) {
+    cv::Mat tall(size, CV_8UC3);
+    cv::randu(tall, cv::Scalar::all(0), cv::Scalar::all(256));
+    for (const Rect window :
+         {Rect{0, 0, size.width, size.height}, Rect{5, 3, size.width - 9, size.height - 4}}) {
+      const ReferenceSegmentation r = reference_segment(tall, PixelFormat::Rgb8, window, clut);
+      CHECK(r.count > 1000);
+      for (const auto& p : kernel_paths()) {
+        INFO("image " << size.width << "x" << size.height << " window x " << window.x << " kernel "
+                      << p.name);
+        const auto got = p.fn(view_of(tall, PixelFormat::Rgb8), r.window, clut.r.data(),
+                              clut.g.data(), 30, nullptr, 0);
+        CHECK(got.count == r.count);
+        CHECK(got.sum_u == r.sum_u);
+        CHECK(got.sum_v == r.sum_v);
+        CHECK(got.sum_uu == r.sum_uu);
+        CHECK(got.sum_vv == r.sum_vv);
+      }
+    }
+  }
+  // Rows where every pixel is a target pixel: the AVX-512 per-lane partials reach their bounds
+  // (4096-pixel chunks full), checked against the closed form sum of u^2.
+  for (const int width : {4096, 4097, 8192, 9001}) {
+    cv::Mat full(3, width, CV_8UC3, cv::Scalar(40, 50, 190));  // BGR: the shirt colour
+    Clut c;
+    c.r[pfollow::chroma8(190, 280)] = 1;
+    c.g[pfollow::chroma8(50, 280)] = 1;
+    const std::int64_t n = width;
+    const std::int64_t sum_u = n * (n - 1) / 2;
+    const std::int64_t sum_uu = (n - 1) * n * (2 * n - 1) / 6;
+    for (const auto& p : kernel_paths()) {
+      INFO("all-target rows, width " << width << " kernel " << p.name);
+      const auto got = p.fn(view_of(full, PixelFormat::Bgr8), Rect{0, 0, width, 3}, c.r.data(),
+                            c.g.data(), 30, nullptr, 0);
+      CHECK(got.count == 3 * n);
+      CHECK(got.sum_u == 3 * sum_u);
+      CHECK(got.sum_uu == 3 * sum_uu);
+      CHECK(got.sum_v == (0 + 1 + 2) * n);
+      CHECK(got.sum_vv == (0 + 1 + 4) * n);
+    }
   }
   cv::Mat gray(4, 4, CV_8U, cv::Scalar(100));
   CHECK(pfollow::segment_clut(view_of(gray, PixelFormat::Gray8), Rect{0, 0, 4, 4}, clut).status ==
@@ -1338,4 +1462,155 @@ TEST_CASE(
     }
   }
   CHECK(ties == 1417);
+}
+
+// ---- spread (second moments)
+// ----------------------------------------------------------------------
+
+TEST_CASE("sigma_u / sigma_v of an axis-aligned w x h rectangle equal sqrt((w^2 - 1) / 12)",
+          "[clut]") {
+  // A uniform rectangle of integer pixels: the columns are w consecutive integers, each h times,
+  // whose population variance is (w^2 - 1) / 12. Black elsewhere (background). Every kernel's sums
+  // equal the closed forms too; the tracker reports the same spread.
+  Clut clut;
+  clut.r[pfollow::chroma8(190, 280)] = 1;
+  clut.g[pfollow::chroma8(50, 280)] = 1;
+  const auto paths = kernel_paths();
+  int checked = 0;
+  for (int w = 1; w <= 70; w += (w < 20 ? 1 : 7)) {
+    for (const int h : {1, 2, 5, 33}) {
+      const int x0 = 3 + (w * 7) % 11;
+      const int y0 = 1 + (h * 5) % 7;
+      cv::Mat img(y0 + h + 4, x0 + w + 5, CV_8UC3, cv::Scalar(0, 0, 0));
+      img(cv::Rect(x0, y0, w, h)).setTo(cv::Scalar(190, 50, 40));  // RGB order
+      const ImageView view = view_of(img, PixelFormat::Rgb8);
+      INFO("rectangle " << w << " x " << h << " at " << x0 << "," << y0);
+      const auto seg = pfollow::segment_clut(view, Rect{0, 0, img.cols, img.rows}, clut);
+      REQUIRE(seg.ok());
+      REQUIRE(seg.pixel_count == std::int64_t{w} * h);
+      const double want_u = std::sqrt((static_cast<double>(w) * w - 1.0) / 12.0);
+      const double want_v = std::sqrt((static_cast<double>(h) * h - 1.0) / 12.0);
+      CHECK(std::abs(seg.sigma_u() - want_u) <= 1e-12);
+      CHECK(std::abs(seg.sigma_v() - want_v) <= 1e-12);
+      CHECK(std::abs(static_cast<double>(seg.sigma_u<float>()) - want_u) <= 1e-6 * (1 + want_u));
+      CHECK(std::abs(static_cast<double>(seg.sigma_v<float>()) - want_v) <= 1e-6 * (1 + want_v));
+      // The exact sums: h * sum_{u = x0}^{x0 + w - 1} u^2 etc.
+      std::int64_t sum_uu = 0;
+      std::int64_t sum_vv = 0;
+      for (int u = x0; u < x0 + w; ++u) sum_uu += std::int64_t{h} * u * u;
+      for (int v = y0; v < y0 + h; ++v) sum_vv += std::int64_t{w} * v * v;
+      for (const auto& p : paths) {
+        INFO("kernel " << p.name);
+        const auto got = p.fn(view, Rect{0, 0, img.cols, img.rows}, clut.r.data(), clut.g.data(),
+                              30, nullptr, 0);
+        CHECK(got.sum_uu == sum_uu);
+        CHECK(got.sum_vv == sum_vv);
+      }
+      // Through the tracker (learning window = the rectangle; the search window covers it).
+      auto tracker = pfollow::ClutTrackerd::create({});
+      REQUIRE(tracker.has_value());
+      REQUIRE(tracker->learn(view, Rect{x0, y0, w, h}).ok());
+      const auto r = tracker->update(view);
+      REQUIRE(r.status == ClutTrackStatus::Tracking);
+      CHECK(r.sigma_u == seg.sigma_u());
+      CHECK(r.sigma_v == seg.sigma_v());
+      ++checked;
+    }
+  }
+  CHECK(checked == 4 * (19 + 8));
+}
+
+TEST_CASE("sigma_u / sigma_v equal a brute-force two-pass recomputation over the mask", "[clut]") {
+  const std::uint32_t seed = 31337u;
+  UNSCOPED_INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<int> noise(-6, 6);
+  int nonempty = 0;
+  for (int iter = 0; iter < 200; ++iter) {
+    const int cols = 20 + static_cast<int>(rng() % 300);
+    const int rows = 10 + static_cast<int>(rng() % 200);
+    cv::Mat img(rows, cols, CV_8UC3);
+    cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(256));
+    // A few blobs (ellipses, rectangles) of the noisy shirt colour over random pixels.
+    cv::Mat blob(rows, cols, CV_8U, cv::Scalar(0));
+    const int blobs = static_cast<int>(rng() % 4);
+    for (int b = 0; b < blobs; ++b) {
+      const cv::Point c(static_cast<int>(unit(rng) * cols), static_cast<int>(unit(rng) * rows));
+      const cv::Size ax(1 + static_cast<int>(unit(rng) * cols / 3),
+                        1 + static_cast<int>(unit(rng) * rows / 3));
+      if (rng() % 2 == 0)
+        cv::ellipse(blob, c, ax, unit(rng) * 180.0, 0.0, 360.0, cv::Scalar(255), cv::FILLED);
+      else
+        cv::rectangle(blob, cv::Rect(c, ax), cv::Scalar(255), cv::FILLED);
+    }
+    for (int v = 0; v < rows; ++v)
+      for (int u = 0; u < cols; ++u)
+        if (blob.at<std::uint8_t>(v, u) != 0) {
+          cv::Vec3b& px = img.at<cv::Vec3b>(v, u);
+          for (int k = 0; k < 3; ++k)
+            px[k] = cv::saturate_cast<std::uint8_t>(kShirt[k] + noise(rng));
+        }
+    Clut clut;
+    for (int r = 0; r < 256; ++r) {
+      clut.r[static_cast<std::size_t>(r)] = static_cast<std::uint8_t>(r >= 150 && r <= 200);
+      clut.g[static_cast<std::size_t>(r)] = static_cast<std::uint8_t>(r >= 30 && r <= 60);
+    }
+    const Rect window{static_cast<int>(rng() % 40) - 20, static_cast<int>(rng() % 40) - 20,
+                      cols / 2 + static_cast<int>(rng() % static_cast<unsigned>(cols)),
+                      rows / 2 + static_cast<int>(rng() % static_cast<unsigned>(rows))};
+    const PixelFormat f = iter % 2 == 0 ? PixelFormat::Rgb8 : PixelFormat::Bgr8;
+    const Rect clipped = pfollow::clip(window, cols, rows);
+    if (clipped.empty()) {
+      CHECK(pfollow::segment_clut(view_of(img, f), window, clut).status ==
+            ClutSegmentStatus::EmptyWindow);
+      continue;
+    }
+    cv::Mat mask(clipped.height, clipped.width, CV_8U, cv::Scalar(0));
+    const auto seg = pfollow::segment_clut(view_of(img, f), window, clut, mutable_view_of(mask));
+    REQUIRE(seg.ok());
+    const MaskSpread bf = brute_force_spread(mask, clipped.x, clipped.y);
+    INFO("iter " << iter << " image " << cols << "x" << rows << " pixels " << bf.count);
+    REQUIRE(seg.pixel_count == bf.count);
+    if (bf.count == 0) {
+      CHECK(std::isnan(seg.sigma_u()));
+      CHECK(std::isnan(seg.sigma_v()));
+      continue;
+    }
+    ++nonempty;
+    CHECK(std::abs(seg.sigma_u() - bf.sigma_u) <= 1e-12 * std::max(1.0, bf.sigma_u));
+    CHECK(std::abs(seg.sigma_v() - bf.sigma_v) <= 1e-12 * std::max(1.0, bf.sigma_v));
+    CHECK(std::abs(static_cast<double>(seg.sigma_u<float>()) - bf.sigma_u) <=
+          1e-6 * std::max(1.0, bf.sigma_u));
+  }
+  CHECK(nonempty > 100);
+}
+
+TEST_CASE("population_sd_or_nan: exact path, long-double fallback, negative values, n = 0",
+          "[clut]") {
+  using pfollow::detail::population_sd_or_nan;
+  CHECK(std::isnan(population_sd_or_nan<double>(0, 0, 0)));
+  CHECK(std::isnan(population_sd_or_nan<float>(5, 25, 0)));
+  CHECK(population_sd_or_nan<double>(7, 49, 1) == 0.0);           // one value
+  CHECK(population_sd_or_nan<double>(7000, 49000, 1000) == 0.0);  // all equal
+  // Two values a and b, n / 2 times each: sd = |b - a| / 2 exactly. n T stays within int64 for
+  // the first, exceeds it for the second (n = 4e6, T = 4e12): both paths.
+  const auto two_point = [](std::int64_t a, std::int64_t b, std::int64_t n) {
+    return population_sd_or_nan<double>(n / 2 * (a + b), n / 2 * (a * a + b * b), n);
+  };
+  CHECK(two_point(10, 20, 1000) == 5.0);
+  CHECK(two_point(1000000, 1002000, 4000000) == 1000.0);
+  CHECK(std::abs(two_point(1000000, 1002000, 4000000) - 1000.0) <= 1e-12);
+  CHECK(std::abs(two_point(0, 3000000, 2000000) - 1500000.0) <= 1e-9);
+  // Negative values (floor division): -3, -1 -> sd 1; -5, 4 -> 4.5.
+  CHECK(two_point(-3, -1, 10) == 1.0);
+  CHECK(two_point(-5, 4, 2) == 4.5);
+  // 0..9: variance 8.25; 1..4 with sum 10 (q = 2, r = 2): variance 1.25.
+  CHECK(std::abs(population_sd_or_nan<double>(45, 285, 10) - std::sqrt(8.25)) <= 1e-15);
+  CHECK(std::abs(population_sd_or_nan<double>(10, 30, 4) - std::sqrt(1.25)) <= 1e-15);
+  // The asserted range: windows of images up to 50000 x 50000 fit.
+  CHECK(pfollow::detail::clut_sums_fit(Rect{0, 0, 50000, 50000}));
+  CHECK(pfollow::detail::clut_sums_fit(Rect{0, 0, 1920, 1080}));
+  CHECK_FALSE(pfollow::detail::clut_sums_fit(Rect{0, 0, 70000, 70000}));
+  CHECK_FALSE(pfollow::detail::clut_sums_fit(Rect{0, 0, 4000000, 2}));
 }

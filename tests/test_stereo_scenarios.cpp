@@ -130,7 +130,12 @@ TEST_CASE("paper 1 scenarios, short form", "[stereo_scenarios]") {
     if (kFull) {
       for (const auto& cam : lut.cameras) {
         CHECK(cam.calibration.counts.measured >= 30);
-        CHECK(cam.calibration.bearing_offset_rad == Approx(-cam.calibration.reference.pan_rad));
+        REQUIRE(cam.calibration.lut);
+        const auto centre = cam.calibration.lut->lookup(319.5, 239.5);
+        REQUIRE(centre.ok());
+        CHECK(std::abs(centre.delta.pan_rad) < 0.5e-3);  // 0 up to the nodes' noise
+        CHECK(cam.calibration.bearing_offset_rad ==
+              Approx(-cam.calibration.reference.pan_rad - centre.delta.pan_rad).margin(1e-12));
         INFO(cam.name << ": LUT centring_move median/max " << cam.lut_centring.median_px << " / "
                       << cam.lut_centring.max_px << " px, single gain " << cam.single_gain.median_px
                       << " / " << cam.single_gain.max_px << " px, lookup "
@@ -165,30 +170,34 @@ TEST_CASE("paper 1 scenarios, short form", "[stereo_scenarios]") {
     cfg.distances_m = kFull ? std::vector<double>{1.0, 1.5, 2.0, 2.5} : std::vector<double>{2.5};
     cfg.frames = kFull ? 20 : 3;
     cfg.warmup_frames = kFull ? 10 : 3;
+    REQUIRE(cfg.shape == ex::TargetShape::Flat);
     const auto r = ex::run_distance_table(rig, clock, luts, cfg);
     INFO(r.error);
     REQUIRE(r.ok);
     REQUIRE(r.rows.size() == cfg.distances_m.size());
-    double sum_abs_error = 0;
     for (const auto& row : r.rows) {
       REQUIRE(row.paper);
       const double err = row.estimate.mean - row.true_m;
-      // Closed-form oracle: the centroid of a flat square of side s seen from cameras w apart is
-      // pulled towards each camera's nearer edge by s^2 sin(theta) cos(theta) / (3 D^2) rad
-      // (trapezoid centroid), which lengthens the distance by about s^2 / (3 D).
+      const double raw_err = row.uncorrected.mean - row.true_m;
+      const double paper_err = row.paper->mean_m - row.true_m;
+      // Closed-form oracle of the physics: a flat square of side s seen by two verged cameras has
+      // each blob centroid pulled towards that camera's nearer edge, which lengthens the plain
+      // triangulation by about s^2 / (3 D) (3 cm at 1 m: the size of the paper's +2.3 cm).
       const double bias = 0.30 * 0.30 / (3.0 * row.true_m);
       INFO("D " << row.true_m << " m: mean " << row.estimate.mean << " sd " << row.estimate.sd
-                << " (paper " << row.paper->mean_m << " sd " << row.paper->sd_m
-                << "), centroid bias " << bias);
+                << ", uncorrected " << row.uncorrected.mean << " (paper " << row.paper->mean_m
+                << " sd " << row.paper->sd_m << "), centroid bias " << bias);
       CHECK(row.estimate.n == static_cast<std::size_t>(cfg.frames));
+      CHECK(row.uncorrected.n == static_cast<std::size_t>(cfg.frames));
       CHECK(row.frames_failed == 0);
+      CHECK(std::abs(raw_err - bias) < 0.005);
+      // The issue's figure, row by row: mean error and standard deviation no worse than the
+      // paper's. Measured (calibrated, grid 80): +0.1 / +0.3 / +0.2 / +0.3 cm, sd <= 0.04 cm.
+      CHECK(std::abs(err) <= std::abs(paper_err));
       CHECK(row.estimate.sd <= row.paper->sd_m);
-      CHECK(std::abs(err - bias) < 0.012);
-      sum_abs_error += std::abs(err);
+      // And the correction is what closes the gap: it removes at least 3/4 of the bias.
+      CHECK(std::abs(err) < 0.25 * std::abs(raw_err));
     }
-    // The paper: "the mean of the distance error acquires a maximum value of 2.5 cm at the 1.0 m to
-    // 2.5 m range". Measured: mean |error| 2.0 cm (3.1 cm at 1 m: the centroid bias, 3.0 cm).
-    CHECK(sum_abs_error / static_cast<double>(r.rows.size()) <= 0.025);
   }
 
   SECTION("follow-stereo: the true following distance within 10 cm of 1.5 m, sd under 13 cm") {

@@ -129,12 +129,19 @@ struct CameraCalibration {
   std::int64_t frames = 0;
   PanTiltd reference{};  ///< theta_ref, rad
   std::optional<PtuLutd> lut;
-  double bearing_offset_rad = 0;  ///< -theta_ref.pan (blob at bearing 0)
+  double bearing_offset_rad = 0;  ///< bearing_offset_of(lut): the blob straight ahead at bearing 0
 };
 
-/// Bearing offset of a camera whose LUT was calibrated with the blob straight ahead (bearing 0).
+/// Bearing offset of a camera whose LUT was calibrated with the blob straight ahead (bearing 0):
+/// -(theta_ref.pan + the LUT's pan at the image centre), so that the per-frame bearing read.pan +
+/// lookup(u, v).pan + offset is 0 for that blob centred from theta_ref through the same
+/// interpolation. The LUT's value at the centre is 0 up to the noise of the nodes around it (0.1
+/// mrad here, 0.2 cm of distance at 2.5 m); the blob is kept near the centre, so taking it into the
+/// offset cancels that noise instead of adding it to every bearing.
 [[nodiscard]] inline double bearing_offset_of(const PtuLutd& lut) {
-  return -lut.data().reference.pan_rad;
+  const LutGrid& g = lut.grid();
+  const auto c = lut.lookup(g.centre_u(), g.centre_v());
+  return -lut.data().reference.pan_rad - (c.ok() ? c.delta.pan_rad : 0.0);
 }
 
 /// Runs LutCalibration closed loop on `cam`: learns the blob's colour in cfg.learning_window of the
@@ -253,6 +260,10 @@ struct CameraObservation {
   ClutTrackStatus track = ClutTrackStatus::NotLearned;
   double u = std::nan(""), v = std::nan("");
   double bearing_rad = std::nan("");  ///< from the camera's pan axis, CCW from +x (robot frame)
+  /// The blob's angular standard deviation along pan (rad, tangent units): the tracker's sigma_u
+  /// times the LUT's pan angle per pixel at the centroid (central difference). NaN when the LUT
+  /// does not answer there.
+  double spread_rad = std::nan("");
   PanTiltd read{};
   Rect search_window;
 };
@@ -299,6 +310,10 @@ struct CameraObservation {
   ct.last_u = tr.u, ct.last_v = tr.v, ct.have_last = true;
   obs.ok = true;
   obs.bearing_rad = read.pan_rad + q.delta.pan_rad + ct.bearing_offset_rad;
+  if (std::isfinite(tr.sigma_u)) {  // tangent units: sigma_u times the LUT's pan per pixel there
+    const auto a = ct.lut->lookup(tr.u - 1, tr.v), b = ct.lut->lookup(tr.u + 1, tr.v);
+    if (a.ok() && b.ok()) obs.spread_rad = tr.sigma_u * std::abs(a.delta.pan_rad - b.delta.pan_rad) / 2;
+  }
   // The next frame's window: where the saccade should bring the blob, and where it is now (the move
   // may not end within a frame).
   if (cam.render_hint) {
@@ -317,11 +332,21 @@ struct CameraObservation {
   return std::nullopt;
 }
 
+/// What the tracked colour is on, for the triangulation.
+enum class TargetShape {
+  Round,  ///< a body (a person's torso): each camera's blob is centred on its own line of sight to
+          ///< the body's axis, plain triangulate()
+  Flat,   ///< a flat target facing the rig (paper 1's Table I sheet, a sign): the perspective
+          ///< eccentricity of its centroid is corrected by triangulate_planar_target()
+};
+
 /// Both cameras' observations and the triangulated target of one frame.
 struct StereoObservation {
   std::array<CameraObservation, 2> cam;
   std::optional<TriangulationResultd>
-      target;  ///< set when both bearings are valid and triangulate() is Ok
+      target;  ///< set when both bearings are valid and the triangulation is Ok
+  std::optional<TriangulationResultd>
+      uncorrected;  ///< TargetShape::Flat only: plain triangulate() of the same bearings
   double stamp_s = 0;
 };
 
@@ -335,6 +360,8 @@ class StereoTrack {
   [[nodiscard]] CameraTrack& track(int i) { return tracks_[static_cast<std::size_t>(i)]; }
   [[nodiscard]] StereoCamera& camera(int i) { return cams_[static_cast<std::size_t>(i)]; }
   [[nodiscard]] const TriangulationConfigd& rig() const { return rig_; }
+  void set_target_shape(TargetShape s) { shape_ = s; }
+  [[nodiscard]] TargetShape target_shape() const { return shape_; }
 
   /// Learns the colour in `window[i]` of a fresh frame of each camera (the operator's window, paper
   /// 1, Sec. V). Returns an error text, empty on success.
@@ -374,7 +401,15 @@ class StereoTrack {
     }
     if (out.cam[0].ok && out.cam[1].ok) {
       const auto r = triangulate(rig_, out.cam[0].bearing_rad, out.cam[1].bearing_rad);
-      if (r.ok()) out.target = r;
+      if (shape_ == TargetShape::Flat) {
+        if (r.ok()) out.uncorrected = r;
+        const auto c = triangulate_planar_target(rig_, out.cam[0].bearing_rad,
+                                                 out.cam[1].bearing_rad, out.cam[0].spread_rad,
+                                                 out.cam[1].spread_rad);
+        if (c.ok()) out.target = c;
+      } else if (r.ok()) {
+        out.target = r;
+      }
     }
     return std::nullopt;
   }
@@ -387,6 +422,7 @@ class StereoTrack {
   std::array<CameraTrack, 2> tracks_;
   std::array<drivers::ColourFrame, 2> last_frames_;
   TriangulationConfigd rig_;
+  TargetShape shape_ = TargetShape::Round;
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -651,12 +687,16 @@ struct DistanceTableConfig {
   int warmup_frames = 10;  ///< frames to centre both cameras first
   double sheet_size_m = 0.30;
   sim::Bgr colour{200, 60, 20};  ///< blue paper
+  /// Flat: the sheet's centroid eccentricity is corrected (triangulate_planar_target), Round: plain
+  /// triangulate() as in paper 1. Both are reported (DistanceTableRow::estimate / uncorrected).
+  TargetShape shape = TargetShape::Flat;
   std::uint64_t seed = 1;
 };
 
 struct DistanceTableRow {
   double true_m = 0;
-  MeanSd estimate;                     ///< of the estimated distance (m)
+  MeanSd estimate;     ///< of the estimated distance (m), with DistanceTableConfig::shape
+  MeanSd uncorrected;  ///< shape Flat: plain triangulate() of the same frames (paper 1's method)
   std::optional<PaperTableRow> paper;  ///< the paper's row at this distance, if any
   int frames_failed = 0;               ///< frames without an estimate
   std::string error;                   ///< learning failure
@@ -689,6 +729,7 @@ struct DistanceTableResult {
                            cfg.colour};
     scene.sheets.push_back(sheet);
     StereoTrack st(bind(rig.left), bind(rig.right), rig.spec.baseline_m);
+    st.set_target_shape(cfg.shape);
     std::array<Rect, 2> windows;
     const auto b = predict_bearings(st.rig(), d, 0.0);
     for (int i = 0; i < 2; ++i) {
@@ -721,7 +762,7 @@ struct DistanceTableResult {
       }
     }
     if (row.error.empty()) {
-      std::vector<double> est;
+      std::vector<double> est, raw;
       for (int k = 0; k < cfg.warmup_frames + cfg.frames; ++k) {
         if (stop && stop()) {
           out.error = "stopped";
@@ -738,8 +779,10 @@ struct DistanceTableResult {
           est.push_back(obs.target->distance_m);
         else
           ++row.frames_failed;
+        if (obs.uncorrected) raw.push_back(obs.uncorrected->distance_m);
       }
       row.estimate = mean_sd(est);
+      row.uncorrected = mean_sd(raw);
     }
     out.rows.push_back(row);
     if (progress) {
@@ -960,6 +1003,8 @@ struct FollowStereoConfig {
   double settle_s =
       5.0;  ///< statistics from the target's start walking + this (the start transient)
   FollowConfig follow;
+  /// What the learned colour is on: a person's shirt (torso and sleeves) is Round by default.
+  TargetShape shape = TargetShape::Round;
   sim::StereoRigSpec rig;
   std::uint64_t seed = 1;
   double fail_left_at_s = -1, fail_right_at_s = -1,
@@ -1016,6 +1061,7 @@ struct FollowStereoResult {
     return out;
   }
   StereoTrack st(bind(rig.left), bind(rig.right), cfg.rig.baseline_m);
+  st.set_target_shape(cfg.shape);
   // The operator points both cameras at the standing target and draws the learning window on the
   // shirt.
   const sim::PersonState p0 = world.person(0);

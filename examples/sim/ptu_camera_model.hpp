@@ -47,6 +47,22 @@ struct PtuCameraModel {
   double k2 = 0.0;
   Eigen::Vector3d p_base_axes = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_head_optical = Eigen::Vector3d(0.02, 0.0, 0.015);
+  /// Mounting roll of the sensor about the optical axis (rad, positive turns the image content
+  /// clockwise): no camera sits exactly level on its head, and a level one would see vertical edges
+  /// exactly along pixel columns, freezing their quantisation into every centroid.
+  double roll_rad = 0.0;
+
+  /// Undistorted normalised image coordinates (x right, y down) in the head frame's terms, from the
+  /// sensor's (undoes roll_rad).
+  [[nodiscard]] Eigen::Vector2d sensor_to_head(double x, double y) const {
+    const double c = std::cos(roll_rad), s = std::sin(roll_rad);
+    return {c * x - s * y, s * x + c * y};
+  }
+  /// Unit ray in the head frame through undistorted normalised sensor coordinates (x, y).
+  [[nodiscard]] Eigen::Vector3d head_ray(double x, double y) const {
+    const Eigen::Vector2d h = sensor_to_head(x, y);
+    return Eigen::Vector3d(1.0, -h.x(), -h.y()).normalized();
+  }
 
   [[nodiscard]] static Eigen::Matrix3d R_base_head(double pan_rad, double tilt_rad) {
     return (Eigen::AngleAxisd(pan_rad, Eigen::Vector3d::UnitZ()) *
@@ -62,8 +78,11 @@ struct PtuCameraModel {
     const Eigen::Vector3d p_head = R.transpose() * (p_base - p_base_axes) - p_head_optical;
     const double z = p_head.x();
     if (z <= 1e-6) return std::nullopt;
-    const double x = -p_head.y() / z;
-    const double y = -p_head.z() / z;
+    const double xh = -p_head.y() / z;
+    const double yh = -p_head.z() / z;
+    const double c = std::cos(roll_rad), sn = std::sin(roll_rad);
+    const double x = c * xh + sn * yh;  // inverse of sensor_to_head
+    const double y = -sn * xh + c * yh;
     const double r2 = x * x + y * y;
     // d(r (1 + k1 r^2 + k2 r^4))/dr > 0 keeps the mapping monotonic.
     if (1.0 + 3.0 * k1 * r2 + 5.0 * k2 * r2 * r2 <= 0.05) return std::nullopt;
@@ -85,7 +104,7 @@ struct PtuCameraModel {
       x = xd / s;
       y = yd / s;
     }
-    const Eigen::Vector3d dir_head = Eigen::Vector3d(1.0, -x, -y).normalized();
+    const Eigen::Vector3d dir_head = head_ray(x, y);
     return p_base_axes + R_base_head(pan_rad, tilt_rad) * (p_head_optical + range_m * dir_head);
   }
 

@@ -115,7 +115,7 @@ class SceneRenderer {
           x = xn, y = yn;
           if (done) break;
         }
-        rays_[index(u, v)] = Eigen::Vector3d(1.0, -x, -y).normalized();
+        rays_[index(u, v)] = cam.head_ray(x, y);
         // Pixel boxes from PtuCameraModel::project are valid only where it inverts this ray.
         const auto back =
             cam.project(cam.p_base_axes + cam.p_head_optical + rays_[index(u, v)], 0, 0);

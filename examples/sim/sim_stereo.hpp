@@ -85,6 +85,8 @@ struct StereoRigSpec {
   r.model.cx = 312;
   r.model.cy = 247;
   r.model.k1 = -0.25;
+  l.model.roll_rad = 1.5 * M_PI / 180.0;
+  r.model.roll_rad = -1.0 * M_PI / 180.0;
   return {l, r};
 }
 

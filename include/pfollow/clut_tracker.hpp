@@ -139,14 +139,17 @@ enum class ClutSegmentStatus : std::uint8_t {
   return "Unknown";
 }
 
-/// Target pixels of a window: count and the sums of their full-image pixel coordinates, from which
-/// the centre of mass (paper 1, Sec. V) follows. All counts are 0 unless ok().
+/// Target pixels of a window: count and the sums of their full-image pixel coordinates and of
+/// their squares, from which the centre of mass (paper 1, Sec. V) and the blob's spread follow. All
+/// exact integers; all 0 unless ok().
 struct ClutSegmentation {
   ClutSegmentStatus status = ClutSegmentStatus::InvalidImage;
   Rect window;  ///< the window actually scanned (clipped to the image; empty unless ok())
   std::int64_t pixel_count = 0;
-  std::int64_t sum_u = 0;  ///< sum of the target pixels' columns u (px)
-  std::int64_t sum_v = 0;  ///< sum of the target pixels' rows v (px)
+  std::int64_t sum_u = 0;   ///< sum of the target pixels' columns u (px)
+  std::int64_t sum_v = 0;   ///< sum of the target pixels' rows v (px)
+  std::int64_t sum_uu = 0;  ///< sum of u^2 (px^2)
+  std::int64_t sum_vv = 0;  ///< sum of v^2 (px^2)
 
   [[nodiscard]] constexpr bool ok() const noexcept { return status == ClutSegmentStatus::Ok; }
   /// Centre of mass u = sum_u / pixel_count in full-image pixel coordinates (pixel centres at
@@ -160,16 +163,35 @@ struct ClutSegmentation {
   [[nodiscard]] Scalar centroid_v() const noexcept {
     return detail::mean_or_nan<Scalar>(sum_v, pixel_count);
   }
+  /// Spread of the blob in the image: population standard deviation sqrt(sum (u - u_bar)^2 / n) of
+  /// the target pixels' columns (px); NaN when there is no target pixel. Computed from the exact
+  /// integer sums (detail::population_sd_or_nan: exact numerator for any window up to a whole
+  /// 1920 x 1080 image), so a uniform w-px-wide rectangle gives sqrt((w^2 - 1) / 12) -> w /
+  /// sqrt(12) (pixel quantisation). For the planar-target correction of the centre of mass in
+  /// triangulation (triangulate_planar_target(), pfollow/triangulation.hpp).
+  template <typename Scalar = double>
+  [[nodiscard]] Scalar sigma_u() const noexcept {
+    return detail::population_sd_or_nan<Scalar>(sum_u, sum_uu, pixel_count);
+  }
+  /// Population standard deviation of the target pixels' rows v (px); NaN when there is none. See
+  /// sigma_u().
+  template <typename Scalar = double>
+  [[nodiscard]] Scalar sigma_v() const noexcept {
+    return detail::population_sd_or_nan<Scalar>(sum_v, sum_vv, pixel_count);
+  }
 };
 
 /// Classifies every pixel of `window` clipped to the image (paper 1, Sec. V, tracking phase) and
-/// returns the target pixel count and coordinate sums. `image` must be Rgb8 or Bgr8 (any stride,
+/// returns the target pixel count, coordinate sums and sums of squared coordinates. `image` must be
+/// Rgb8 or Bgr8 (any stride,
 /// e.g. a ROI). When `mask` is a non-null view it must be a Gray8 view of exactly the clipped
 /// window's size (result.window); mask pixel (i, j) receives 255 when image pixel (result.window.x
 /// + i, result.window.y + j) is a target pixel and 0 otherwise. A default (null) mask means no
 /// mask. noexcept, no allocation. Runs detail::clut_segment(): the kernel of simd_isa() (AVX-512 /
 /// AVX2 threshold kernels, SSE2 divisions, or the portable loop; see pfollow/detail/simd.hpp), all
 /// bit-identical to the one-pixel-at-a-time reference loop and to OpenCV's float pipeline.
+/// Precondition (asserted): the sums of squares fit int64, i.e. area * max(u)^2 and area * max(v)^2
+/// of the clipped window are at most 2^63 - 1; true for every window of images up to 50000 x 50000.
 [[nodiscard]] inline ClutSegmentation segment_clut(const ImageView& image, const Rect& window,
                                                    const Clut& clut,
                                                    const MutableImageView& mask = {}) noexcept {
@@ -190,6 +212,7 @@ struct ClutSegmentation {
     out.status = ClutSegmentStatus::InvalidMask;
     return out;
   }
+  PFOLLOW_ASSERT(detail::clut_sums_fit(w));
   const detail::ClutSums s = detail::clut_segment(image, w, clut.r.data(), clut.g.data(),
                                                   std::max(1, clut.min_intensity_sum),
                                                   with_mask ? mask.data : nullptr, mask.stride);
@@ -198,6 +221,8 @@ struct ClutSegmentation {
   out.pixel_count = s.count;
   out.sum_u = s.sum_u;
   out.sum_v = s.sum_v;
+  out.sum_uu = s.sum_uu;
+  out.sum_vv = s.sum_vv;
   return out;
 }
 
@@ -354,10 +379,16 @@ struct ClutTrackResult {
                                                         ///< Tracking
   Scalar v =
       std::numeric_limits<Scalar>::quiet_NaN();  ///< centre of mass row (px); NaN unless Tracking
-  std::int64_t pixel_count = 0;                  ///< target pixels found in the search window
-  Scalar confidence = 0;  ///< pixel_count / learned target pixel count, clamped to [0, 1]
-  Rect search_window;     ///< the (clipped) search window scanned this frame
-  int lost_frames = 0;    ///< consecutive Lost frames including this one (0 when Tracking)
+  /// Blob spread: population standard deviation of the target pixels' columns about u (px), NaN
+  /// unless Tracking (ClutSegmentation::sigma_u(); a uniform w-px-wide blob gives about
+  /// w / sqrt(12)). Input to the planar-target correction of triangulate_planar_target().
+  Scalar sigma_u = std::numeric_limits<Scalar>::quiet_NaN();
+  /// Population standard deviation of the target pixels' rows about v (px); NaN unless Tracking.
+  Scalar sigma_v = std::numeric_limits<Scalar>::quiet_NaN();
+  std::int64_t pixel_count = 0;  ///< target pixels found in the search window
+  Scalar confidence = 0;         ///< pixel_count / learned target pixel count, clamped to [0, 1]
+  Rect search_window;            ///< the (clipped) search window scanned this frame
+  int lost_frames = 0;           ///< consecutive Lost frames including this one (0 when Tracking)
 
   [[nodiscard]] constexpr bool ok() const noexcept { return status == ClutTrackStatus::Tracking; }
 };
@@ -459,6 +490,8 @@ class ClutTracker {
       out.status = ClutTrackStatus::Tracking;
       out.u = seg.template centroid_u<Scalar>();
       out.v = seg.template centroid_v<Scalar>();
+      out.sigma_u = seg.template sigma_u<Scalar>();
+      out.sigma_v = seg.template sigma_v<Scalar>();
       centre_u_ = out.u;
       centre_v_ = out.v;
       growth_ = 1;

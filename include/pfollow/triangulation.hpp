@@ -1,13 +1,14 @@
 /// @file
 /// Distance to a target from the two pan bearings of independently moving cameras: the law-of-sines
-/// triangulation of paper 1 (Sec. IV, Eq. (1) and (2)), its first-order uncertainty, and the inverse
-/// (the bearings at which both cameras see a given point).
+/// triangulation of paper 1 (Sec. IV, Eq. (1) and (2)), its first-order uncertainty, and the
+/// inverse (the bearings at which both cameras see a given point).
 ///
-/// Frame (REP-103, floor plane): x forward, y left, angles CCW positive, origin O at the midpoint of
-/// the baseline. The left camera's pan axis is at Lc = (0, +w/2), the right camera's at Rc = (0, -w/2).
-/// A camera's bearing beta is the direction, from its pan axis, in which it sees the target's centre
-/// (CCW from +x): with paper 1's LUT, beta = current pan + the LUT's delta pan to centre the target.
-/// This assumes pan 0 looks along +x (add the mounting yaw otherwise) and pan is positive to the left.
+/// Frame (REP-103, floor plane): x forward, y left, angles CCW positive, origin O at the midpoint
+/// of the baseline. The left camera's pan axis is at Lc = (0, +w/2), the right camera's at Rc = (0,
+/// -w/2). A camera's bearing beta is the direction, from its pan axis, in which it sees the
+/// target's centre (CCW from +x): with paper 1's LUT, beta = current pan + the LUT's delta pan to
+/// centre the target. This assumes pan 0 looks along +x (add the mounting yaw otherwise) and pan is
+/// positive to the left.
 ///
 ///                        T = (x, y)        d = |OT|,  bearing = atan2(y, x)
 ///                       / \.
@@ -18,15 +19,16 @@
 ///               (0, +w/2)  (0, -w/2)
 ///
 /// Mapping to the paper's interior angles (decided here; paper 1 only says "pan + delta pan"):
-///   L = pi/2 + beta_left,   R = pi/2 - beta_right,   apex angle at T: pi - L - R = beta_right - beta_left.
+///   L = pi/2 + beta_left,   R = pi/2 - beta_right,   apex angle at T: pi - L - R = beta_right -
+///   beta_left.
 /// Eq. (1): l = w sin R / sin(pi - L - R),  r = w sin L / sin(pi - L - R),  h = l sin L = r sin R.
 /// Eq. (2): d = sqrt((w/2 - l cos L)^2 + h^2) = sqrt((w/2 - r cos R)^2 + h^2).
 /// Target: x = h = w sin L sin R / sin(L + R),  y = w/2 - l cos L = r cos R - w/2.
 ///
 /// Numerics (equivalent to Eq. (1)-(2), chosen for accuracy): sin L = cos(beta_left),
 /// cos L = -sin(beta_left), sin R = cos(beta_right), cos R = sin(beta_right), and the apex angle is
-/// the difference beta_right - beta_left (no cancellation against pi). y is the mean of Eq. (2)'s two
-/// forms, (r cos R - l cos L) / 2, so mirrored bearings give exactly mirrored targets.
+/// the difference beta_right - beta_left (no cancellation against pi). y is the mean of Eq. (2)'s
+/// two forms, (r cos R - l cos L) / 2, so mirrored bearings give exactly mirrored targets.
 #pragma once
 
 #include <cmath>
@@ -44,9 +46,12 @@ enum class TriangulationError {
 
 [[nodiscard]] constexpr const char* to_string(TriangulationError e) noexcept {
   switch (e) {
-    case TriangulationError::Ok: return "Ok";
-    case TriangulationError::InvalidBaseline: return "InvalidBaseline";
-    case TriangulationError::InvalidMaxRange: return "InvalidMaxRange";
+    case TriangulationError::Ok:
+      return "Ok";
+    case TriangulationError::InvalidBaseline:
+      return "InvalidBaseline";
+    case TriangulationError::InvalidMaxRange:
+      return "InvalidMaxRange";
   }
   return "Unknown";
 }
@@ -77,36 +82,47 @@ enum class TriangulationStatus {
   InvalidBaseline,  ///< config.baseline_m not finite or not > 0
   InvalidMaxRange,  ///< config.max_range_m NaN or not > 0
   NonFiniteInput,   ///< a bearing (or, in predict_bearings, a coordinate) is NaN or infinite
-  BehindBaseline,   ///< L or R outside (0, pi), i.e. |beta| >= pi/2: a ray points backwards; or x <= 0
+  BehindBaseline,   ///< L or R outside (0, pi) (|beta| >= pi/2: a ray points backwards), or x <= 0
   RaysDoNotMeet,    ///< L + R >= pi (beta_left >= beta_right): parallel or diverging rays
   BeyondMaxRange,   ///< d > config.max_range_m (or d not representable)
-  InvalidSigma,     ///< triangulation_uncertainty only: a sigma is negative or not finite
+  InvalidSigma,     ///< uncertainty / planar target only: a sigma is negative or not finite
 };
 
 [[nodiscard]] constexpr const char* to_string(TriangulationStatus s) noexcept {
   switch (s) {
-    case TriangulationStatus::Ok: return "Ok";
-    case TriangulationStatus::InvalidBaseline: return "InvalidBaseline";
-    case TriangulationStatus::InvalidMaxRange: return "InvalidMaxRange";
-    case TriangulationStatus::NonFiniteInput: return "NonFiniteInput";
-    case TriangulationStatus::BehindBaseline: return "BehindBaseline";
-    case TriangulationStatus::RaysDoNotMeet: return "RaysDoNotMeet";
-    case TriangulationStatus::BeyondMaxRange: return "BeyondMaxRange";
-    case TriangulationStatus::InvalidSigma: return "InvalidSigma";
+    case TriangulationStatus::Ok:
+      return "Ok";
+    case TriangulationStatus::InvalidBaseline:
+      return "InvalidBaseline";
+    case TriangulationStatus::InvalidMaxRange:
+      return "InvalidMaxRange";
+    case TriangulationStatus::NonFiniteInput:
+      return "NonFiniteInput";
+    case TriangulationStatus::BehindBaseline:
+      return "BehindBaseline";
+    case TriangulationStatus::RaysDoNotMeet:
+      return "RaysDoNotMeet";
+    case TriangulationStatus::BeyondMaxRange:
+      return "BeyondMaxRange";
+    case TriangulationStatus::InvalidSigma:
+      return "InvalidSigma";
   }
   return "Unknown";
 }
 
-/// Result of triangulate(). When !ok() every numeric field is 0. When ok(), all fields are finite,
-/// the ranges and distance are > 0 (x_m >= 0; > 0 unless it underflows) and distance_m <= max_range_m.
+/// Result of triangulate() and triangulate_planar_target(). When !ok() every numeric field is 0.
+/// When ok(), all fields are finite, the ranges and distance are > 0 (x_m >= 0; > 0 unless it
+/// underflows) and distance_m <= max_range_m.
 template <typename Scalar = double>
 struct TriangulationResult {
-  TriangulationStatus status = TriangulationStatus::Ok;  ///< meaningful only as returned by triangulate()
-  Scalar left_range_m = 0;        ///< l: left pan axis to target (m), Eq. (1)
-  Scalar right_range_m = 0;       ///< r: right pan axis to target (m), Eq. (1)
-  Scalar height_m = 0;            ///< h: distance of the target from the baseline line (m), Eq. (1); = x_m
-  Scalar distance_m = 0;          ///< d: baseline midpoint to target (m), Eq. (2)
-  Scalar bearing_rad = 0;         ///< atan2(y_m, x_m): target direction from the midpoint (|.| < pi/2 as x_m > 0)
+  /// Meaningful only as returned by triangulate() or triangulate_planar_target().
+  TriangulationStatus status = TriangulationStatus::Ok;
+  Scalar left_range_m = 0;   ///< l: left pan axis to target (m), Eq. (1)
+  Scalar right_range_m = 0;  ///< r: right pan axis to target (m), Eq. (1)
+  Scalar height_m = 0;    ///< h: distance of the target from the baseline line (m), Eq. (1); = x_m
+  Scalar distance_m = 0;  ///< d: baseline midpoint to target (m), Eq. (2)
+  /// atan2(y_m, x_m): target direction from the midpoint (|.| < pi/2 as x_m > 0).
+  Scalar bearing_rad = 0;
   Scalar x_m = 0;                 ///< target, robot frame, forward (m)
   Scalar y_m = 0;                 ///< target, robot frame, left (m)
   Scalar interior_left_rad = 0;   ///< L = pi/2 + beta_left, in (0, pi)
@@ -117,7 +133,8 @@ struct TriangulationResult {
 using TriangulationResultd = TriangulationResult<double>;
 using TriangulationResultf = TriangulationResult<float>;
 
-/// Standard deviations of the inputs of triangulation_uncertainty(), assumed independent and zero-mean.
+/// Standard deviations of the inputs of triangulation_uncertainty(), assumed independent and
+/// zero-mean.
 template <typename Scalar = double>
 struct TriangulationNoise {
   Scalar left_bearing_sigma_rad = 0;   ///< sigma of beta_left (rad), >= 0
@@ -131,11 +148,11 @@ using TriangulationNoisef = TriangulationNoise<float>;
 template <typename Scalar = double>
 struct TriangulationUncertainty {
   TriangulationStatus status = TriangulationStatus::Ok;  ///< meaningful only as returned
-  Scalar distance_sigma_m = 0;   ///< sigma of d (m)
-  Scalar bearing_sigma_rad = 0;  ///< sigma of atan2(y, x) (rad)
-  Scalar x_sigma_m = 0;          ///< sigma of x (m)
-  Scalar y_sigma_m = 0;          ///< sigma of y (m)
-  Scalar xy_covariance_m2 = 0;   ///< cov(x, y) (m^2)
+  Scalar distance_sigma_m = 0;                           ///< sigma of d (m)
+  Scalar bearing_sigma_rad = 0;                          ///< sigma of atan2(y, x) (rad)
+  Scalar x_sigma_m = 0;                                  ///< sigma of x (m)
+  Scalar y_sigma_m = 0;                                  ///< sigma of y (m)
+  Scalar xy_covariance_m2 = 0;                           ///< cov(x, y) (m^2)
 
   [[nodiscard]] constexpr bool ok() const noexcept { return status == TriangulationStatus::Ok; }
 };
@@ -146,8 +163,8 @@ using TriangulationUncertaintyf = TriangulationUncertainty<float>;
 template <typename Scalar = double>
 struct BearingPrediction {
   TriangulationStatus status = TriangulationStatus::Ok;  ///< meaningful only as returned
-  Scalar left_rad = 0;   ///< beta_left = atan2(y - w/2, x)
-  Scalar right_rad = 0;  ///< beta_right = atan2(y + w/2, x)
+  Scalar left_rad = 0;                                   ///< beta_left = atan2(y - w/2, x)
+  Scalar right_rad = 0;                                  ///< beta_right = atan2(y + w/2, x)
 
   [[nodiscard]] constexpr bool ok() const noexcept { return status == TriangulationStatus::Ok; }
 };
@@ -183,22 +200,26 @@ template <typename Scalar>
 }
 
 template <typename Scalar>
-[[nodiscard]] inline TriangulationResult<Scalar> triangulation_failure(TriangulationStatus s) noexcept {
+[[nodiscard]] inline TriangulationResult<Scalar> triangulation_failure(
+    TriangulationStatus s) noexcept {
   TriangulationResult<Scalar> r{};
   r.status = s;
   return r;
 }
 
 template <typename Scalar>
-[[nodiscard]] inline TriangulationResult<Scalar> triangulate_impl(const TriangulationConfig<Scalar>& config,
-                                                                  Scalar beta_left, Scalar beta_right,
-                                                                  TriangulationTerms<Scalar>& t) noexcept {
+[[nodiscard]] inline TriangulationResult<Scalar> triangulate_impl(
+    const TriangulationConfig<Scalar>& config, Scalar beta_left, Scalar beta_right,
+    TriangulationTerms<Scalar>& t) noexcept {
   using Status = TriangulationStatus;
   constexpr Scalar half_pi = static_cast<Scalar>(1.57079632679489661923132169163975144L);
   switch (config.validate()) {
-    case TriangulationError::Ok: break;
-    case TriangulationError::InvalidBaseline: return triangulation_failure<Scalar>(Status::InvalidBaseline);
-    case TriangulationError::InvalidMaxRange: return triangulation_failure<Scalar>(Status::InvalidMaxRange);
+    case TriangulationError::Ok:
+      break;
+    case TriangulationError::InvalidBaseline:
+      return triangulation_failure<Scalar>(Status::InvalidBaseline);
+    case TriangulationError::InvalidMaxRange:
+      return triangulation_failure<Scalar>(Status::InvalidMaxRange);
   }
   if (!std::isfinite(beta_left) || !std::isfinite(beta_right))
     return triangulation_failure<Scalar>(Status::NonFiniteInput);
@@ -211,7 +232,8 @@ template <typename Scalar>
   t.sin_r = std::cos(br);   // sin(pi/2 - br)
   t.cos_r = std::sin(br);   // cos(pi/2 - br)
   // L in (0, pi) <=> sin L > 0 for L in (-pi/2, 3pi/2], which the wrap guarantees.
-  if (!(t.sin_l > 0) || !(t.sin_r > 0)) return triangulation_failure<Scalar>(Status::BehindBaseline);
+  if (!(t.sin_l > 0) || !(t.sin_r > 0))
+    return triangulation_failure<Scalar>(Status::BehindBaseline);
   const Scalar apex = br - bl;  // pi - L - R, in (-pi, pi) here
   if (!(apex > 0)) return triangulation_failure<Scalar>(Status::RaysDoNotMeet);
   t.sin_apex = std::sin(apex);
@@ -220,14 +242,15 @@ template <typename Scalar>
   // l, r <= d + w/2, so l or r > max + w implies d > max: reject before dividing (with a finite
   // max_range_m this also rules out overflow below).
   const Scalar reach = (config.max_range_m + w) * t.sin_apex;
-  if (w * t.sin_r > reach || w * t.sin_l > reach) return triangulation_failure<Scalar>(Status::BeyondMaxRange);
+  if (w * t.sin_r > reach || w * t.sin_l > reach)
+    return triangulation_failure<Scalar>(Status::BeyondMaxRange);
 
   const Scalar q = w / t.sin_apex;                           // law of sines: w / sin(pi - L - R)
   const Scalar l = q * t.sin_r;                              // Eq. (1)
   const Scalar r = q * t.sin_l;                              // Eq. (1)
   const Scalar x = q * (t.sin_l * t.sin_r);                  // h = l sin L = r sin R, Eq. (1)
   const Scalar y = (r * t.cos_r - l * t.cos_l) / Scalar(2);  // mean of Eq. (2)'s two forms
-  const Scalar d = std::sqrt(x * x + y * y);                  // Eq. (2)
+  const Scalar d = std::sqrt(x * x + y * y);                 // Eq. (2)
   if (!(d <= config.max_range_m) || !(d <= std::numeric_limits<Scalar>::max()))
     return triangulation_failure<Scalar>(Status::BeyondMaxRange);
 
@@ -249,8 +272,8 @@ template <typename Scalar>
 
 /// Triangulates the target from the two cameras' bearings (rad, CCW from +x; any value, wrapped to
 /// [-pi, pi]). See Eq. (1)-(2) of paper 1 and the file comment for the frame and the angle mapping.
-/// Statuses, checked in this order: InvalidBaseline, InvalidMaxRange, NonFiniteInput, BehindBaseline,
-/// RaysDoNotMeet, BeyondMaxRange. noexcept, no allocation.
+/// Statuses, checked in this order: InvalidBaseline, InvalidMaxRange, NonFiniteInput,
+/// BehindBaseline, RaysDoNotMeet, BeyondMaxRange. noexcept, no allocation.
 template <typename Scalar>
 [[nodiscard]] inline TriangulationResult<Scalar> triangulate(
     const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
@@ -259,32 +282,39 @@ template <typename Scalar>
   return detail::triangulate_impl(config, beta_left_rad, beta_right_rad, t);
 }
 
-/// First-order standard deviations of the triangulation of (beta_left, beta_right), from independent
-/// bearing errors and an optional baseline error. With S = L + R (sin S = sin(pi - L - R)):
+/// First-order standard deviations of the triangulation of (beta_left, beta_right), from
+/// independent bearing errors and an optional baseline error. With S = L + R (sin S = sin(pi - L -
+/// R)):
 ///   x = w sin L sin R / sin S,            y = w/2 - w sin R cos L / sin S,
 ///   dx/dL = w sin^2 R / sin^2 S  (= l^2/w),   dx/dR = w sin^2 L / sin^2 S  (= r^2/w),
 ///   dy/dL = w sin R cos R / sin^2 S,          dy/dR = -w sin L cos L / sin^2 S,
 ///   dL/dbeta_left = 1,  dR/dbeta_right = -1,  dx/dw = x/w,  dy/dw = y/w,
 ///   dd = (x dx + y dy) / d,   dbearing = (x dy - y dx) / d^2   (so dd/dw = d/w, dbearing/dw = 0),
-///   sigma_d^2 = sum_i (dd/dp_i)^2 sigma_i^2 over p = (beta_left, beta_right, w); same for the others.
-/// (Geometrically: turning the left ray by dL slides T along the right ray by l dL / sin(pi - L - R).)
-/// For a target straight ahead sigma_d = (d^2/w + w/4) sqrt(sigma_l^2 + sigma_r^2): it grows ~ d^2.
-/// Paper 1's Table I (w = 0.30 m) shows this growth: sigma 6.7 mm at 1 m, 105 mm at 4 m (ratio 15.7);
-/// one per-camera bearing sigma of about 0.065 deg explains each row within a factor of 1.5.
-/// Status: triangulate()'s when that fails, else InvalidSigma for a negative or non-finite sigma, else
-/// BeyondMaxRange if a variance is not representable (only possible with a huge max_range_m).
+///   sigma_d^2 = sum_i (dd/dp_i)^2 sigma_i^2 over p = (beta_left, beta_right, w); same for the
+///   others.
+/// (Geometrically: turning the left ray by dL slides T along the right ray by l dL / sin(pi - L -
+/// R).) For a target straight ahead sigma_d = (d^2/w + w/4) sqrt(sigma_l^2 + sigma_r^2): it grows ~
+/// d^2. Paper 1's Table I (w = 0.30 m) shows this growth: sigma 6.7 mm at 1 m, 105 mm at 4 m
+/// (ratio 15.7); one per-camera bearing sigma of about 0.065 deg explains each row within a factor
+/// of 1.5. Status: triangulate()'s when that fails, else InvalidSigma for a negative or non-finite
+/// sigma, else BeyondMaxRange if a variance is not representable (only possible with a huge
+/// max_range_m).
 template <typename Scalar>
 [[nodiscard]] inline TriangulationUncertainty<Scalar> triangulation_uncertainty(
     const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
-    detail::triangulation_scalar_t<Scalar> beta_right_rad, const TriangulationNoise<Scalar>& noise) noexcept {
+    detail::triangulation_scalar_t<Scalar> beta_right_rad,
+    const TriangulationNoise<Scalar>& noise) noexcept {
   TriangulationUncertainty<Scalar> u{};
   detail::TriangulationTerms<Scalar> t;
-  const TriangulationResult<Scalar> res = detail::triangulate_impl(config, beta_left_rad, beta_right_rad, t);
+  const TriangulationResult<Scalar> res =
+      detail::triangulate_impl(config, beta_left_rad, beta_right_rad, t);
   if (!res.ok()) {
     u.status = res.status;
     return u;
   }
-  const auto valid_sigma = [](Scalar s) { return s >= 0 && s <= std::numeric_limits<Scalar>::max(); };
+  const auto valid_sigma = [](Scalar s) {
+    return s >= 0 && s <= std::numeric_limits<Scalar>::max();
+  };
   if (!valid_sigma(noise.left_bearing_sigma_rad) || !valid_sigma(noise.right_bearing_sigma_rad) ||
       !valid_sigma(noise.baseline_sigma_m)) {
     u.status = TriangulationStatus::InvalidSigma;
@@ -315,7 +345,8 @@ template <typename Scalar>
   const Scalar var_y = var(dy_dl, dy_dr, dy_dw);
   const Scalar cov_xy = dx_dl * dy_dl * sl * sl + dx_dr * dy_dr * sr * sr + dx_dw * dy_dw * sw * sw;
   constexpr Scalar big = std::numeric_limits<Scalar>::max();
-  if (!(var_d <= big) || !(var_b <= big) || !(var_x <= big) || !(var_y <= big) || !std::isfinite(cov_xy)) {
+  if (!(var_d <= big) || !(var_b <= big) || !(var_x <= big) || !(var_y <= big) ||
+      !std::isfinite(cov_xy)) {
     u.status = TriangulationStatus::BeyondMaxRange;
     return u;
   }
@@ -328,6 +359,103 @@ template <typename Scalar>
   return u;
 }
 
+/// Triangulation of a flat target's centre, corrected for the perspective shift of each camera's
+/// blob centroid. Paper 1 does not mention this bias, but its Table I target (a 30 x 30 cm sheet
+/// facing the robot) has it: a camera that sees the sheet at an angle alpha between its ray and the
+/// sheet's normal sees the nearer half bigger, so the blob's centroid is not the image of the
+/// sheet's centre but is shifted toward the nearer edge, by 4 |tan(alpha)| sigma^2 in normalised
+/// image units, for any planar shape to first order. sigma is the blob's standard deviation along
+/// the pan direction (second moment of its area about its centroid). Derivation: a sheet point at
+/// in-plane coordinate s (from the area centroid, positive toward the farther edge) at depth D
+/// projects to u = s cos(alpha) / (D + s sin|alpha|) ~ (cos(alpha)/D) s (1 - eps s), with
+/// eps = sin|alpha| / D; the image area element scales as (1 - 3 eps s); so the centroid is at
+/// u_bar ~ -4 eps var_s cos(alpha)/D while sigma^2 ~ var_s cos^2(alpha)/D^2. Both rays are turned
+/// outward: raw triangulate() reads long, for a square of side s straight ahead by about
+/// s^2 / (3 d): 3.0 cm at 1 m and 0.75 cm at 4 m for the paper's sheet, the size of Table I's
+/// +2.3 cm error at 1 m (beyond 2 m the table's errors change sign: other errors dominate there).
+///
+/// Model (decided here): the sheet faces the baseline midpoint O, its normal along the ray from O
+/// to the target. With alpha_i = beta_i - bearing (signed; bearing = atan2(y, x) of the
+/// triangulation) the measured bearing is the true one minus 4 tan(alpha_i) sigma_i^2, so
+///   beta_i_corrected = beta_i + 4 tan(alpha_i) sigma_i^2,
+/// which turns both rays inward for a sheet straight ahead (alpha_left < 0 < alpha_right). The
+/// correction is a fixed-point iteration of 3 passes: alpha from the raw triangulation, then twice
+/// from the corrected rays and their triangulation. As alpha ~ w / (2 d) is small, the rays' own
+/// bias (4 sigma^2 of alpha) matters: one pass leaves up to 11 % of the raw bias, two 1.2 %, three
+/// 1.1 % (0.5 mm for a 0.5 m sheet at 0.8 m); more passes change nothing measurable.
+///
+/// Use it for flat targets roughly facing the robot: a sign, a sheet, a person's flat back. Do not
+/// use it for a round target (a cylinder-like torso): each camera's silhouette is then symmetric
+/// about its own line of sight, the centroid has no such shift, and triangulate() is right. A sheet
+/// yawed by gamma from facing O is only partly corrected: with gamma = 20 deg the error is 15 % of
+/// the raw distance bias straight ahead (over-corrected) and up to 52 % at a 30 deg bearing (the
+/// two cameras' sigmas then differ); its bearing is off by about 4 tan(gamma) sigma^2 (tested).
+///
+/// Accuracy: first order in the blob's angular half-size a. The relative error of the correction
+/// is about a tan(alpha) for shapes without left-right symmetry and (a tan(alpha))^2 for symmetric
+/// ones. Tested against exact pinhole projections of squares, rectangles, triangles and
+/// quadrilaterals of 0.1-0.5 m at 0.8-4 m and bearings up to 30 deg (w = 0.3 m): the corrected
+/// distance error is < 3 % of the raw bias (measured: 1.1 %).
+///
+/// sigma (rad): the formula wants tangent units of the normalised image plane of a camera aimed at
+/// the target (paper 1's tracker keeps the blob at the image centre). From a tracker's pixel
+/// standard deviation sigma_u_px: sigma_rad = sigma_u_px * k, with k the pan angle per pixel at the
+/// image centre (cu, cv), e.g. from paper 1's LUT
+///   k = std::abs(lut.lookup(cu + 1, cv).delta.pan_rad - lut.lookup(cu - 1, cv).delta.pan_rad) / 2,
+/// or k = 1 / f_px for a pinhole camera: pixels are linear in tangent units, so this is exact. (The
+/// standard deviation of the pixels' pan angles instead differs by about sigma^2 relative, 3 % for
+/// a 0.5 m sheet at 0.8 m.) The blob must be the whole target: a blob clipped by the image border
+/// or partly occluded has another centroid and second moment.
+///
+/// Statuses, checked in this order: InvalidBaseline, InvalidMaxRange, NonFiniteInput (a bearing),
+/// InvalidSigma (a sigma negative, NaN or infinite, or so large that the correction overflows),
+/// then triangulate()'s BehindBaseline, RaysDoNotMeet, BeyondMaxRange for the raw bearings and then
+/// for each corrected pair. With both sigmas 0 the result is exactly triangulate()'s. noexcept, no
+/// allocation.
+template <typename Scalar>
+[[nodiscard]] inline TriangulationResult<Scalar> triangulate_planar_target(
+    const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
+    detail::triangulation_scalar_t<Scalar> beta_right_rad,
+    detail::triangulation_scalar_t<Scalar> left_sigma_rad,
+    detail::triangulation_scalar_t<Scalar> right_sigma_rad) noexcept {
+  detail::TriangulationTerms<Scalar> t;
+  TriangulationResult<Scalar> res =
+      detail::triangulate_impl(config, beta_left_rad, beta_right_rad, t);
+  switch (res.status) {
+    case TriangulationStatus::InvalidBaseline:
+    case TriangulationStatus::InvalidMaxRange:
+    case TriangulationStatus::NonFiniteInput:
+      return res;
+    default:
+      break;
+  }
+  const auto valid_sigma = [](Scalar s) {
+    return s >= 0 && s <= std::numeric_limits<Scalar>::max();
+  };
+  if (!valid_sigma(left_sigma_rad) || !valid_sigma(right_sigma_rad))
+    return detail::triangulation_failure<Scalar>(TriangulationStatus::InvalidSigma);
+  if (!res.ok() || (left_sigma_rad == 0 && right_sigma_rad == 0)) return res;
+
+  const Scalar bl = detail::wrap_bearing(beta_left_rad);
+  const Scalar br = detail::wrap_bearing(beta_right_rad);
+  const Scalar kl = Scalar(4) * left_sigma_rad * left_sigma_rad;
+  const Scalar kr = Scalar(4) * right_sigma_rad * right_sigma_rad;
+  Scalar cl = bl;  // current estimate of the true rays
+  Scalar cr = br;
+  for (int pass = 0; pass < 3; ++pass) {
+    const Scalar alpha_l = cl - res.bearing_rad;  // ray vs sheet normal (normal along O -> target)
+    const Scalar alpha_r = cr - res.bearing_rad;
+    cl = bl + kl * std::tan(alpha_l);
+    cr = br + kr * std::tan(alpha_r);
+    // Not finite only for absurd sigmas (sigma^2 tan(alpha) overflows).
+    if (!std::isfinite(cl) || !std::isfinite(cr))
+      return detail::triangulation_failure<Scalar>(TriangulationStatus::InvalidSigma);
+    res = detail::triangulate_impl(config, cl, cr, t);
+    if (!res.ok()) return res;
+  }
+  return res;
+}
+
 /// Bearings at which the cameras see the point (x_m, y_m) of the robot frame: beta_left =
 /// atan2(y - w/2, x), beta_right = atan2(y + w/2, x). Use it to predict where to point the cameras
 /// or to simulate them. Only config.baseline_m is used (max_range_m is not checked). Statuses:
@@ -335,9 +463,9 @@ template <typename Scalar>
 /// For points well in front of the baseline and within max_range_m, triangulate() of the result
 /// returns the point up to rounding.
 template <typename Scalar>
-[[nodiscard]] inline BearingPrediction<Scalar> predict_bearings(const TriangulationConfig<Scalar>& config,
-                                                               detail::triangulation_scalar_t<Scalar> x_m,
-                                                               detail::triangulation_scalar_t<Scalar> y_m) noexcept {
+[[nodiscard]] inline BearingPrediction<Scalar> predict_bearings(
+    const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> x_m,
+    detail::triangulation_scalar_t<Scalar> y_m) noexcept {
   BearingPrediction<Scalar> p{};
   const Scalar w = config.baseline_m;
   if (!(w > 0 && w <= std::numeric_limits<Scalar>::max())) {

@@ -2,6 +2,12 @@
 /// Inner loops of the colour-look-up-table (CLUT) segmenter of paper 1, Sec. V: 8-bit normalised
 /// chromaticity, per-pixel classification, pixel count and coordinate sums, chromaticity
 /// histograms. Internal; the public API is pfollow/clut_tracker.hpp.
+///
+/// Every kernel returns, besides the count and the coordinate sums, the sums of the squared
+/// coordinates (ClutSums), exactly in int64. Range: the largest per-pixel term is (image width -
+/// 1)^2 < 2^62, and the totals fit int64 whenever area * max(u)^2 and area * max(v)^2 do, e.g. for
+/// every window of an image up to 50000 x 50000 px (segment_clut() asserts it). Row and chunk
+/// partials that are int32 are bounded below, each independent of the image size.
 #pragma once
 
 #include <algorithm>
@@ -9,6 +15,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "pfollow/detail/simd.hpp"
 #include "pfollow/image_view.hpp"
@@ -35,12 +42,69 @@ namespace pfollow::detail {
   return round_nearest_even(x);
 }
 
-/// Number of target pixels and the sums of their full-image column (u) and row (v) indices.
+/// Number of target pixels, the sums of their full-image column (u) and row (v) indices and of the
+/// squares of those (second moments about the image origin), all exact.
 struct ClutSums {
   std::int64_t count = 0;
   std::int64_t sum_u = 0;
   std::int64_t sum_v = 0;
+  std::int64_t sum_uu = 0;  ///< sum of u^2
+  std::int64_t sum_vv = 0;  ///< sum of v^2
 };
+
+/// True when the sums of squares of window w (clipped, non-empty) fit int64 for any mask:
+/// area * max(u)^2 <= 2^63 - 1 and area * max(v)^2 <= 2^63 - 1.
+[[nodiscard]] constexpr bool clut_sums_fit(const Rect& w) noexcept {
+  const std::int64_t max_u = std::max<std::int64_t>(1, std::int64_t{w.x} + w.width - 1);
+  const std::int64_t max_v = std::max<std::int64_t>(1, std::int64_t{w.y} + w.height - 1);
+  const std::int64_t lim = std::numeric_limits<std::int64_t>::max();
+  return w.area() <= lim / (max_u * max_u) && w.area() <= lim / (max_v * max_v);
+}
+
+/// Adds row v of window w to acc from the row's window-local sums over its target pixels: count,
+/// sum_i = sum of i and sum_ii = sum of i^2, i = u - w.x. Every term added is a sum of non-negative
+/// per-pixel terms of acc's totals, so none overflows when the totals fit int64.
+inline void clut_add_row(ClutSums& acc, const Rect& w, int v, std::int64_t count,
+                         std::int64_t sum_i, std::int64_t sum_ii) noexcept {
+  const std::int64_t x = w.x;
+  const std::int64_t y = v;
+  acc.count += count;
+  acc.sum_u += sum_i + x * count;
+  acc.sum_v += y * count;
+  acc.sum_uu += sum_ii + 2 * x * sum_i + x * x * count;  // sum (x + i)^2
+  acc.sum_vv += y * y * count;
+}
+
+/// Population standard deviation sqrt(sum (x - mean)^2 / n) of n integers x from their exact sum
+/// and sum of squares, or NaN when n <= 0. With q = floor(sum / n), r = sum - q n, the integer
+/// T = sum (x - q)^2 = sum_sq - q (sum + r) is exact (0 <= T <= sum_sq for non-negative x), and
+/// n^2 variance = n T - r^2. That numerator is formed exactly in int64 whenever n T fits, which
+/// holds for every set of n values within a range of width W with n^2 (W^2 / 4 + 1) < 2^63, e.g.
+/// all pixels of a whole 1920 x 1080 image (n W <= 6e9); the variance is then one correctly
+/// rounded division of two exactly represented numbers (n < 2^26). Beyond, T / n - (r / n)^2 in
+/// long double: no cancellation (T / n < variance + 1), absolute error ~1e-19 (variance + 1).
+template <typename Scalar>
+[[nodiscard]] inline Scalar population_sd_or_nan(std::int64_t sum, std::int64_t sum_sq,
+                                                 std::int64_t n) noexcept {
+  if (n <= 0) return std::numeric_limits<Scalar>::quiet_NaN();
+  std::int64_t q = sum / n;
+  std::int64_t r = sum % n;
+  if (r < 0) {
+    r += n;
+    --q;
+  }
+  const std::int64_t t = sum_sq - q * (sum + r);
+  double var = 0;
+  if (t <= std::numeric_limits<std::int64_t>::max() / n) {
+    const std::int64_t num = n * t - r * r;  // r^2 <= n T (Cauchy-Schwarz): no overflow
+    var = static_cast<double>(num) / (static_cast<double>(n) * static_cast<double>(n));
+  } else {
+    const long double ln = static_cast<long double>(n);
+    const long double frac = static_cast<long double>(r) / ln;
+    var = static_cast<double>(std::max(0.0L, static_cast<long double>(t) / ln - frac * frac));
+  }
+  return static_cast<Scalar>(std::sqrt(var));
+}
 
 /// Reference classifier loop, one pixel at a time. Classifies every pixel of window w (already
 /// clipped to the image) of an interleaved 3-channel image whose R, G, B bytes sit at offsets RO,
@@ -61,7 +125,8 @@ template <int RO, int GO, int BO, bool WriteMask>
     std::uint8_t* m = nullptr;
     if constexpr (WriteMask) m = mask + static_cast<std::ptrdiff_t>(j) * mask_stride;
     std::int64_t row_count = 0;
-    std::int64_t row_sum_i = 0;  // sum of window-local column indices
+    std::int64_t row_sum_i = 0;   // sum of window-local column indices
+    std::int64_t row_sum_ii = 0;  // sum of their squares
     for (int i = 0; i < w.width; ++i, p += 3) {
       const int r = p[RO];
       const int g = p[GO];
@@ -73,11 +138,10 @@ template <int RO, int GO, int BO, bool WriteMask>
                     static_cast<int>(lut_g[g8] != 0);
       row_count += t;
       row_sum_i += static_cast<std::int64_t>(t) * i;
+      row_sum_ii += static_cast<std::int64_t>(t) * i * i;
       if constexpr (WriteMask) m[i] = static_cast<std::uint8_t>(-t);
     }
-    acc.count += row_count;
-    acc.sum_u += row_sum_i + static_cast<std::int64_t>(w.x) * row_count;
-    acc.sum_v += static_cast<std::int64_t>(v) * row_count;
+    clut_add_row(acc, w, v, row_count, row_sum_i, row_sum_ii);
   }
   return acc;
 }
@@ -153,6 +217,7 @@ template <int RO, int GO, int BO, bool WriteMask>
     if constexpr (WriteMask) m = mask + static_cast<std::ptrdiff_t>(j) * mask_stride;
     std::int64_t row_count = 0;
     std::int64_t row_sum_i = 0;
+    std::int64_t row_sum_ii = 0;
     for (int i0 = 0; i0 < w.width; i0 += kClutBlock) {
       const int n = std::min(kClutBlock, w.width - i0);
       const std::uint8_t* p = row + static_cast<std::ptrdiff_t>(i0) * 3;
@@ -163,19 +228,21 @@ template <int RO, int GO, int BO, bool WriteMask>
       }
       chroma8_block(cr, cg, cb, min_sum, r8, g8);  // lanes >= n hold valid leftovers, ignored
       std::int32_t block_count = 0;
-      std::int32_t block_sum = 0;  // < kClutBlock^2
+      std::int32_t block_sum = 0;     // < kClutBlock^2 / 2
+      std::int32_t block_sum_sq = 0;  // < kClutBlock^3 / 3
       for (int k = 0; k < n; ++k) {
         const int t = lr[r8[k]] & lg[g8[k]];
         block_count += t;
         block_sum += t * k;
+        block_sum_sq += t * k * k;
         if constexpr (WriteMask) m[i0 + k] = static_cast<std::uint8_t>(-t);
       }
+      const std::int64_t b0 = i0;
       row_count += block_count;
-      row_sum_i += block_sum + static_cast<std::int64_t>(i0) * block_count;
+      row_sum_i += block_sum + b0 * block_count;
+      row_sum_ii += block_sum_sq + 2 * b0 * block_sum + b0 * b0 * block_count;
     }
-    acc.count += row_count;
-    acc.sum_u += row_sum_i + static_cast<std::int64_t>(w.x) * row_count;
-    acc.sum_v += static_cast<std::int64_t>(v) * row_count;
+    clut_add_row(acc, w, v, row_count, row_sum_i, row_sum_ii);
   }
   return acc;
 }
@@ -286,6 +353,18 @@ struct ClutRuns {
 }
 inline constexpr std::array<std::uint8_t, 256> kBitIndexSums = make_bit_index_sums();
 
+/// Sum of the squared set bit positions of each byte value (at most 0 + 1 + ... + 49 = 140).
+[[nodiscard]] constexpr std::array<std::uint8_t, 256> make_bit_square_sums() noexcept {
+  std::array<std::uint8_t, 256> t{};
+  for (int m = 0; m < 256; ++m) {
+    int s = 0;
+    for (int k = 0; k < 8; ++k) s += ((m >> k) & 1) * k * k;
+    t[static_cast<std::size_t>(m)] = static_cast<std::uint8_t>(s);
+  }
+  return t;
+}
+inline constexpr std::array<std::uint8_t, 256> kBitSquareSums = make_bit_square_sums();
+
 /// Byte k of kMaskBytes[m] is 255 when bit k of m is set, else 0 (8-pixel mask rows).
 [[nodiscard]] constexpr std::array<std::uint64_t, 256> make_mask_bytes() noexcept {
   std::array<std::uint64_t, 256> t{};
@@ -371,21 +450,27 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
     k.g_hi_e[q] = _mm256_set1_epi32(runs_g.upper_e[u] - 1);
   }
   ClutSums acc;
-  alignas(32) std::uint8_t tail[64] = {};  // up to 10 pixels, read 8 at a time (32 bytes from byte 24)
+  // Up to 10 pixels, read 8 at a time (32 bytes from byte 24).
+  alignas(32) std::uint8_t tail[64] = {};
   for (int j = 0; j < w.height; ++j) {
     const int v = w.y + j;
     const std::uint8_t* row =
         data + static_cast<std::ptrdiff_t>(v) * stride + static_cast<std::ptrdiff_t>(w.x) * 3;
     std::uint8_t* m = nullptr;
     if constexpr (WriteMask) m = mask + static_cast<std::ptrdiff_t>(j) * mask_stride;
+    // 8 pixels at i with bit mask b: sum (i + k)^2 = c i^2 + 2 i S1 + S2 over the set bits k.
     std::int64_t row_count = 0;
     std::int64_t row_sum_i = 0;
+    std::int64_t row_sum_ii = 0;
     int i = 0;
     for (; 3 * i + 32 <= 3 * w.width; i += 8) {  // 32 readable bytes inside the row
       const int bits = clut8_avx2<NR, NG>(row + 3 * i, k);
       const int c = __builtin_popcount(static_cast<unsigned>(bits));
+      const std::int64_t s1 = kBitIndexSums[static_cast<std::size_t>(bits)];
+      const std::int64_t ii = i;
       row_count += c;
-      row_sum_i += static_cast<std::int64_t>(c) * i + kBitIndexSums[static_cast<std::size_t>(bits)];
+      row_sum_i += c * ii + s1;
+      row_sum_ii += ii * (c * ii + 2 * s1) + kBitSquareSums[static_cast<std::size_t>(bits)];
       if constexpr (WriteMask) {
         const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(bits)];
         __builtin_memcpy(m + i, &bytes, 8);
@@ -398,9 +483,11 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
         const int valid = std::min(8, n - t);
         const int bits = clut8_avx2<NR, NG>(tail + 3 * t, k) & ((1 << valid) - 1);
         const int c = __builtin_popcount(static_cast<unsigned>(bits));
+        const std::int64_t s1 = kBitIndexSums[static_cast<std::size_t>(bits)];
+        const std::int64_t ii = i + t;
         row_count += c;
-        row_sum_i +=
-            static_cast<std::int64_t>(c) * (i + t) + kBitIndexSums[static_cast<std::size_t>(bits)];
+        row_sum_i += c * ii + s1;
+        row_sum_ii += ii * (c * ii + 2 * s1) + kBitSquareSums[static_cast<std::size_t>(bits)];
         if constexpr (WriteMask) {
           const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(bits)];
           __builtin_memcpy(m + i + t, &bytes, static_cast<std::size_t>(valid));
@@ -408,9 +495,7 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
       }
       for (int t = 0; t < 3 * n; ++t) tail[t] = 0;
     }
-    acc.count += row_count;
-    acc.sum_u += row_sum_i + static_cast<std::int64_t>(w.x) * row_count;
-    acc.sum_v += static_cast<std::int64_t>(v) * row_count;
+    clut_add_row(acc, w, v, row_count, row_sum_i, row_sum_ii);
   }
   return acc;
 }
@@ -459,6 +544,53 @@ PFOLLOW_TARGET_AVX512 __attribute__((always_inline)) inline __mmask16 clut16_avx
       _mm512_ternarylogic_epi32(in_r, in_g, bg, 0x40));  // in_r & in_g & ~bg
 }
 
+/// Rows of n steps (n <= 256) per group of clut_scan_avx512_runs: the largest G >= 1 with
+/// G S(n) < 2^31, S(n) = sum_{t < n} (16 t + 15)^2 (a lane's sum of squared columns, all hits).
+[[nodiscard]] constexpr int clut_avx512_group_rows(int n) noexcept {
+  const std::int64_t m = n;
+  const std::int64_t s = 256 * (m - 1) * m * (2 * m - 1) / 6 + 240 * m * (m - 1) + 225 * m;
+  return static_cast<int>(std::max<std::int64_t>(1, ((std::int64_t{1} << 31) - 1) / s));
+}
+static_assert(clut_avx512_group_rows(256) == 1 && clut_avx512_group_rows(40) == 380 &&
+              clut_avx512_group_rows(10) == 22182);
+
+/// Per-lane sums of the AVX-512 threshold kernel (see clut_scan_avx512_runs).
+struct ClutAvx512Sums {
+  __m512i count, d1, d2;  // of the current group
+};
+
+/// Adds a group's lane sums to the window-local column sums and clears them: a group of segments of
+/// n steps each, starting at segment column c0 (a single segment; 0 for a group of rows) with
+/// `count` target pixels (used only when c0 != 0). Per lane k, over the hits with segment-local
+/// step t and d = n - t: sum t = n C - D1, sum t^2 = n^2 C - 2 n D1 + 2 D2 - D1, then x = 16 t + k.
+PFOLLOW_TARGET_AVX512 __attribute__((always_inline)) inline void clut_flush_avx512(
+    ClutAvx512Sums& g, __m512i lane_index, int n, std::int64_t c0, std::int64_t count,
+    std::int64_t& sum_i, std::int64_t& sum_ii) noexcept {
+  const __m512i vn = _mm512_set1_epi32(n);
+  const __m512i st = _mm512_sub_epi32(_mm512_mullo_epi32(vn, g.count), g.d1);  // sum t
+  const __m512i st2 = _mm512_add_epi32(
+      _mm512_mullo_epi32(
+          vn, _mm512_sub_epi32(_mm512_mullo_epi32(vn, g.count), _mm512_slli_epi32(g.d1, 1))),
+      _mm512_sub_epi32(_mm512_slli_epi32(g.d2, 1), g.d1));  // sum t^2
+  const __m512i sx =
+      _mm512_add_epi32(_mm512_slli_epi32(st, 4), _mm512_mullo_epi32(lane_index, g.count));  // sum x
+  const __m512i sx2 = _mm512_add_epi32(  // 256 sum t^2 + 32 k sum t + k^2 C
+      _mm512_slli_epi32(st2, 8),
+      _mm512_mullo_epi32(lane_index, _mm512_add_epi32(_mm512_slli_epi32(st, 5),
+                                                      _mm512_mullo_epi32(lane_index, g.count))));
+  const std::int64_t s1 = _mm512_reduce_add_epi64(
+      _mm512_add_epi64(_mm512_cvtepu32_epi64(_mm512_castsi512_si256(sx)),
+                       _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(sx, 1))));
+  const std::int64_t s2 = _mm512_reduce_add_epi64(
+      _mm512_add_epi64(_mm512_cvtepu32_epi64(_mm512_castsi512_si256(sx2)),
+                       _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(sx2, 1))));
+  sum_i += s1 + c0 * count;
+  sum_ii += s2 + 2 * c0 * s1 + c0 * c0 * count;
+  g.count = _mm512_setzero_si512();
+  g.d1 = _mm512_setzero_si512();
+  g.d2 = _mm512_setzero_si512();
+}
+
 template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
 [[nodiscard]] PFOLLOW_TARGET_AVX512 inline ClutSums clut_scan_avx512_runs(
     const std::uint8_t* data, std::ptrdiff_t stride, const Rect& w, int min_sum,
@@ -484,9 +616,27 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
   }
   const __m512i lane_index =
       _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-  const __m512i sixteen = _mm512_set1_epi32(16);
-  constexpr int kChunk = 4096;  // per-lane index sums stay below 2^20
+  const __m512i minus_one = _mm512_set1_epi32(-1);
+  // Column sums without a horizontal reduction per row and without a column index vector. A row
+  // is cut into segments of at most kChunk pixels, scanned in n steps of 16 pixels; lane k of step
+  // t holds the segment-local column x = 16 t + k. Per lane and segment: c counts the hits, r1 +=
+  // c and r2 += r1 after every step, so that with d = n - t, r1 = sum d and r2 = sum d (d + 1) / 2
+  // over the hits: one masked subtract and two adds per 16 pixels. A group of segments adds them
+  // up and is then reduced (clut_flush_avx512): G rows of a window at most kChunk wide (one
+  // segment of n steps each), or one segment of a wider row. Exactness: per lane, all hits,
+  // sum x <= sum x^2 <= G S(n) with S(n) = sum_{t < n} (16 t + 15)^2 (S(256) = 1439002880), and G
+  // is the largest with G S(n) < 2^31 (1 for n = 256, 380 for a 640-px row). The int32 lane
+  // arithmetic (vpaddd / vpsubd / vpmulld / shifts) is exact modulo 2^32, and both results lie in
+  // [0, 2^31), so they are exact even where intermediate products wrap. Lanes are added in int64.
+  constexpr int kChunk = 4096;
+  const bool one_segment = w.width <= kChunk;
+  const int row_steps = (w.width + 15) / 16;
+  const int rows_per_group = one_segment ? clut_avx512_group_rows(row_steps) : 1;
   ClutSums acc;
+  std::int64_t sum_i = 0;   // window-local columns
+  std::int64_t sum_ii = 0;  // and their squares
+  ClutAvx512Sums g{_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
+  int group_rows = 0;
   for (int j = 0; j < w.height; ++j) {
     const int v = w.y + j;
     const std::uint8_t* row =
@@ -494,18 +644,19 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
     std::uint8_t* m = nullptr;
     if constexpr (WriteMask) m = mask + static_cast<std::ptrdiff_t>(j) * mask_stride;
     std::int64_t row_count = 0;
-    std::int64_t row_sum_i = 0;
     for (int c0 = 0; c0 < w.width; c0 += kChunk) {
       const int c1 = std::min(w.width, c0 + kChunk);
-      __m512i sum = _mm512_setzero_si512();
-      __m512i idx = lane_index;  // chunk-local column of each lane
-      std::int64_t chunk_count = 0;
+      __m512i c = _mm512_setzero_si512();
+      __m512i r1 = _mm512_setzero_si512();
+      __m512i r2 = _mm512_setzero_si512();
+      std::int64_t seg_count = 0;
       int i = c0;
       for (; i + 16 <= c1; i += 16) {
         const __mmask16 hit = clut16_avx512<NR, NG>(row + 3 * i, __mmask64{0xFFFFFFFFFFFF}, k);
-        chunk_count += __builtin_popcount(static_cast<unsigned>(hit));
-        sum = _mm512_mask_add_epi32(sum, hit, sum, idx);
-        idx = _mm512_add_epi32(idx, sixteen);
+        seg_count += __builtin_popcount(static_cast<unsigned>(hit));
+        c = _mm512_mask_sub_epi32(c, hit, c, minus_one);
+        r1 = _mm512_add_epi32(r1, c);
+        r2 = _mm512_add_epi32(r2, r1);
         if constexpr (WriteMask)
           _mm_storeu_si128(reinterpret_cast<__m128i*>(m + i), _mm_movm_epi8(hit));
       }
@@ -514,17 +665,31 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
         const __mmask16 lanes = static_cast<__mmask16>((1u << n) - 1u);
         const __mmask16 hit = static_cast<__mmask16>(
             clut16_avx512<NR, NG>(row + 3 * i, (__mmask64{1} << (3 * n)) - 1, k) & lanes);
-        chunk_count += __builtin_popcount(static_cast<unsigned>(hit));
-        sum = _mm512_mask_add_epi32(sum, hit, sum, idx);
+        seg_count += __builtin_popcount(static_cast<unsigned>(hit));
+        c = _mm512_mask_sub_epi32(c, hit, c, minus_one);
+        r1 = _mm512_add_epi32(r1, c);
+        r2 = _mm512_add_epi32(r2, r1);
         if constexpr (WriteMask) _mm_mask_storeu_epi8(m + i, lanes, _mm_movm_epi8(hit));
       }
-      row_count += chunk_count;
-      row_sum_i += _mm512_reduce_add_epi32(sum) + static_cast<std::int64_t>(c0) * chunk_count;
+      g.count = _mm512_add_epi32(g.count, c);
+      g.d1 = _mm512_add_epi32(g.d1, r1);
+      g.d2 = _mm512_add_epi32(g.d2, r2);
+      row_count += seg_count;
+      if (!one_segment)
+        clut_flush_avx512(g, lane_index, (c1 - c0 + 15) / 16, c0, seg_count, sum_i, sum_ii);
     }
+    if (one_segment && (++group_rows == rows_per_group || j + 1 == w.height)) {
+      clut_flush_avx512(g, lane_index, row_steps, 0, 0, sum_i, sum_ii);
+      group_rows = 0;
+    }
+    const std::int64_t y = v;
     acc.count += row_count;
-    acc.sum_u += row_sum_i + static_cast<std::int64_t>(w.x) * row_count;
-    acc.sum_v += static_cast<std::int64_t>(v) * row_count;
+    acc.sum_v += y * row_count;
+    acc.sum_vv += y * y * row_count;
   }
+  const std::int64_t x = w.x;
+  acc.sum_u = sum_i + x * acc.count;
+  acc.sum_uu = sum_ii + 2 * x * sum_i + x * x * acc.count;
   return acc;
 }
 
