@@ -192,7 +192,7 @@ TEST_CASE("paper 1 scenarios, short form", "[stereo_scenarios]") {
       CHECK(row.frames_failed == 0);
       CHECK(std::abs(raw_err - bias) < 0.005);
       // The figure, row by row: mean error and standard deviation no worse than the
-      // paper's. Measured (calibrated, grid 80): +0.1 / +0.3 / +0.2 / +0.3 cm, sd <= 0.04 cm.
+      // paper's. Measured (calibrated, grid 80): +0.03 / +0.11 / -0.06 / -0.07 cm, sd <= 0.04 cm.
       CHECK(std::abs(err) <= std::abs(paper_err));
       CHECK(row.estimate.sd <= row.paper->sd_m);
       // And the correction is what closes the gap: it removes at least 3/4 of the bias.
