@@ -64,6 +64,31 @@ void BM_Triangulate(benchmark::State& state) {
 BENCHMARK_TEMPLATE(BM_Triangulate, double);
 BENCHMARK_TEMPLATE(BM_Triangulate, float);
 
+/// triangulate_planar_target: 3 passes of triangulate() plus the corrections; spreads of a 30 cm
+/// sheet at 1-4 m (0.02-0.09 rad).
+template <typename Scalar>
+void BM_TriangulatePlanar(benchmark::State& state) {
+  pfollow::TriangulationConfig<Scalar> config;
+  config.baseline_m = static_cast<Scalar>(kBaselineM);
+  std::vector<Scalar> bl, br, sigma;
+  std::mt19937_64 rng(54321);
+  std::uniform_real_distribution<double> sigma_u(0.02, 0.09);
+  for (const BearingPair& p : inputs()) {
+    bl.push_back(static_cast<Scalar>(p.left));
+    br.push_back(static_cast<Scalar>(p.right));
+    sigma.push_back(static_cast<Scalar>(sigma_u(rng)));
+  }
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto res = pfollow::triangulate_planar_target(config, bl[i], br[i], sigma[i], sigma[i]);
+    benchmark::DoNotOptimize(res.distance_m);
+    i = (i + 1) & (kCount - 1);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+BENCHMARK_TEMPLATE(BM_TriangulatePlanar, double);
+BENCHMARK_TEMPLATE(BM_TriangulatePlanar, float);
+
 void BM_TriangulationUncertainty(benchmark::State& state) {
   pfollow::TriangulationConfigd config;
   config.baseline_m = kBaselineM;
