@@ -346,7 +346,8 @@ int run_table(const Options& o, ex::SimStereoRig& rig, sim::ManualClock& clock, 
       "  true (m) | mean (m)  error (m)  sd (m)   sd %% | uncorrected error (m) | paper: mean (m)  "
       "error (m)  sd (m)   sd %%\n");
   std::printf(
-      "  ---------+------------------------------------+-----------------------+--------------------"
+      "  "
+      "---------+------------------------------------+-----------------------+--------------------"
       "------------------\n");
   pfollow::examples::Series ours{"pfollow (simulated)", {}, {}, {200, 80, 30}, true, 2};
   pfollow::examples::Series raw{"pfollow, uncorrected", {}, {}, {60, 160, 60}, true, 2};
@@ -357,8 +358,8 @@ int run_table(const Options& o, ex::SimStereoRig& rig, sim::ManualClock& clock, 
       continue;
     }
     const auto& e = row.estimate;
-    std::printf("  %8.1f | %8.4f  %+8.4f  %6.4f  %5.2f |            %+8.4f   |", row.true_m,
-                e.mean, e.mean - row.true_m, e.sd, 100 * e.sd / row.true_m,
+    std::printf("  %8.1f | %8.4f  %+8.4f  %6.4f  %5.2f |            %+8.4f   |", row.true_m, e.mean,
+                e.mean - row.true_m, e.sd, 100 * e.sd / row.true_m,
                 row.uncorrected.mean - row.true_m);
     if (row.paper)
       std::printf(" %15.4f  %+8.4f  %6.4f  %5.2f\n", row.paper->mean_m,

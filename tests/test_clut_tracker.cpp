@@ -60,6 +60,16 @@ struct ReferenceSegmentation {
   cv::Mat mask;  // CV_8U, window size
 };
 
+// Counts and first and second moments of a kernel's or segment_clut's result equal the reference's.
+template <typename Sums, typename Ref>
+void check_sums(const Sums& got, const Ref& ref) {
+  CHECK(got.count == ref.count);
+  CHECK(got.sum_u == ref.sum_u);
+  CHECK(got.sum_v == ref.sum_v);
+  CHECK(got.sum_uu == ref.sum_uu);
+  CHECK(got.sum_vv == ref.sum_vv);
+}
+
 // Straightforward per-pixel reference of segment_clut (no shared code with the library).
 ReferenceSegmentation reference_segment(const cv::Mat& img, PixelFormat f, const Rect& window,
                                         const Clut& clut) {
@@ -439,11 +449,7 @@ TEST_CASE("segment_clut equals a per-pixel reference on random images, windows, 
     const auto sc = pfollow::detail::clut_scan_view<pfollow::detail::ClutKernel::Scalar>(
         view, ref.window, clut.r.data(), clut.g.data(), std::max(1, clut.min_intensity_sum),
         mask_scalar.ptr<std::uint8_t>(0), static_cast<std::ptrdiff_t>(mask_scalar.step[0]));
-    CHECK(sc.count == ref.count);
-    CHECK(sc.sum_u == ref.sum_u);
-    CHECK(sc.sum_v == ref.sum_v);
-    CHECK(sc.sum_uu == ref.sum_uu);
-    CHECK(sc.sum_vv == ref.sum_vv);
+    check_sums(sc, ref);
     CHECK(cv::countNonZero(mask_scalar != ref.mask) == 0);
     if (ref.count > 0) {
       CHECK(seg.centroid_u() ==
@@ -1216,18 +1222,10 @@ TEST_CASE(
       mask.setTo(77);
       const auto got = p.fn(view, whole, k.r.data(), k.g.data(), k.min_sum,
                             mask.ptr<std::uint8_t>(0), static_cast<std::ptrdiff_t>(mask.step[0]));
-      CHECK(got.count == ref.count);
-      CHECK(got.sum_u == ref.sum_u);
-      CHECK(got.sum_v == ref.sum_v);
-      CHECK(got.sum_uu == ref.sum_uu);
-      CHECK(got.sum_vv == ref.sum_vv);
+      check_sums(got, ref);
       CHECK(cv::countNonZero(mask != ref_mask) == 0);
       const auto no_mask = p.fn(view, whole, k.r.data(), k.g.data(), k.min_sum, nullptr, 0);
-      CHECK(no_mask.count == ref.count);
-      CHECK(no_mask.sum_u == ref.sum_u);
-      CHECK(no_mask.sum_v == ref.sum_v);
-      CHECK(no_mask.sum_uu == ref.sum_uu);
-      CHECK(no_mask.sum_vv == ref.sum_vv);
+      check_sums(no_mask, ref);
     }
   }
 }
@@ -1263,11 +1261,7 @@ TEST_CASE(
         const auto got = p.fn(view_of(img, PixelFormat::Rgb8), Rect{0, 0, width, 3}, clut->r.data(),
                               clut->g.data(), 1, mask.ptr<std::uint8_t>(0),
                               static_cast<std::ptrdiff_t>(mask.step[0]));
-        CHECK(got.count == ref.count);
-        CHECK(got.sum_u == ref.sum_u);
-        CHECK(got.sum_v == ref.sum_v);
-        CHECK(got.sum_uu == ref.sum_uu);
-        CHECK(got.sum_vv == ref.sum_vv);
+        check_sums(got, ref);
         CHECK(cv::countNonZero(mask != ref.mask) == 0);
       }
     }
@@ -1350,20 +1344,12 @@ TEST_CASE(
       cv::Mat mask = mask_big(cv::Rect(1, 1, ref.window.width, ref.window.height));
       const auto got = p.fn(view, ref.window, clut.r.data(), clut.g.data(), min_sum,
                             mask.ptr<std::uint8_t>(0), static_cast<std::ptrdiff_t>(mask.step[0]));
-      CHECK(got.count == ref.count);
-      CHECK(got.sum_u == ref.sum_u);
-      CHECK(got.sum_v == ref.sum_v);
-      CHECK(got.sum_uu == ref.sum_uu);
-      CHECK(got.sum_vv == ref.sum_vv);
+      check_sums(got, ref);
       CHECK(cv::countNonZero(mask != ref.mask) == 0);
       CHECK(cv::countNonZero(mask_big != 77) <= ref.window.area());  // nothing written outside
       const auto no_mask =
           p.fn(view, ref.window, clut.r.data(), clut.g.data(), min_sum, nullptr, 0);
-      CHECK(no_mask.count == ref.count);
-      CHECK(no_mask.sum_u == ref.sum_u);
-      CHECK(no_mask.sum_v == ref.sum_v);
-      CHECK(no_mask.sum_uu == ref.sum_uu);
-      CHECK(no_mask.sum_vv == ref.sum_vv);
+      check_sums(no_mask, ref);
     }
     compared += ref.window.area();
     targets += ref.count;
@@ -1390,11 +1376,7 @@ TEST_CASE("SIMD paths: wide rows (several AVX-512 chunks) and a Gray8 image is r
     INFO("kernel " << p.name);
     const auto got = p.fn(view_of(img, PixelFormat::Bgr8), Rect{0, 0, img.cols, 2}, clut.r.data(),
                           clut.g.data(), 30, nullptr, 0);
-    CHECK(got.count == ref.count);
-    CHECK(got.sum_u == ref.sum_u);
-    CHECK(got.sum_v == ref.sum_v);
-    CHECK(got.sum_uu == ref.sum_uu);
-    CHECK(got.sum_vv == ref.sum_vv);
+    check_sums(got, ref);
   }
   // Windows of many rows: the AVX-512 kernel reduces its lane sums once per group of rows (11 rows
   // of 2048 px, 380 rows of 640 px), here with groups ending inside the window.
@@ -1410,11 +1392,7 @@ TEST_CASE("SIMD paths: wide rows (several AVX-512 chunks) and a Gray8 image is r
                       << p.name);
         const auto got = p.fn(view_of(tall, PixelFormat::Rgb8), r.window, clut.r.data(),
                               clut.g.data(), 30, nullptr, 0);
-        CHECK(got.count == r.count);
-        CHECK(got.sum_u == r.sum_u);
-        CHECK(got.sum_v == r.sum_v);
-        CHECK(got.sum_uu == r.sum_uu);
-        CHECK(got.sum_vv == r.sum_vv);
+        check_sums(got, r);
       }
     }
   }

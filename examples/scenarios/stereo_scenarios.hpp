@@ -312,7 +312,8 @@ struct CameraObservation {
   obs.bearing_rad = read.pan_rad + q.delta.pan_rad + ct.bearing_offset_rad;
   if (std::isfinite(tr.sigma_u)) {  // tangent units: sigma_u times the LUT's pan per pixel there
     const auto a = ct.lut->lookup(tr.u - 1, tr.v), b = ct.lut->lookup(tr.u + 1, tr.v);
-    if (a.ok() && b.ok()) obs.spread_rad = tr.sigma_u * std::abs(a.delta.pan_rad - b.delta.pan_rad) / 2;
+    if (a.ok() && b.ok())
+      obs.spread_rad = tr.sigma_u * std::abs(a.delta.pan_rad - b.delta.pan_rad) / 2;
   }
   // The next frame's window: where the saccade should bring the blob, and where it is now (the move
   // may not end within a frame).
@@ -403,9 +404,9 @@ class StereoTrack {
       const auto r = triangulate(rig_, out.cam[0].bearing_rad, out.cam[1].bearing_rad);
       if (shape_ == TargetShape::Flat) {
         if (r.ok()) out.uncorrected = r;
-        const auto c = triangulate_planar_target(rig_, out.cam[0].bearing_rad,
-                                                 out.cam[1].bearing_rad, out.cam[0].spread_rad,
-                                                 out.cam[1].spread_rad);
+        const auto c =
+            triangulate_planar_target(rig_, out.cam[0].bearing_rad, out.cam[1].bearing_rad,
+                                      out.cam[0].spread_rad, out.cam[1].spread_rad);
         if (c.ok()) out.target = c;
       } else if (r.ok()) {
         out.target = r;

@@ -1,7 +1,8 @@
 /// @file
-/// A pan/tilt camera for simulation and tests: pinhole with radial distortion, an off-centre principal
-/// point and the optical centre offset from the pan/tilt axes, on a PTU with the Sony EVI-D100's
-/// quantisation and limits. Not part of the library: the library never sees a focal length.
+/// A pan/tilt camera for simulation and tests: pinhole with radial distortion, an off-centre
+/// principal point and the optical centre offset from the pan/tilt axes, on a PTU with the Sony
+/// EVI-D100's quantisation and limits. Not part of the library: the library never sees a focal
+/// length.
 #pragma once
 
 #include <algorithm>
@@ -28,14 +29,19 @@ struct PtuSpec {
     const double c = std::round(std::clamp(rad, min_rad, max_rad) / step_rad);
     return std::clamp(c * step_rad, min_rad, max_rad);
   }
-  [[nodiscard]] double quantize_pan(double rad) const noexcept { return quantize(rad, pan_min_rad, pan_max_rad); }
-  [[nodiscard]] double quantize_tilt(double rad) const noexcept { return quantize(rad, tilt_min_rad, tilt_max_rad); }
+  [[nodiscard]] double quantize_pan(double rad) const noexcept {
+    return quantize(rad, pan_min_rad, pan_max_rad);
+  }
+  [[nodiscard]] double quantize_tilt(double rad) const noexcept {
+    return quantize(rad, tilt_min_rad, tilt_max_rad);
+  }
 };
 
-/// Camera on a pan/tilt head. Frames: the head frame H is the base frame (REP-103: x forward, y left,
-/// z up) rotated by R_z(pan) * R_y(tilt) about the axes' intersection `p_base_axes`; positive pan turns
-/// left, positive tilt looks down. The optical centre sits at `p_head_optical` in H (the pan-axis offset);
-/// the optical frame has z along H's x, x along -y (image right), y along -z (image down).
+/// Camera on a pan/tilt head. Frames: the head frame H is the base frame (REP-103: x forward, y
+/// left, z up) rotated by R_z(pan) * R_y(tilt) about the axes' intersection `p_base_axes`; positive
+/// pan turns left, positive tilt looks down. The optical centre sits at `p_head_optical` in H (the
+/// pan-axis offset); the optical frame has z along H's x, x along -y (image right), y along -z
+/// (image down).
 struct PtuCameraModel {
   int width = 640;
   int height = 480;
@@ -43,7 +49,7 @@ struct PtuCameraModel {
   double fy = 700.0;
   double cx = 331.0;  ///< off-centre principal point
   double cy = 232.0;
-  double k1 = -0.3;   ///< radial distortion: x_d = x (1 + k1 r^2 + k2 r^4)
+  double k1 = -0.3;  ///< radial distortion: x_d = x (1 + k1 r^2 + k2 r^4)
   double k2 = 0.0;
   Eigen::Vector3d p_base_axes = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_head_optical = Eigen::Vector3d(0.02, 0.0, 0.015);
@@ -66,14 +72,15 @@ struct PtuCameraModel {
 
   [[nodiscard]] static Eigen::Matrix3d R_base_head(double pan_rad, double tilt_rad) {
     return (Eigen::AngleAxisd(pan_rad, Eigen::Vector3d::UnitZ()) *
-            Eigen::AngleAxisd(tilt_rad, Eigen::Vector3d::UnitY())).toRotationMatrix();
+            Eigen::AngleAxisd(tilt_rad, Eigen::Vector3d::UnitY()))
+        .toRotationMatrix();
   }
 
   /// Pixel of a point given in the base frame, or nullopt when it is behind the camera or beyond
-  /// the distortion model's fold (where the model stops being one-to-one). The pixel may lie outside
-  /// the image.
-  [[nodiscard]] std::optional<Eigen::Vector2d> project(const Eigen::Vector3d& p_base, double pan_rad,
-                                                       double tilt_rad) const {
+  /// the distortion model's fold (where the model stops being one-to-one). The pixel may lie
+  /// outside the image.
+  [[nodiscard]] std::optional<Eigen::Vector2d> project(const Eigen::Vector3d& p_base,
+                                                       double pan_rad, double tilt_rad) const {
     const Eigen::Matrix3d R = R_base_head(pan_rad, tilt_rad);
     const Eigen::Vector3d p_head = R.transpose() * (p_base - p_base_axes) - p_head_optical;
     const double z = p_head.x();
@@ -110,7 +117,8 @@ struct PtuCameraModel {
 
   /// Head angles that put `p_base` at pixel (u, v) (Newton with a numeric Jacobian from `guess`).
   /// nullopt when it does not converge to 1e-9 px.
-  [[nodiscard]] std::optional<Eigen::Vector2d> angles_for_pixel(const Eigen::Vector3d& p_base, double u, double v,
+  [[nodiscard]] std::optional<Eigen::Vector2d> angles_for_pixel(const Eigen::Vector3d& p_base,
+                                                                double u, double v,
                                                                 Eigen::Vector2d guess) const {
     Eigen::Vector2d a = guess;
     for (int it = 0; it < 50; ++it) {
@@ -133,7 +141,9 @@ struct PtuCameraModel {
   }
 
   /// Image centre in the library's convention ((W - 1) / 2, (H - 1) / 2).
-  [[nodiscard]] Eigen::Vector2d image_centre() const { return {(width - 1) * 0.5, (height - 1) * 0.5}; }
+  [[nodiscard]] Eigen::Vector2d image_centre() const {
+    return {(width - 1) * 0.5, (height - 1) * 0.5};
+  }
 };
 
 }  // namespace pfollow::sim
