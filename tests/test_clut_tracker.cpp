@@ -60,6 +60,22 @@ struct ReferenceSegmentation {
   cv::Mat mask;  // CV_8U, window size
 };
 
+// One 4096 x 4096 image holding every colour once: pixel k = v * 4096 + u has bytes (k >> 16,
+// (k >> 8) & 255, k & 255).
+cv::Mat all_colours_image() {
+  cv::Mat all(4096, 4096, CV_8UC3);
+  for (int v = 0; v < all.rows; ++v) {
+    auto* p = all.ptr<cv::Vec3b>(v);
+    for (int u = 0; u < all.cols; ++u) {
+      const int k = v * 4096 + u;
+      p[u] =
+          cv::Vec3b(static_cast<std::uint8_t>(k >> 16), static_cast<std::uint8_t>((k >> 8) & 255),
+                    static_cast<std::uint8_t>(k & 255));
+    }
+  }
+  return all;
+}
+
 // Counts and first and second moments of a kernel's or segment_clut's result equal the reference's.
 template <typename Sums, typename Ref>
 void check_sums(const Sums& got, const Ref& ref) {
@@ -247,16 +263,7 @@ TEST_CASE(
   // One 4096 x 4096 image holding every colour once: pixel k has R = k >> 16, G = (k >> 8) & 255,
   // B = k & 255 (RGB order). OpenCV runs on 256-row strips to bound its temporaries. All 2^24
   // colours are checked in every build (about 3 s in Release, 4 s with ASan + UBSan).
-  cv::Mat all(4096, 4096, CV_8UC3);
-  for (int v = 0; v < all.rows; ++v) {
-    auto* p = all.ptr<cv::Vec3b>(v);
-    for (int u = 0; u < all.cols; ++u) {
-      const int k = v * 4096 + u;
-      p[u] =
-          cv::Vec3b(static_cast<std::uint8_t>(k >> 16), static_cast<std::uint8_t>((k >> 8) & 255),
-                    static_cast<std::uint8_t>(k & 255));
-    }
-  }
+  const cv::Mat all = all_colours_image();
   // A random CLUT for the whole-classifier comparison (A1: LUTs, AND, background test).
   const std::uint32_t seed = 987u;
   UNSCOPED_INFO("seed " << seed);
@@ -1184,16 +1191,7 @@ TEST_CASE(
     "[clut]") {
   // Every colour once (as in the A1 test); the scalar kernel is checked against OpenCV there. Run
   // boundaries at 128 and 86 make many exact ties (R = S / 2, R = 171 S / 510).
-  cv::Mat all(4096, 4096, CV_8UC3);
-  for (int v = 0; v < all.rows; ++v) {
-    auto* p = all.ptr<cv::Vec3b>(v);
-    for (int u = 0; u < all.cols; ++u) {
-      const int k = v * 4096 + u;
-      p[u] =
-          cv::Vec3b(static_cast<std::uint8_t>(k >> 16), static_cast<std::uint8_t>((k >> 8) & 255),
-                    static_cast<std::uint8_t>(k & 255));
-    }
-  }
+  const cv::Mat all = all_colours_image();
   const ImageView view = view_of(all, PixelFormat::Rgb8);
   const Rect whole{0, 0, all.cols, all.rows};
   struct Case {

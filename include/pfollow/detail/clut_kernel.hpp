@@ -341,29 +341,21 @@ struct ClutRuns {
   return out;
 }
 
-/// Sum of the set bit positions of each byte value (index sums of 8-pixel target masks).
-[[nodiscard]] constexpr std::array<std::uint8_t, 256> make_bit_index_sums() noexcept {
+/// Sum of the set bit positions of each byte value raised to `Power` (Power 1: index sums of
+/// 8-pixel target masks, at most 28; Power 2: their squares, at most 0 + 1 + 4 + ... + 49 = 140).
+template <int Power>
+[[nodiscard]] constexpr std::array<std::uint8_t, 256> make_bit_power_sums() noexcept {
+  static_assert(Power == 1 || Power == 2, "index sums or squared index sums");
   std::array<std::uint8_t, 256> t{};
   for (int m = 0; m < 256; ++m) {
     int s = 0;
-    for (int k = 0; k < 8; ++k) s += ((m >> k) & 1) * k;
+    for (int k = 0; k < 8; ++k) s += ((m >> k) & 1) * (Power == 1 ? k : k * k);
     t[static_cast<std::size_t>(m)] = static_cast<std::uint8_t>(s);
   }
   return t;
 }
-inline constexpr std::array<std::uint8_t, 256> kBitIndexSums = make_bit_index_sums();
-
-/// Sum of the squared set bit positions of each byte value (at most 0 + 1 + ... + 49 = 140).
-[[nodiscard]] constexpr std::array<std::uint8_t, 256> make_bit_square_sums() noexcept {
-  std::array<std::uint8_t, 256> t{};
-  for (int m = 0; m < 256; ++m) {
-    int s = 0;
-    for (int k = 0; k < 8; ++k) s += ((m >> k) & 1) * k * k;
-    t[static_cast<std::size_t>(m)] = static_cast<std::uint8_t>(s);
-  }
-  return t;
-}
-inline constexpr std::array<std::uint8_t, 256> kBitSquareSums = make_bit_square_sums();
+inline constexpr std::array<std::uint8_t, 256> kBitIndexSums = make_bit_power_sums<1>();
+inline constexpr std::array<std::uint8_t, 256> kBitSquareSums = make_bit_power_sums<2>();
 
 /// Byte k of kMaskBytes[m] is 255 when bit k of m is set, else 0 (8-pixel mask rows).
 [[nodiscard]] constexpr std::array<std::uint64_t, 256> make_mask_bytes() noexcept {
