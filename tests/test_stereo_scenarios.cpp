@@ -49,6 +49,30 @@ const ex::LutScenarioResult& calibrated() {
 
 }  // namespace
 
+TEST_CASE("PtuCameraModel: the sensor's roll", "[sim_stereo]") {
+  sim::PtuCameraModel cam;
+  cam.roll_rad = 1.5 * kDeg;
+  // unproject and project invert each other with roll, distortion and the pan-axis offset.
+  for (double u : {12.0, 200.5, 331.0, 600.0})
+    for (double v : {8.0, 240.0, 470.0}) {
+      const Eigen::Vector3d p = cam.unproject(u, v, 2.0, 0.3, -0.1);
+      const auto back = cam.project(p, 0.3, -0.1);
+      REQUIRE(back);
+      CHECK((*back - Eigen::Vector2d(u, v)).norm() < 1e-6);
+    }
+  // Closed form on an ideal sensor: a vertical line straight ahead leans by du/dv = tan(roll), the
+  // image content turned counter-clockwise (its top to the left).
+  sim::PtuCameraModel ideal = cam;
+  ideal.k1 = 0.0;
+  ideal.p_head_optical.setZero();
+  const auto top = ideal.project({2.0, 0.0, 0.3}, 0.0, 0.0),
+             bottom = ideal.project({2.0, 0.0, -0.3}, 0.0, 0.0);
+  REQUIRE(top);
+  REQUIRE(bottom);
+  CHECK((bottom->x() - top->x()) / (bottom->y() - top->y()) == Approx(std::tan(cam.roll_rad)));
+  CHECK(top->x() < bottom->x());
+}
+
 TEST_CASE("SimPtuCamera: EVI-D100 counts, limits, speed and frame timing", "[sim_stereo]") {
   sim::ManualClock clock;
   auto specs = sim::stereo_camera_specs();

@@ -53,9 +53,10 @@ struct PtuCameraModel {
   double k2 = 0.0;
   Eigen::Vector3d p_base_axes = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_head_optical = Eigen::Vector3d(0.02, 0.0, 0.015);
-  /// Mounting roll of the sensor about the optical axis (rad, positive turns the image content
-  /// clockwise): no camera sits exactly level on its head, and a level one would see vertical edges
-  /// exactly along pixel columns, freezing their quantisation into every centroid.
+  /// Mounting roll of the sensor about the optical axis (rad; positive: the sensor's x axis turned
+  /// towards image-down, i.e. clockwise as seen from behind the camera, so the image content turns
+  /// counter-clockwise): no camera sits exactly level on its head, and a level one would see
+  /// vertical edges exactly along pixel columns, freezing their quantisation into every centroid.
   double roll_rad = 0.0;
 
   /// Undistorted normalised image coordinates (x right, y down) in the head frame's terms, from the
