@@ -415,13 +415,13 @@ int run_follower(const Options& o) {
     }
   }
   if (!make_out_dir(o.out_dir)) return 2;
-  auto pipeline = ex::RgbdPipeline::create(cfg.pipeline, source->width_px(), source->height_px());
-  auto wheels = ex::WheelSpeedLoop::create(cfg.wheels);
+  auto pipeline = pfollow::RgbdFollowerd::create(cfg.follower, source->width_px(), source->height_px());
+  auto wheels = pfollow::WheelSpeedLoopd::create(cfg.wheels);
   if (!pipeline || !wheels) {
     std::fprintf(stderr, "rgbd_follower: invalid pipeline configuration\n");
     return 1;
   }
-  ex::RgbdSession session(*source, *base, *clock, *pipeline, *wheels, cfg.commands,
+  ex::RgbdSession session(*source, *base, *clock, *pipeline, *wheels, cfg.wheel_dt_s,
                           1.0 / cfg.sensor.frame_rate_hz);
   std::printf("rgbd_follower: source %s (%dx%d), base %s, commands %s\n", source->name().c_str(),
               source->width_px(), source->height_px(), base->name().c_str(),
@@ -457,7 +457,7 @@ int run_follower(const Options& o) {
                      line.c_str());
       }
     }
-    if (!queue.empty() && pipeline->mode() != ex::PipelineMode::Sampling) {
+    if (!queue.empty() && pipeline->mode() != pfollow::RgbdFollowerMode::Sampling) {
       const std::string c = queue.front();
       queue.pop_front();
       if (c == "quit") {
@@ -469,7 +469,7 @@ int run_follower(const Options& o) {
         (void)base->stop();
         pipeline->begin_sampling();
         std::printf("\n  Get Sample: stand in front of the robot (%zu frames)\n",
-                    cfg.pipeline.identifier.sample_frames);
+                    cfg.follower.identifier.sample_frames);
       } else if (c == "follow") {
         if (pipeline->follow())
           std::printf("\n  Follow me\n");
@@ -501,9 +501,9 @@ int run_follower(const Options& o) {
       break;
     }
     ++frames;
-    const ex::FrameReport& r = s.report;
-    if (r.mode == ex::PipelineMode::Sampling &&
-        r.samples >= cfg.pipeline.identifier.sample_frames) {
+    const pfollow::RgbdStepResultd& r = s.report;
+    if (r.mode == pfollow::RgbdFollowerMode::Sampling &&
+        r.samples >= cfg.follower.identifier.sample_frames) {
       const auto sr = pipeline->finish_sampling();
       std::printf("\n  Get Sample %s: %zu frames (shirt %zu, trousers %zu)\n",
                   sr.ok() ? "done" : "FAILED", sr.frames, sr.shirt_samples, sr.trousers_samples);
@@ -527,7 +527,7 @@ int run_follower(const Options& o) {
       tp_pc = c.has_pc ? c.pc : ex::kNaN;
       tp_pb = c.has_pb ? c.pb : ex::kNaN;
     }
-    if (r.mode == ex::PipelineMode::Following) {
+    if (r.mode == pfollow::RgbdFollowerMode::Following) {
       ++following;
       with_target += r.identity.has_target() ? 1U : 0U;
       reacquired += r.identity.state == pfollow::IdentityState::Reacquired ? 1U : 0U;
@@ -535,7 +535,7 @@ int run_follower(const Options& o) {
     char buf[384];
     std::snprintf(
         buf, sizeof buf, "%.4f,%s,%s,%s,%llu,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.3f,%.3f,%.4f,%.4f\n",
-        s.stamp_s, ex::to_string(r.mode), std::string(r.serial.view()).c_str(),
+        s.stamp_s, pfollow::to_string(r.mode), std::string(r.serial.view()).c_str(),
         pfollow::to_string(r.identity.state), static_cast<unsigned long long>(r.identity.target_id),
         tp_p, tp_pc, tp_pb, r.candidates, r.target_distance_m, true_d, s.setpoints.left_mps,
         s.setpoints.right_mps, s.wheels.left_mps, s.wheels.right_mps);
@@ -546,7 +546,7 @@ int run_follower(const Options& o) {
     truth.y.push_back(true_d);
     if (progress_due(frames)) {
       std::fprintf(stderr, "%s  t %6.1f s  %-9s %s  %-10s id %-4llu P %.2f  d %.2f m   %s",
-                   progress_start(), s.stamp_s, ex::to_string(r.mode),
+                   progress_start(), s.stamp_s, pfollow::to_string(r.mode),
                    std::string(r.serial.view()).c_str(), pfollow::to_string(r.identity.state),
                    static_cast<unsigned long long>(r.identity.target_id), tp_p, r.target_distance_m,
                    progress_end());

@@ -8,14 +8,27 @@ target_link_libraries(pfollow_test_main PUBLIC Catch2::Catch2)
 
 file(GLOB pfollow_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
+# Core tests link pfollow::pfollow alone (Eigen + the standard library: no OpenCV, no examples/).
+# A test that includes OpenCV, the OpenCV adapters or the simulator / drivers of examples/ is an
+# integration test: it also links OpenCV and sees examples/. Labels: core, integration.
 foreach(src IN LISTS pfollow_test_sources)
   get_filename_component(name ${src} NAME_WE)
+  file(STRINGS ${src} pfollow_integration_includes
+       REGEX "^#include [<\"](opencv2/|pfollow/opencv/|sim/|scenarios/|drivers/|common/)")
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE pfollow_test_main pfollow::pfollow pfollow::opencv
-                        opencv_imgcodecs Catch2::Catch2)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  if(pfollow_integration_includes)
+    target_link_libraries(${name} PRIVATE pfollow_test_main pfollow::pfollow pfollow::opencv
+                          opencv_imgcodecs Catch2::Catch2)
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/examples)
+    set(pfollow_test_label integration)
+  else()
+    target_link_libraries(${name} PRIVATE pfollow_test_main pfollow::pfollow Catch2::Catch2)
+    set(pfollow_test_label core)
+  endif()
   pfollow_project_warnings(${name})
-  catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_MODE PRE_TEST)
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_MODE PRE_TEST
+                       PROPERTIES LABELS ${pfollow_test_label})
 endforeach()
 
 # Packaging: the installed package and add_subdirectory both work for a consumer.

@@ -308,23 +308,25 @@ TEST_CASE("wheel speed loop: pfollow::Pid holds the command's setpoints on SimRo
           "[rgbd][wheels]") {
   sim::SimWorld world(sim::WorldSpec{}, 51);
   sim::SimRobotBase base(world);
-  auto loop = ex::WheelSpeedLoop::create({});
+  auto loop = pfollow::WheelSpeedLoopd::create({});
   REQUIRE(loop);
-  const ex::WheelCommandConfig commands{};
+  const pfollow::SteeringSpeedsd commands{};
   pfollow::SteeringDecision fwd;
   fwd.command = pfollow::SteeringCommand::Forward;
   pfollow::SteeringDecision left;
   left.command = pfollow::SteeringCommand::Left;
   left.band = pfollow::DistanceBand::Hold;
   for (const auto& d : {fwd, left}) {
-    const ex::WheelSetpoints sp = ex::wheel_setpoints(d, commands);
+    const pfollow::WheelPaird sp = pfollow::steering_wheel_speeds(d, commands);
     double sum_l = 0, sum_r = 0;
     int n = 0;
-    const double dt = loop->config().control_dt_s;
+    const double dt = ex::FollowRgbdConfig{}.wheel_dt_s;
     for (int k = 0; k < static_cast<int>(3.0 / dt); ++k) {
       pfollow::drivers::WheelSpeeds m;
-      const char* call = "";
-      REQUIRE(loop->step(base, sp, dt, m, call) == DeviceStatus::Ok);
+      REQUIRE(base.wheel_speeds(m) == DeviceStatus::Ok);
+      const auto duty = loop->update(sp, {m.left_mps, m.right_mps}, dt);
+      REQUIRE(duty.ok());
+      REQUIRE(base.drive_duty(duty.left, duty.right) == DeviceStatus::Ok);
       world.sleep_until(world.now_s() + dt);
       if (k * dt > 1.5) {  // settled: the paper's wheels settle in ~2 s, ours faster
         double l = 0, r = 0;
@@ -339,7 +341,8 @@ TEST_CASE("wheel speed loop: pfollow::Pid holds the command's setpoints on SimRo
     CHECK(sum_l / n == Approx(sp.left_mps).margin(0.01));
     CHECK(sum_r / n == Approx(sp.right_mps).margin(0.01));
   }
-  CHECK(ex::wheel_setpoints(left, commands).left_mps == Approx(-commands.turn_wheel_speed_mps));
+  CHECK(pfollow::steering_wheel_speeds(left, commands).left_mps ==
+        Approx(-commands.turn_wheel_speed_mps));
 }
 
 TEST_CASE("RGB-D session: a sensor failure stops the base and names the device",
@@ -348,11 +351,12 @@ TEST_CASE("RGB-D session: a sensor failure stops the base and names the device",
   sim::SimWorld world(sim::follow_walk_scene(cfg.scene), 61);
   sim::SimRobotBase base(world);
   sim::SimRgbdSensor sensor(world, cfg.sensor, 62);
-  auto pipeline = ex::RgbdPipeline::create(cfg.pipeline, cfg.sensor.width_px, cfg.sensor.height_px);
-  auto wheels = ex::WheelSpeedLoop::create(cfg.wheels);
+  auto pipeline =
+      pfollow::RgbdFollowerd::create(cfg.follower, cfg.sensor.width_px, cfg.sensor.height_px);
+  auto wheels = pfollow::WheelSpeedLoopd::create(cfg.wheels);
   REQUIRE(pipeline);
   REQUIRE(wheels);
-  ex::RgbdSession session(sensor, base, world, *pipeline, *wheels, cfg.commands, 1.0 / 30);
+  ex::RgbdSession session(sensor, base, world, *pipeline, *wheels, cfg.wheel_dt_s, 1.0 / 30);
   REQUIRE(base.drive_duty(0.5, 0.5) == DeviceStatus::Ok);
   sensor.fail_at(0.2);
   ex::StepResult r;

@@ -131,6 +131,10 @@ struct RgbdFrame {
   cv::Mat depth_packed;    ///< CV_16UC1, same size
   std::array<Skeletond, kMaxBodies> skeletons{};
   int skeleton_count = 0;  ///< valid entries of `skeletons`
+  /// Player index (1..6) of each skeleton as the body tracker gives it, 0 unknown; valid only when
+  /// has_player_index (sources without it leave the library to vote under the torso joints).
+  std::array<std::uint8_t, kMaxBodies> player_index{};
+  bool has_player_index = false;
   double stamp_s = 0;
 };
 

@@ -55,9 +55,9 @@ struct FollowRgbdConfig {
     return o;
   }();
   sim::RgbdSensorSpec sensor{};
-  RgbdPipelineConfig pipeline{};
-  WheelCommandConfig commands{};
-  WheelLoopConfig wheels{};
+  RgbdFollowerConfigd follower{};  ///< the library's step (identifier, steering, speeds, ...)
+  WheelSpeedLoopConfigd wheels{};
+  double wheel_dt_s = 0.005;  ///< wheel loop period (s)
   double follow_s = 0;  ///< "Follow me" duration after sampling; 0 = until the scene ends
   std::size_t reid_absence_frames = 15;
   double sample_timeout_s = 10;  ///< "Get Sample" fails when not done by then
@@ -71,7 +71,7 @@ struct FollowRgbdConfig {
     c.sensor.width_px = 160;
     c.sensor.height_px = 120;
     c.sensor.frame_rate_hz = 30.0;
-    c.pipeline.identifier.sample_frames = 40;
+    c.follower.identifier.sample_frames = 40;
     c.scene.stand_s = 2.5;
     c.scene.first_crossing_s = 4.5;
     c.scene.crossing_gap_s = 5.5;
@@ -193,16 +193,16 @@ using ProgressFn = std::function<void(const char*, std::size_t, std::size_t)>;
   sim::SimWorld world(sim::follow_walk_scene(cfg.scene), cfg.seed);
   sim::SimRobotBase base(world);
   sim::SimRgbdSensor sensor(world, cfg.sensor, cfg.seed + 1);
-  auto pipeline = RgbdPipeline::create(cfg.pipeline, cfg.sensor.width_px, cfg.sensor.height_px);
-  auto wheels = WheelSpeedLoop::create(cfg.wheels);
-  if (!pipeline || !wheels) {
+  auto pipeline = RgbdFollowerd::create(cfg.follower, cfg.sensor.width_px, cfg.sensor.height_px);
+  auto wheels = WheelSpeedLoopd::create(cfg.wheels);
+  if (!pipeline || !wheels || !(cfg.wheel_dt_s > 0)) {
     res.end = StepStatus::SensorFailure;
     res.message = "invalid pipeline or wheel loop configuration";
     return res;
   }
   const double period = 1.0 / cfg.sensor.frame_rate_hz;
-  RgbdSession session(sensor, base, world, *pipeline, *wheels, cfg.commands, period);
-  const std::size_t sample_n = cfg.pipeline.identifier.sample_frames;
+  RgbdSession session(sensor, base, world, *pipeline, *wheels, cfg.wheel_dt_s, period);
+  const std::size_t sample_n = cfg.follower.identifier.sample_frames;
 
   // "Get Sample".
   pipeline->begin_sampling();
@@ -243,7 +243,7 @@ using ProgressFn = std::function<void(const char*, std::size_t, std::size_t)>;
       res.message = s.message;
       break;
     }
-    const FrameReport& r = s.report;
+    const RgbdStepResultd& r = s.report;
     FollowRgbdFrame fr;
     fr.t_s = s.stamp_s;
     fr.command = r.decision.command;

@@ -31,6 +31,11 @@
 #include "pfollow/ptu_calibration.hpp"
 #include "pfollow/ptu_lut.hpp"
 #include "pfollow/triangulation.hpp"
+#include "pfollow/diff_drive.hpp"
+#include "pfollow/follow_controller.hpp"
+#include "pfollow/ptu_tracker.hpp"
+#include "pfollow/stereo_follower.hpp"
+#include "pfollow/wheel_speed_loop.hpp"
 #include "sim/sim_base.hpp"
 #include "sim/sim_stereo.hpp"
 #include "sim/world.hpp"
@@ -129,20 +134,9 @@ struct CameraCalibration {
   std::int64_t frames = 0;
   PanTiltd reference{};  ///< theta_ref, rad
   std::optional<PtuLutd> lut;
-  double bearing_offset_rad = 0;  ///< bearing_offset_of(lut): the blob straight ahead at bearing 0
+  double bearing_offset_rad = 0;  ///< PtuLut::bearing_offset_rad(): the blob straight ahead at bearing 0
 };
 
-/// Bearing offset of a camera whose LUT was calibrated with the blob straight ahead (bearing 0):
-/// -(theta_ref.pan + the LUT's pan at the image centre), so that the per-frame bearing read.pan +
-/// lookup(u, v).pan + offset is 0 for that blob centred from theta_ref through the same
-/// interpolation. The LUT's value at the centre is 0 up to the noise of the nodes around it (0.1
-/// mrad here, 0.2 cm of distance at 2.5 m); the blob is kept near the centre, so taking it into the
-/// offset cancels that noise instead of adding it to every bearing.
-[[nodiscard]] inline double bearing_offset_of(const PtuLutd& lut) {
-  const LutGrid& g = lut.grid();
-  const auto c = lut.lookup(g.centre_u(), g.centre_v());
-  return -lut.data().reference.pan_rad - (c.ok() ? c.delta.pan_rad : 0.0);
-}
 
 /// Runs LutCalibration closed loop on `cam`: learns the blob's colour in cfg.learning_window of the
 /// first frame at the current pose, then feeds every frame (CLUT centroid + read-back) to the state
@@ -236,37 +230,30 @@ struct CameraCalibration {
   out.counts = result->counts;
   out.reference = result->reference;
   out.lut = result->lut;
-  out.bearing_offset_rad = bearing_offset_of(result->lut);
+  out.bearing_offset_rad = result->lut.bearing_offset_rad();
   return out;
 }
 
-// ------------------------------------------------------------------------------------------------
-// Per-frame stereo tracking: CLUT in both cameras, LUT saccades, law-of-sines triangulation
-// ------------------------------------------------------------------------------------------------
-
-/// One camera's tracking state.
-struct CameraTrack {
-  std::optional<ClutTrackerd> tracker;
-  std::optional<PtuLutd> lut;
-  double bearing_offset_rad = 0;
-  PanTiltd last_read{};
-  double last_u = 0, last_v = 0;
-  bool have_last = false;
+/// Both cameras' LUTs and bearing offsets (from the `lut` scenario, `calibrate` or the LUT files).
+struct StereoLuts {
+  PtuLutd left, right;
+  double left_offset_rad = 0, right_offset_rad = 0;
+  StereoLuts(PtuLutd l, PtuLutd r)
+      : left(std::move(l)),
+        right(std::move(r)),
+        left_offset_rad(left.bearing_offset_rad()),
+        right_offset_rad(right.bearing_offset_rad()) {}
+  [[nodiscard]] const PtuLutd& lut(int i) const { return i == 0 ? left : right; }
+  [[nodiscard]] double offset_rad(int i) const {
+    return i == 0 ? left_offset_rad : right_offset_rad;
+  }
 };
 
-/// What one camera saw in a frame.
-struct CameraObservation {
-  bool ok = false;  ///< tracked and the LUT answered: bearing valid
-  ClutTrackStatus track = ClutTrackStatus::NotLearned;
-  double u = std::nan(""), v = std::nan("");
-  double bearing_rad = std::nan("");  ///< from the camera's pan axis, CCW from +x (robot frame)
-  /// The blob's angular standard deviation along pan (rad, tangent units): the tracker's sigma_u
-  /// times the LUT's pan angle per pixel at the centroid (central difference). NaN when the LUT
-  /// does not answer there.
-  double spread_rad = std::nan("");
-  PanTiltd read{};
-  Rect search_window;
-};
+// ------------------------------------------------------------------------------------------------
+// Per-frame stereo tracking on drivers: pfollow::StereoFollower bound to two cameras and units
+// ------------------------------------------------------------------------------------------------
+
+using TargetShape = pfollow::TargetShape;
 
 /// Clamps a pan/tilt target into the unit's limits.
 [[nodiscard]] inline PanTiltd clamp_to(const drivers::PanTiltLimits& l, PanTiltd p) {
@@ -274,156 +261,112 @@ struct CameraObservation {
           std::clamp(p.tilt_rad, l.tilt_min_rad, l.tilt_max_rad)};
 }
 
-/// The frame part of one camera's step, after grab(): read-back, search-window prediction from the
-/// PTU's motion since the last frame (the LUT's reverse query), CLUT update, LUT centring move
-/// (saccade, paper 1, Sec. III-IV), bearing = pan + LUT delta pan + offset. Returns the device
-/// failure, if any.
-[[nodiscard]] inline std::optional<DeviceFailure> track_camera(StereoCamera& cam, CameraTrack& ct,
-                                                               const drivers::ColourFrame& frame,
-                                                               CameraObservation& obs) {
-  obs = CameraObservation{};
-  PanTiltd read;
-  if (auto s = cam.ptu->position(read); s != drivers::DeviceStatus::Ok)
-    return DeviceFailure{cam.ptu->name(), s, "position: " + cam.ptu->last_error()};
-  obs.read = read;
-  if (ct.have_last) {
-    const auto pred = ct.lut->predict_pixel(ct.last_u, ct.last_v, read - ct.last_read);
-    if (pred.ok()) (void)ct.tracker->set_search_centre(pred.u, pred.v);
-  }
-  ct.last_read = read;
-  obs.search_window = ct.tracker->search_window();
-  const auto tr = ct.tracker->update(view_of(frame.bgr));
-  obs.track = tr.status;
-  if (!tr.ok()) {
-    ct.have_last = false;
-    return std::nullopt;
-  }
-  obs.u = tr.u, obs.v = tr.v;
-  const auto q = ct.lut->centring_move(tr.u, tr.v, read);
-  if (!q.ok()) {
-    ct.have_last = false;
-    return std::nullopt;
-  }
-  const PanTiltd target = clamp_to(cam.ptu->limits(), read + q.delta);
-  if (auto s = cam.ptu->move_absolute(target); s != drivers::DeviceStatus::Ok)
-    return DeviceFailure{cam.ptu->name(), s, "move: " + cam.ptu->last_error()};
-  ct.last_u = tr.u, ct.last_v = tr.v, ct.have_last = true;
-  obs.ok = true;
-  obs.bearing_rad = read.pan_rad + q.delta.pan_rad + ct.bearing_offset_rad;
-  if (std::isfinite(tr.sigma_u)) {  // tangent units: sigma_u times the LUT's pan per pixel there
-    const auto a = ct.lut->lookup(tr.u - 1, tr.v), b = ct.lut->lookup(tr.u + 1, tr.v);
-    if (a.ok() && b.ok())
-      obs.spread_rad = tr.sigma_u * std::abs(a.delta.pan_rad - b.delta.pan_rad) / 2;
-  }
-  // The next frame's window: where the saccade should bring the blob, and where it is now (the move
-  // may not end within a frame).
-  if (cam.render_hint) {
-    const Rect now = ct.tracker->search_window();
-    const auto after = ct.lut->predict_pixel(tr.u, tr.v, target - read);
-    Rect hint = now;
-    if (after.ok()) {
-      const Rect moved = Rect::centered(after.u, after.v, now.width, now.height);
-      const int x0 = std::min(now.x, moved.x), y0 = std::min(now.y, moved.y);
-      const int x1 = std::max(now.x + now.width, moved.x + moved.width);
-      const int y1 = std::max(now.y + now.height, moved.y + moved.height);
-      hint = Rect{x0, y0, x1 - x0, y1 - y0};
-    }
-    cam.render_hint(hint);
-  }
-  return std::nullopt;
+/// The unit's limits as the library's range.
+[[nodiscard]] inline PanTiltRange<double> range_of(const drivers::PanTiltLimits& l) {
+  return {l.pan_min_rad, l.pan_max_rad, l.tilt_min_rad, l.tilt_max_rad};
 }
 
-/// What the tracked colour is on, for the triangulation.
-enum class TargetShape {
-  Round,  ///< a body (a person's torso): each camera's blob is centred on its own line of sight to
-          ///< the body's axis, plain triangulate()
-  Flat,   ///< a flat target facing the rig (paper 1's Table I sheet, a sign): the perspective
-          ///< eccentricity of its centroid is corrected by triangulate_planar_target()
-};
-
-/// Both cameras' observations and the triangulated target of one frame.
+/// Both cameras' results and the target of one frame pair.
 struct StereoObservation {
-  std::array<CameraObservation, 2> cam;
-  std::optional<TriangulationResultd>
-      target;  ///< set when both bearings are valid and the triangulation is Ok
-  std::optional<TriangulationResultd>
-      uncorrected;  ///< TargetShape::Flat only: plain triangulate() of the same bearings
+  StereoStepd step;
   double stamp_s = 0;
+  [[nodiscard]] bool tracked(int i) const { return i == 0 ? step.left.ok() : step.right.ok(); }
+  /// The triangulated target, when the pair gave one.
+  [[nodiscard]] std::optional<TriangulationResultd> target() const {
+    if (!step.target.ok()) return std::nullopt;
+    return step.target.target;
+  }
+  /// Flat targets: plain triangulate() of the same bearings, when it succeeded.
+  [[nodiscard]] std::optional<TriangulationResultd> uncorrected() const {
+    if (!step.target.uncorrected.ok()) return std::nullopt;
+    return step.target.uncorrected;
+  }
 };
 
-/// Paper 1's per-frame pipeline for the pair: grab both, track both, saccade both, triangulate.
+/// Paper 1's head on drivers: per frame both grabs and read-backs, pfollow::StereoFollower, both
+/// commands sent. Only the binding lives here; every decision is the library's.
 class StereoTrack {
  public:
   StereoTrack(StereoCamera left, StereoCamera right, double baseline_m)
       : cams_{std::move(left), std::move(right)} {
-    rig_.baseline_m = baseline_m;
+    config_.rig.baseline_m = baseline_m;
+    config_.max_skew_s = 0.02;
   }
-  [[nodiscard]] CameraTrack& track(int i) { return tracks_[static_cast<std::size_t>(i)]; }
+  void set_target_shape(TargetShape s) { config_.shape = s; }
+  [[nodiscard]] TargetShape target_shape() const { return config_.shape; }
+  [[nodiscard]] const TriangulationConfigd& rig() const { return config_.rig; }
   [[nodiscard]] StereoCamera& camera(int i) { return cams_[static_cast<std::size_t>(i)]; }
-  [[nodiscard]] const TriangulationConfigd& rig() const { return rig_; }
-  void set_target_shape(TargetShape s) { shape_ = s; }
-  [[nodiscard]] TargetShape target_shape() const { return shape_; }
+  /// The per-camera tracker settings (search window scale, search sweep) before learn().
+  PtuSearchConfig<double> search{};
 
-  /// Learns the colour in `window[i]` of a fresh frame of each camera (the operator's window, paper
-  /// 1, Sec. V). Returns an error text, empty on success.
-  [[nodiscard]] std::string learn(const std::array<Rect, 2>& window, double search_scale,
-                                  std::optional<DeviceFailure>& device) {
+  /// Learns the colour in `window[i]` of a fresh frame of each camera (the operator's window,
+  /// paper 1, Sec. V) with the cameras' LUTs. Returns an error text, empty on success.
+  [[nodiscard]] std::string learn(const StereoLuts& luts, const std::array<Rect, 2>& window,
+                                  double search_scale, std::optional<DeviceFailure>& device) {
+    std::array<PtuTrackerConfigd, 2> tc;
+    for (std::size_t i = 0; i < 2; ++i) {
+      tc[i].tracker.search_scale = search_scale;
+      tc[i].bearing_offset_rad = luts.offset_rad(static_cast<int>(i));
+      tc[i].range = range_of(cams_[i].ptu->limits());
+      tc[i].search = search;
+    }
+    follower_ = StereoFollowerd::create(config_, tc[0], luts.left, tc[1], luts.right);
+    if (!follower_) return "invalid stereo configuration";
     for (std::size_t i = 0; i < 2; ++i) {
       StereoCamera& cam = cams_[i];
-      CameraTrack& ct = tracks_[i];
-      ClutTrackerd::Config tc;
-      tc.search_scale = search_scale;
-      ct.tracker = ClutTrackerd::create(tc);
-      ct.have_last = false;
       if (cam.render_hint) cam.render_hint(window[i]);  // learning reads only its window
-      drivers::ColourFrame f;
-      if (auto s = cam.source->grab(f); s != drivers::DeviceStatus::Ok) {
-        device = DeviceFailure{cam.source->name(), s, "grab: " + cam.source->last_error()};
-        return device->describe();
+      drivers::ColourFrame& f = frames_[i];
+      PanTiltd read;
+      if (auto e = grab(cam, f, read)) {
+        device = e;
+        return e->describe();
       }
-      last_frames_[i] = f;
-      const auto r = ct.tracker->learn(view_of(f.bgr), window[i]);
+      PtuTrackerd& t = follower_->camera(static_cast<int>(i));
+      const auto r = t.learn(view_of(f.bgr), window[i], read);
       if (!r.ok()) return cam.name() + ": learning the colour failed: " + to_string(r.status);
-      if (cam.render_hint) cam.render_hint(ct.tracker->search_window());
+      if (cam.render_hint) cam.render_hint(t.clut().search_window());
     }
     return {};
   }
 
-  /// One frame: grab and track both cameras (they expose at the same instant), then triangulate.
+  /// One frame: grab and read back both cameras (they expose at the same instant), the library's
+  /// step, then both units' commands.
   [[nodiscard]] std::optional<DeviceFailure> step(StereoObservation& out) {
     out = StereoObservation{};
+    if (!follower_) return DeviceFailure{"stereo head", drivers::DeviceStatus::InvalidArgument, "not learned"};
+    std::array<PanTiltd, 2> read;
+    for (std::size_t i = 0; i < 2; ++i)
+      if (auto e = grab(cams_[i], frames_[i], read[i])) return e;
+    out.step = follower_->update(view_of(frames_[0].bgr), read[0], frames_[0].stamp_s,
+                                 view_of(frames_[1].bgr), read[1], frames_[1].stamp_s);
+    out.stamp_s = frames_[0].stamp_s;
     for (std::size_t i = 0; i < 2; ++i) {
+      const PtuTrackResultd& r = i == 0 ? out.step.left : out.step.right;
       StereoCamera& cam = cams_[i];
-      drivers::ColourFrame& f = last_frames_[i];
-      if (auto s = cam.source->grab(f); s != drivers::DeviceStatus::Ok)
-        return DeviceFailure{cam.source->name(), s, "grab: " + cam.source->last_error()};
-      out.stamp_s = f.stamp_s;
-      if (auto e = track_camera(cam, tracks_[i], f, out.cam[i])) return e;
-    }
-    if (out.cam[0].ok && out.cam[1].ok) {
-      const auto r = triangulate(rig_, out.cam[0].bearing_rad, out.cam[1].bearing_rad);
-      if (shape_ == TargetShape::Flat) {
-        if (r.ok()) out.uncorrected = r;
-        const auto c =
-            triangulate_planar_target(rig_, out.cam[0].bearing_rad, out.cam[1].bearing_rad,
-                                      out.cam[0].spread_rad, out.cam[1].spread_rad);
-        if (c.ok()) out.target = c;
-      } else if (r.ok()) {
-        out.target = r;
-      }
+      if (r.has_command)
+        if (auto s = cam.ptu->move_absolute(r.command); s != drivers::DeviceStatus::Ok)
+          return DeviceFailure{cam.ptu->name(), s, "move: " + cam.ptu->last_error()};
+      if (cam.render_hint && !r.next_window.empty()) cam.render_hint(r.next_window);
     }
     return std::nullopt;
   }
   [[nodiscard]] const drivers::ColourFrame& last_frame(int i) const {
-    return last_frames_[static_cast<std::size_t>(i)];
+    return frames_[static_cast<std::size_t>(i)];
   }
 
  private:
+  static std::optional<DeviceFailure> grab(StereoCamera& cam, drivers::ColourFrame& f,
+                                           PanTiltd& read) {
+    if (auto s = cam.source->grab(f); s != drivers::DeviceStatus::Ok)
+      return DeviceFailure{cam.source->name(), s, "grab: " + cam.source->last_error()};
+    if (auto s = cam.ptu->position(read); s != drivers::DeviceStatus::Ok)
+      return DeviceFailure{cam.ptu->name(), s, "position: " + cam.ptu->last_error()};
+    return std::nullopt;
+  }
   std::array<StereoCamera, 2> cams_;
-  std::array<CameraTrack, 2> tracks_;
-  std::array<drivers::ColourFrame, 2> last_frames_;
-  TriangulationConfigd rig_;
-  TargetShape shape_ = TargetShape::Round;
+  std::array<drivers::ColourFrame, 2> frames_;
+  StereoConfigd config_;
+  std::optional<StereoFollowerd> follower_;
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -470,20 +413,6 @@ class StereoTrack {
   return std::nullopt;
 }
 
-/// Both cameras' LUTs and bearing offsets (from the `lut` scenario, `calibrate` or the LUT files).
-struct StereoLuts {
-  PtuLutd left, right;
-  double left_offset_rad = 0, right_offset_rad = 0;
-  StereoLuts(PtuLutd l, PtuLutd r)
-      : left(std::move(l)),
-        right(std::move(r)),
-        left_offset_rad(bearing_offset_of(left)),
-        right_offset_rad(bearing_offset_of(right)) {}
-  [[nodiscard]] const PtuLutd& lut(int i) const { return i == 0 ? left : right; }
-  [[nodiscard]] double offset_rad(int i) const {
-    return i == 0 ? left_offset_rad : right_offset_rad;
-  }
-};
 
 /// The LUT a perfect calibration would measure on `model` (simulation oracle, for tests): the blob
 /// straight ahead of the pan axis at `distance_m`, theta_ref the pose that puts it at the image
@@ -750,12 +679,10 @@ struct DistanceTableResult {
         break;
       }
       windows[static_cast<std::size_t>(i)] = *lw;
-      st.track(i).lut = luts.lut(i);
-      st.track(i).bearing_offset_rad = luts.offset_rad(i);
     }
     if (row.error.empty()) {
       std::optional<DeviceFailure> dev;
-      row.error = st.learn(windows, 2.0, dev);
+      row.error = st.learn(luts, windows, 2.0, dev);
       if (dev) {
         out.device = dev;
         out.error = dev->describe();
@@ -776,11 +703,11 @@ struct DistanceTableResult {
           return out;
         }
         if (k < cfg.warmup_frames) continue;
-        if (obs.target)
-          est.push_back(obs.target->distance_m);
+        if (const auto t = obs.target())
+          est.push_back(t->distance_m);
         else
           ++row.frames_failed;
-        if (obs.uncorrected) raw.push_back(obs.uncorrected->distance_m);
+        if (const auto u = obs.uncorrected()) raw.push_back(u->distance_m);
       }
       row.estimate = mean_sd(est);
       row.uncorrected = mean_sd(raw);
@@ -800,30 +727,27 @@ struct DistanceTableResult {
 }
 
 // ------------------------------------------------------------------------------------------------
-// Following: distance and bearing loops, wheel-speed PIDs (drivers only)
+// Following on drivers: pfollow::FollowController and pfollow::WheelSpeedLoop bound to the base
 // ------------------------------------------------------------------------------------------------
 
-/// Gains of the follower's loops. The distance loop is a PI on the triangulated distance (its
-/// integral carries the person's walking speed, so a person walking at constant speed is followed
-/// at the set distance without lag; paper 1's robot lagged: 166.7 cm for 150 cm); the bearing loop
-/// a P on the triangulated bearing. Their outputs, v and omega, give the wheel speed setpoints v -+
-/// omega * track / 2, each held by a pfollow::Pid on the measured wheel speed (duty out, with the
-/// feed-forward setpoint / gain_mps_per_duty).
+/// The follower's settings: the library's controller and wheel loop, and the binding's own.
 struct FollowConfig {
-  double distance_m = 1.5;   ///< paper 1, Sec. VI-B
-  double distance_kp = 2.0;  ///< (m/s) per m
-  double distance_ki = 1.0;  ///< (m/s) per (m s)
-  double max_forward_mps = 1.0;
-  double max_backward_mps = 0.3;
-  double bearing_kp = 1.8;  ///< (rad/s) per rad
-  double max_turn_rad_s = 1.2;
-  double wheel_kp = 0.6;                 ///< duty per (m/s)
-  double wheel_ki = 3.0;                 ///< duty per (m/s s)
-  double wheel_gain_mps_per_duty = 1.2;  ///< nominal motor gain, for the feed-forward
-  int wheel_substeps = 3;                ///< wheel PID updates per camera frame (90 Hz at 30 fps)
-  double lost_stop_s = 0.5;    ///< no estimate for this long: wheel setpoints 0 until found again
+  /// Paper 1 follows at 1.5 m (Sec. VI-B); PI on distance, P on bearing (see follow_controller.hpp).
+  FollowControllerConfigd controller{};
+  /// Wheel PIs on the measured wheel speeds, duty out, feed-forward set point / motor gain.
+  WheelSpeedLoopConfigd wheels = [] {
+    WheelSpeedLoopConfigd c;
+    c.pid.kp = 0.6;
+    c.pid.ki = 3.0;
+    c.feed_forward_duty_per_mps = 1.0 / 1.2;
+    return c;
+  }();
+  int wheel_substeps = 3;  ///< wheel loop updates per camera frame (90 Hz at 30 fps)
+  /// Frame period used until two frames have been seen (s); then the frames' own stamps.
+  double nominal_frame_period_s = 1.0 / 30.0;
   double search_scale = 2.0;   ///< CLUT search window / learning window (paper 1: 2)
   double learn_shrink = 0.85;  ///< learning window = this part of the projected torso
+  PtuSearchConfig<double> head_search{};  ///< the heads' pan sweep when the target is lost
 };
 
 /// One control period of the follower: loop outputs and what was measured.
@@ -831,99 +755,26 @@ struct FollowSample {
   double t_s = 0;
   bool have_estimate = false;
   double est_distance_m = std::nan(""), est_bearing_rad = std::nan("");
-  double v_mps = 0, omega_rad_s = 0;           ///< outer loops' outputs
+  FollowCommandd command{};
+  double v_mps = 0, omega_rad_s = 0;           ///< the controller's command
   double left_set_mps = 0, right_set_mps = 0;  ///< wheel setpoints
   double left_mps = 0, right_mps = 0;          ///< measured wheel speeds
   double left_duty = 0, right_duty = 0;
   StereoObservation obs;
 };
 
-/// The outer loops and the wheel PIDs of the follower (driver-independent).
-class FollowController {
- public:
-  [[nodiscard]] static std::optional<FollowController> create(const FollowConfig& c) {
-    PidConfigd d;
-    d.kp = c.distance_kp, d.ki = c.distance_ki;
-    d.action = PidAction::Reverse;  // farther than the set point -> forward
-    d.output_min = -c.max_backward_mps, d.output_max = c.max_forward_mps;
-    d.anti_windup = AntiWindup::Clamping;
-    PidConfigd b;
-    b.kp = c.bearing_kp;
-    b.action = PidAction::Reverse;  // target to the left (bearing > 0) -> turn left
-    b.output_min = -c.max_turn_rad_s, b.output_max = c.max_turn_rad_s;
-    PidConfigd w;
-    w.kp = c.wheel_kp, w.ki = c.wheel_ki;
-    w.output_min = -1.0, w.output_max = 1.0;
-    w.anti_windup = AntiWindup::Clamping;
-    auto pd = Pidd::create(d), pb = Pidd::create(b), pl = Pidd::create(w), pr = Pidd::create(w);
-    if (!pd || !pb || !pl || !pr || c.wheel_substeps < 1 || !(c.wheel_gain_mps_per_duty > 0))
-      return std::nullopt;
-    return FollowController(c, *pd, *pb, *pl, *pr);
-  }
-
-  /// New estimate (or none) at t_s: updates the outer loops' setpoints.
-  void vision_update(double t_s, const std::optional<TriangulationResultd>& target, double dt_s,
-                     FollowSample& s) {
-    s.t_s = t_s;
-    if (target) {
-      last_seen_s_ = t_s;
-      s.have_estimate = true;
-      s.est_distance_m = target->distance_m;
-      s.est_bearing_rad = target->bearing_rad;
-      v_ = distance_pid_.update(cfg_.distance_m, target->distance_m, dt_s).output;
-      omega_ = bearing_pid_.update(0.0, target->bearing_rad, dt_s).output;
-    } else if (t_s - last_seen_s_ > cfg_.lost_stop_s) {
-      v_ = omega_ = 0;  // lost: stand still (the trackers' windows grow until the person is found)
-      distance_pid_.reset();
-      bearing_pid_.reset();
-    }
-    s.v_mps = v_, s.omega_rad_s = omega_;
-  }
-
-  /// Wheel-speed PIDs: duty for each wheel from the measured speeds.
-  void wheel_update(double left_mps, double right_mps, double dt_s, double track_m,
-                    double& left_duty, double& right_duty, FollowSample* s = nullptr) {
-    const double l = v_ - omega_ * track_m / 2, r = v_ + omega_ * track_m / 2;
-    left_duty = left_pid_.update(l, left_mps, dt_s, l / cfg_.wheel_gain_mps_per_duty).output;
-    right_duty = right_pid_.update(r, right_mps, dt_s, r / cfg_.wheel_gain_mps_per_duty).output;
-    if (s) {
-      s->left_set_mps = l, s->right_set_mps = r;
-      s->left_mps = left_mps, s->right_mps = right_mps;
-      s->left_duty = left_duty, s->right_duty = right_duty;
-    }
-  }
-  [[nodiscard]] const FollowConfig& config() const { return cfg_; }
-
- private:
-  FollowController(const FollowConfig& c, Pidd d, Pidd b, Pidd l, Pidd r)
-      : cfg_(c), distance_pid_(d), bearing_pid_(b), left_pid_(l), right_pid_(r) {}
-  FollowConfig cfg_;
-  Pidd distance_pid_, bearing_pid_, left_pid_, right_pid_;
-  double v_ = 0, omega_ = 0;
-  double last_seen_s_ = -1e9;
-};
-
 /// How a follow run ended.
 enum class FollowEnd : std::uint8_t { Completed, Stopped, DeviceFailed, SetupFailed };
 [[nodiscard]] inline const char* to_string(FollowEnd e) {
   switch (e) {
-    case FollowEnd::Completed:
-      return "completed";
-    case FollowEnd::Stopped:
-      return "stopped by the user";
-    case FollowEnd::DeviceFailed:
-      return "device failure";
-    case FollowEnd::SetupFailed:
-      return "setup failed";
+    case FollowEnd::Completed: return "completed";
+    case FollowEnd::Stopped: return "stopped by the user";
+    case FollowEnd::DeviceFailed: return "device failure";
+    case FollowEnd::SetupFailed: return "setup failed";
   }
   return "unknown";
 }
 
-/// Runs the follower for `duration_s` on the drivers: per frame StereoTrack::step, the outer loops,
-/// then `wheel_substeps` wheel-PID updates spread over the frame interval (the clock advanced
-/// between them). On any device failure or stop request the base is stopped first. `observe`
-/// (optional) is called after every frame (ground truth logging in the simulation). The trackers
-/// must be learned.
 struct FollowRun {
   FollowEnd end = FollowEnd::Completed;
   std::optional<DeviceFailure> device;
@@ -931,47 +782,73 @@ struct FollowRun {
   int frames = 0;
   int frames_with_estimate = 0;
 };
+
+/// Runs the follower for `duration_s` on the drivers: per frame StereoTrack::step, the controller,
+/// then `wheel_substeps` wheel-loop updates spread over the frame period (the clock advanced between
+/// them). On any device failure or stop request the base is stopped first. `observe` (optional) is
+/// called after every frame. The trackers must be learned.
 inline FollowRun follow_loop(StereoTrack& st, drivers::RobotBase& base, drivers::Clock& clock,
-                             FollowController& ctl, double duration_s,
+                             const FollowConfig& cfg, double duration_s,
                              const std::function<void(const FollowSample&)>& observe = {},
                              const StopFn& stop = {}, const ProgressFn& progress = {}) {
   FollowRun run;
-  const auto stop_base = [&base] { (void)base.stop(); };
   const auto failed = [&](DeviceFailure f) {
-    stop_base();
+    (void)base.stop();
     run.end = FollowEnd::DeviceFailed;
     run.error = f.describe();
     run.device = std::move(f);
     return run;
   };
+  auto ctl = FollowControllerd::create(cfg.controller);
+  auto wheels = WheelSpeedLoopd::create(cfg.wheels);
+  const DiffDriveConfigd drive{base.track_width_m()};
+  if (!ctl || !wheels || !drive.valid() || cfg.wheel_substeps < 1) {
+    (void)base.stop();
+    run.end = FollowEnd::SetupFailed;
+    run.error = "invalid follow configuration";
+    return run;
+  }
   const double t_start = clock.now_s();
-  double last_vision_s = t_start;
-  const double frame_dt = 1.0 / 30.0;
-  const int n = ctl.config().wheel_substeps;
-  const double track = base.track_width_m();
+  const int n = cfg.wheel_substeps;
+  double last_t = std::nan("");
   while (clock.now_s() - t_start < duration_s) {
     if (stop && stop()) {
-      stop_base();
+      (void)base.stop();
       run.end = FollowEnd::Stopped;
       return run;
     }
     FollowSample s;
     if (auto e = st.step(s.obs)) return failed(*e);
     const double t = s.obs.stamp_s;
+    const double period = std::isfinite(last_t) ? std::clamp(t - last_t, 1e-3, 0.5)
+                                                : cfg.nominal_frame_period_s;
+    last_t = t;
     ++run.frames;
-    ctl.vision_update(t, s.obs.target, std::max(1e-3, t - last_vision_s), s);
-    if (s.obs.target) ++run.frames_with_estimate;
-    last_vision_s = t;
+    s.t_s = t;
+    std::optional<FollowTargetd> target;
+    if (const auto tr = s.obs.target()) {
+      target = FollowTargetd{tr->distance_m, tr->bearing_rad, s.obs.step.target.stamp_s};
+      s.have_estimate = true;
+      s.est_distance_m = tr->distance_m;
+      s.est_bearing_rad = tr->bearing_rad;
+      ++run.frames_with_estimate;
+    }
+    s.command = ctl->update(t, target);
+    s.v_mps = s.command.v_mps, s.omega_rad_s = s.command.omega_rad_s;
+    const WheelPaird set = wheel_setpoints(drive, s.v_mps, s.omega_rad_s);
+    s.left_set_mps = set.left_mps, s.right_set_mps = set.right_mps;
     for (int k = 0; k < n; ++k) {
-      if (k > 0) clock.sleep_until(t + frame_dt * k / n);
+      if (k > 0) clock.sleep_until(t + period * k / n);
       drivers::WheelSpeeds ws;
-      if (auto st2 = base.wheel_speeds(ws); st2 != drivers::DeviceStatus::Ok)
-        return failed({base.name(), st2, "wheel speeds: " + base.last_error()});
-      double dl = 0, dr = 0;
-      ctl.wheel_update(ws.left_mps, ws.right_mps, frame_dt / n, track, dl, dr,
-                       k == 0 ? &s : nullptr);
-      if (auto st2 = base.drive_duty(dl, dr); st2 != drivers::DeviceStatus::Ok)
-        return failed({base.name(), st2, "drive: " + base.last_error()});
+      if (auto e = base.wheel_speeds(ws); e != drivers::DeviceStatus::Ok)
+        return failed({base.name(), e, "wheel speeds: " + base.last_error()});
+      const WheelDutyd duty = wheels->update(set, {ws.left_mps, ws.right_mps}, period / n);
+      if (k == 0) {
+        s.left_mps = ws.left_mps, s.right_mps = ws.right_mps;
+        s.left_duty = duty.left, s.right_duty = duty.right;
+      }
+      if (auto e = base.drive_duty(duty.left, duty.right); e != drivers::DeviceStatus::Ok)
+        return failed({base.name(), e, "drive: " + base.last_error()});
     }
     if (observe) observe(s);
     if (progress && run.frames % 30 == 0) {
@@ -981,7 +858,7 @@ inline FollowRun follow_loop(StereoTrack& st, drivers::RobotBase& base, drivers:
       progress(buf);
     }
   }
-  stop_base();
+  (void)base.stop();
   return run;
 }
 
@@ -1055,12 +932,6 @@ struct FollowStereoResult {
   if (cfg.fail_left_at_s >= 0) rig.left.fail_at(cfg.fail_left_at_s);
   if (cfg.fail_right_at_s >= 0) rig.right.fail_at(cfg.fail_right_at_s);
   if (cfg.fail_base_at_s >= 0) base.fail_at(cfg.fail_base_at_s);
-  auto ctl = FollowController::create(cfg.follow);
-  if (!ctl) {
-    out.error = "invalid follow configuration";
-    out.run.end = FollowEnd::SetupFailed;
-    return out;
-  }
   StereoTrack st(bind(rig.left), bind(rig.right), cfg.rig.baseline_m);
   st.set_target_shape(cfg.shape);
   // The operator points both cameras at the standing target and draws the learning window on the
@@ -1093,11 +964,9 @@ struct FollowStereoResult {
       return out;
     }
     windows[static_cast<std::size_t>(i)] = *lw;
-    st.track(i).lut = luts.lut(i);
-    st.track(i).bearing_offset_rad = luts.offset_rad(i);
   }
   std::optional<DeviceFailure> dev;
-  if (const std::string e = st.learn(windows, cfg.follow.search_scale, dev); !e.empty()) {
+  if (const std::string e = st.learn(luts, windows, cfg.follow.search_scale, dev); !e.empty()) {
     out.error = e;
     out.run.end = dev ? FollowEnd::DeviceFailed : FollowEnd::SetupFailed;
     out.run.device = dev;
@@ -1126,13 +995,13 @@ struct FollowStereoResult {
                        s.right_set_mps,
                        s.left_mps,
                        s.right_mps,
-                       s.obs.cam[0].ok,
-                       s.obs.cam[1].ok};
+                       s.obs.tracked(0),
+                       s.obs.tracked(1)};
     out.travelled_m += std::hypot(rp.x_m - last_x, rp.y_m - last_y);
     last_x = rp.x_m, last_y = rp.y_m;
     out.trace.push_back(q);
   };
-  out.run = follow_loop(st, base, world, *ctl, duration, observe, stop, progress);
+  out.run = follow_loop(st, base, world, cfg.follow, duration, observe, stop, progress);
   out.error = out.run.error;
   out.stats_from_s = cfg.scene.stand_s + cfg.settle_s;
   out.stats_to_s = out.trace.empty() ? 0.0 : out.trace.back().t_s;

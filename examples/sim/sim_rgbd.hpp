@@ -292,11 +292,14 @@ class SimRgbdSensor : public drivers::RgbdSource {
       if (t.frames_with_index < spec_.skeleton_delay_frames || t.frames_missing > 0) continue;
       const auto slot = static_cast<std::size_t>(out.skeleton_count++);
       out.skeletons[slot] = make_skeleton(static_cast<std::size_t>(person), t.tracking_id);
+      out.player_index[slot] = static_cast<std::uint8_t>(p);
       truth_.person_of_skeleton[slot] = person;
     }
     truth_.skeleton_count = out.skeleton_count;
+    out.has_player_index = true;
     for (int s = out.skeleton_count; s < drivers::kMaxBodies; ++s) {
       out.skeletons[static_cast<std::size_t>(s)] = Skeletond{};
+      out.player_index[static_cast<std::size_t>(s)] = 0;
       truth_.person_of_skeleton[static_cast<std::size_t>(s)] = RgbdTruth::kNone;
     }
   }

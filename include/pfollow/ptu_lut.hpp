@@ -253,6 +253,35 @@ class PtuLut {
     return {LutStatus::NotConverged, 0, 0};
   }
 
+  /// Angle per pixel at (u, v): |d pan / d u| and |d tilt / d v| of lookup() (rad/px), by central
+  /// differences over +-1 px, one-sided at the image border. For converting a blob's spread in
+  /// pixels into an angle. Statuses as lookup().
+  [[nodiscard]] LutQuery<Scalar> angle_per_pixel(Scalar u, Scalar v) const noexcept {
+    const LutQuery<Scalar> here = lookup(u, v);
+    if (!here.ok()) return here;
+    const Scalar max_u = static_cast<Scalar>(grid().image_width - 1);
+    const Scalar max_v = static_cast<Scalar>(grid().image_height - 1);
+    const Scalar u0 = std::max(Scalar(0), u - 1), u1 = std::min(max_u, u + 1);
+    const Scalar v0 = std::max(Scalar(0), v - 1), v1 = std::min(max_v, v + 1);
+    const PanTilt<Scalar> a = lookup(u0, v).delta, b = lookup(u1, v).delta;
+    const PanTilt<Scalar> c = lookup(u, v0).delta, d = lookup(u, v1).delta;
+    PanTilt<Scalar> out{};
+    if (u1 > u0) out.pan_rad = std::abs(b.pan_rad - a.pan_rad) / (u1 - u0);
+    if (v1 > v0) out.tilt_rad = std::abs(d.tilt_rad - c.tilt_rad) / (v1 - v0);
+    return {LutStatus::Ok, out};
+  }
+
+  /// Bearing offset of a calibration made with the blob straight ahead of the pan axis (bearing 0):
+  /// -(reference.pan + lookup(image centre).pan), so that the per-frame bearing
+  /// pan + lookup(u, v).pan + offset is 0 for that blob centred from the reference pose through
+  /// the same interpolation (the noise of the nodes around the centre cancels instead of adding to
+  /// every bearing). Robot frame REP-103: bearings CCW from the camera's forward axis (rad).
+  [[nodiscard]] Scalar bearing_offset_rad() const noexcept {
+    const LutQuery<Scalar> c =
+        lookup(static_cast<Scalar>(grid().centre_u()), static_cast<Scalar>(grid().centre_v()));
+    return -data_.reference.pan_rad - (c.ok() ? c.delta.pan_rad : Scalar(0));
+  }
+
  private:
   explicit PtuLut(PtuLutData<Scalar> d) : data_(std::move(d)) {}
 
