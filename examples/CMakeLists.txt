@@ -26,9 +26,24 @@ if(PFOLLOW_BUILD_TESTS)
     pfollow_cli_test(rgbd_follower_bad_seed 2 "--seed: not a non-negative integer: x" ${rf} --seed x)
     pfollow_cli_test(rgbd_follower_real_source 2 "not built in this version" ${rf} --source kinect)
     pfollow_cli_test(rgbd_follower_missing_recording 2 "cannot open" ${rf} --source recorded:/nonexistent/pfollow)
-    pfollow_cli_test(rgbd_follower_bad_scenario 2 "unknown scenario foo" ${rf} scenario foo)
+    pfollow_cli_test(rgbd_follower_bad_scenario 2 "scenario: unknown NAME 'foo'" ${rf} scenario foo)
     pfollow_cli_test(rgbd_follower_bad_resolution 2 "" ${rf} --resolution 1x1)
     pfollow_cli_test(rgbd_follower_bad_duration 2 "" ${rf} --duration-s -1)
+    pfollow_cli_test(rgbd_follower_inline_value 1 "ended during Get Sample"
+                     ${rf} --seed=5 --duration-s=0.3 --resolution=160x120 --out=${pfollow_cli_out}/rgbd_inline)
+    pfollow_cli_test(rgbd_follower_option_not_for_command 2 "--stdin does not apply to 'scenario'"
+                     ${rf} scenario follow-rgbd --stdin)
+    pfollow_cli_test(rgbd_follower_value_is_option 2 "--out needs a value \\(DIR\\), got --help" ${rf} --out --help)
+    pfollow_cli_test(rgbd_follower_unwritable_out 2 "--out /proc/pfollow: cannot create the folder"
+                     ${rf} --out /proc/pfollow)
+    pfollow_cli_test(rgbd_follower_command_help 0 "usage: rgbd_follower scenario" ${rf} scenario --help)
+    file(WRITE ${pfollow_cli_out}/bad_key.yaml "%YAML:1.0\nseed: 3\nbogus: 1\n")
+    pfollow_cli_test(rgbd_follower_config_unknown_key 2 "unknown key 'bogus'"
+                     ${rf} --config ${pfollow_cli_out}/bad_key.yaml)
+    pfollow_cli_test(rgbd_follower_config_missing 2 "--config /nonexistent/pfollow.yaml: cannot open"
+                     ${rf} --config /nonexistent/pfollow.yaml)
+    pfollow_cli_test(rgbd_follower_sigterm 130 "interrupted \\(Ctrl-C or SIGTERM\\): base stopped"
+                     timeout --preserve-status -s TERM 3 ${rf} --resolution 160x120 --out ${pfollow_cli_out}/rgbd_term)
     pfollow_cli_test(rgbd_follower_sensor_failure 3 "device failure, base stopped: simulated RGB-D sensor"
                      ${rf} --sim-fail sensor@1 --resolution 160x120 --out ${pfollow_cli_out}/rgbd_sensor_fail)
     pfollow_cli_test(rgbd_follower_base_failure 3 "sim base: wheel_speeds: device disconnected"
@@ -41,10 +56,10 @@ if(PFOLLOW_BUILD_TESTS AND TARGET stereo_follower)
   pfollow_cli_test(stereo_follower_help 0 "usage: stereo_follower" ${sf} --help)
   pfollow_cli_test(stereo_follower_no_command 2 "missing command" ${sf})
   pfollow_cli_test(stereo_follower_bad_command 2 "unknown command 'frobnicate'" ${sf} frobnicate)
-  pfollow_cli_test(stereo_follower_scenario_missing 2 "scenario: missing name" ${sf} scenario)
-  pfollow_cli_test(stereo_follower_scenario_unknown 2 "scenario: unknown name 'foo'" ${sf} scenario foo)
-  pfollow_cli_test(stereo_follower_real_source 2 "--source real: not built in this version" ${sf} follow --source real)
-  pfollow_cli_test(stereo_follower_bad_grid 2 "--grid-step: must be an integer" ${sf} follow --grid-step 1)
+  pfollow_cli_test(stereo_follower_scenario_missing 2 "scenario: missing NAME" ${sf} scenario)
+  pfollow_cli_test(stereo_follower_scenario_unknown 2 "scenario: unknown NAME 'foo'" ${sf} scenario foo)
+  pfollow_cli_test(stereo_follower_real_source 2 "--source: must be one of sim: real" ${sf} follow --source real)
+  pfollow_cli_test(stereo_follower_bad_grid 2 "--grid-step: must be an integer" ${sf} calibrate --grid-step 1)
   pfollow_cli_test(stereo_follower_missing_value 2 "--frames needs a value" ${sf} follow --frames)
   pfollow_cli_test(stereo_follower_bad_option 2 "unknown option --bogus" ${sf} follow --bogus 1)
   pfollow_cli_test(stereo_follower_bad_sim_fail 2 "--sim-fail: expected" ${sf} follow --sim-fail foo@1)
@@ -54,6 +69,19 @@ if(PFOLLOW_BUILD_TESTS AND TARGET stereo_follower)
   file(WRITE ${pfollow_cli_out}/stereo_bad_lut/lut_left.yaml "x: [\n")
   pfollow_cli_test(stereo_follower_malformed_lut 1 "cannot load the left camera's LUT: malformed"
                    ${sf} follow --lut-dir ${pfollow_cli_out}/stereo_bad_lut --out ${pfollow_cli_out}/stereo_bad_lut)
+  pfollow_cli_test(stereo_follower_command_help 0 "usage: stereo_follower follow" ${sf} follow --help)
+  pfollow_cli_test(stereo_follower_not_for_command 2 "--sim-fail does not apply to 'scenario'"
+                   ${sf} scenario lut --sim-fail base@1)
+  pfollow_cli_test(stereo_follower_example_config 0 "LUT saved to"
+                   ${sf} scenario lut --grid-step 200 --config ${PROJECT_SOURCE_DIR}/examples/config/stereo_follower.yaml --out ${pfollow_cli_out}/stereo_config)
+  add_test(NAME cli:stereo_follower_swap_luts_setup
+    COMMAND ${CMAKE_COMMAND} -DFROM=${pfollow_cli_out}/stereo_cal -DTO=${pfollow_cli_out}/stereo_swapped
+            -P ${PROJECT_SOURCE_DIR}/tests/cli/swap_luts.cmake)
+  set_tests_properties(cli:stereo_follower_swap_luts_setup PROPERTIES LABELS cli
+                       DEPENDS cli:stereo_follower_calibrate_coarse)
+  pfollow_cli_test(stereo_follower_swapped_luts 1 "the LUT of 'right camera', not of the left camera"
+                   ${sf} follow --lut-dir ${pfollow_cli_out}/stereo_swapped --out ${pfollow_cli_out}/stereo_swapped)
+  set_tests_properties(cli:stereo_follower_swapped_luts PROPERTIES DEPENDS cli:stereo_follower_swap_luts_setup)
   pfollow_cli_test(stereo_follower_calibrate_coarse 0 "" ${sf} calibrate --grid-step 80 --out ${pfollow_cli_out}/stereo_cal)
   pfollow_cli_test(stereo_follower_base_failure 3 "base stopped: device failure: sim base"
                    ${sf} follow --out ${pfollow_cli_out}/stereo_cal --duration-s 3 --sim-fail base@3)

@@ -58,7 +58,7 @@ struct FollowRgbdConfig {
   RgbdFollowerConfigd follower{};  ///< the library's step (identifier, steering, speeds, ...)
   WheelSpeedLoopConfigd wheels{};
   double wheel_dt_s = 0.005;  ///< wheel loop period (s)
-  double follow_s = 0;  ///< "Follow me" duration after sampling; 0 = until the scene ends
+  double follow_s = 0;        ///< "Follow me" duration after sampling; 0 = until the scene ends
   std::size_t reid_absence_frames = 15;
   double sample_timeout_s = 10;  ///< "Get Sample" fails when not done by then
   bool retarget_return = true;   ///< see retarget_return()

@@ -26,15 +26,15 @@
 
 #include "drivers/interfaces.hpp"
 #include "pfollow/clut_tracker.hpp"
+#include "pfollow/diff_drive.hpp"
+#include "pfollow/follow_controller.hpp"
 #include "pfollow/opencv/image_view.hpp"
 #include "pfollow/pid.hpp"
 #include "pfollow/ptu_calibration.hpp"
 #include "pfollow/ptu_lut.hpp"
-#include "pfollow/triangulation.hpp"
-#include "pfollow/diff_drive.hpp"
-#include "pfollow/follow_controller.hpp"
 #include "pfollow/ptu_tracker.hpp"
 #include "pfollow/stereo_follower.hpp"
+#include "pfollow/triangulation.hpp"
 #include "pfollow/wheel_speed_loop.hpp"
 #include "sim/sim_base.hpp"
 #include "sim/sim_stereo.hpp"
@@ -134,9 +134,9 @@ struct CameraCalibration {
   std::int64_t frames = 0;
   PanTiltd reference{};  ///< theta_ref, rad
   std::optional<PtuLutd> lut;
-  double bearing_offset_rad = 0;  ///< PtuLut::bearing_offset_rad(): the blob straight ahead at bearing 0
+  double bearing_offset_rad =
+      0;  ///< PtuLut::bearing_offset_rad(): the blob straight ahead at bearing 0
 };
-
 
 /// Runs LutCalibration closed loop on `cam`: learns the blob's colour in cfg.learning_window of the
 /// first frame at the current pose, then feeds every frame (CLUT centroid + read-back) to the state
@@ -333,7 +333,8 @@ class StereoTrack {
   /// step, then both units' commands.
   [[nodiscard]] std::optional<DeviceFailure> step(StereoObservation& out) {
     out = StereoObservation{};
-    if (!follower_) return DeviceFailure{"stereo head", drivers::DeviceStatus::InvalidArgument, "not learned"};
+    if (!follower_)
+      return DeviceFailure{"stereo head", drivers::DeviceStatus::InvalidArgument, "not learned"};
     std::array<PanTiltd, 2> read;
     for (std::size_t i = 0; i < 2; ++i)
       if (auto e = grab(cams_[i], frames_[i], read[i])) return e;
@@ -412,7 +413,6 @@ class StereoTrack {
   clock.sleep_until(clock.now_s() + 1.0);
   return std::nullopt;
 }
-
 
 /// The LUT a perfect calibration would measure on `model` (simulation oracle, for tests): the blob
 /// straight ahead of the pan axis at `distance_m`, theta_ref the pose that puts it at the image
@@ -732,7 +732,8 @@ struct DistanceTableResult {
 
 /// The follower's settings: the library's controller and wheel loop, and the binding's own.
 struct FollowConfig {
-  /// Paper 1 follows at 1.5 m (Sec. VI-B); PI on distance, P on bearing (see follow_controller.hpp).
+  /// Paper 1 follows at 1.5 m (Sec. VI-B); PI on distance, P on bearing (see
+  /// follow_controller.hpp).
   FollowControllerConfigd controller{};
   /// Wheel PIs on the measured wheel speeds, duty out, feed-forward set point / motor gain.
   WheelSpeedLoopConfigd wheels = [] {
@@ -745,8 +746,8 @@ struct FollowConfig {
   int wheel_substeps = 3;  ///< wheel loop updates per camera frame (90 Hz at 30 fps)
   /// Frame period used until two frames have been seen (s); then the frames' own stamps.
   double nominal_frame_period_s = 1.0 / 30.0;
-  double search_scale = 2.0;   ///< CLUT search window / learning window (paper 1: 2)
-  double learn_shrink = 0.85;  ///< learning window = this part of the projected torso
+  double search_scale = 2.0;              ///< CLUT search window / learning window (paper 1: 2)
+  double learn_shrink = 0.85;             ///< learning window = this part of the projected torso
   PtuSearchConfig<double> head_search{};  ///< the heads' pan sweep when the target is lost
 };
 
@@ -767,10 +768,14 @@ struct FollowSample {
 enum class FollowEnd : std::uint8_t { Completed, Stopped, DeviceFailed, SetupFailed };
 [[nodiscard]] inline const char* to_string(FollowEnd e) {
   switch (e) {
-    case FollowEnd::Completed: return "completed";
-    case FollowEnd::Stopped: return "stopped by the user";
-    case FollowEnd::DeviceFailed: return "device failure";
-    case FollowEnd::SetupFailed: return "setup failed";
+    case FollowEnd::Completed:
+      return "completed";
+    case FollowEnd::Stopped:
+      return "stopped by the user";
+    case FollowEnd::DeviceFailed:
+      return "device failure";
+    case FollowEnd::SetupFailed:
+      return "setup failed";
   }
   return "unknown";
 }
@@ -784,9 +789,9 @@ struct FollowRun {
 };
 
 /// Runs the follower for `duration_s` on the drivers: per frame StereoTrack::step, the controller,
-/// then `wheel_substeps` wheel-loop updates spread over the frame period (the clock advanced between
-/// them). On any device failure or stop request the base is stopped first. `observe` (optional) is
-/// called after every frame. The trackers must be learned.
+/// then `wheel_substeps` wheel-loop updates spread over the frame period (the clock advanced
+/// between them). On any device failure or stop request the base is stopped first. `observe`
+/// (optional) is called after every frame. The trackers must be learned.
 inline FollowRun follow_loop(StereoTrack& st, drivers::RobotBase& base, drivers::Clock& clock,
                              const FollowConfig& cfg, double duration_s,
                              const std::function<void(const FollowSample&)>& observe = {},
@@ -820,8 +825,8 @@ inline FollowRun follow_loop(StereoTrack& st, drivers::RobotBase& base, drivers:
     FollowSample s;
     if (auto e = st.step(s.obs)) return failed(*e);
     const double t = s.obs.stamp_s;
-    const double period = std::isfinite(last_t) ? std::clamp(t - last_t, 1e-3, 0.5)
-                                                : cfg.nominal_frame_period_s;
+    const double period =
+        std::isfinite(last_t) ? std::clamp(t - last_t, 1e-3, 0.5) : cfg.nominal_frame_period_s;
     last_t = t;
     ++run.frames;
     s.t_s = t;
