@@ -87,3 +87,7 @@ if(PFOLLOW_BUILD_TESTS AND TARGET stereo_follower)
                    ${sf} follow --out ${pfollow_cli_out}/stereo_cal --duration-s 3 --sim-fail base@3)
   set_tests_properties(cli:stereo_follower_base_failure PROPERTIES DEPENDS cli:stereo_follower_calibrate_coarse)
 endif()
+
+if(PFOLLOW_BUILD_TESTS AND TARGET minimal_follower)
+  pfollow_cli_test(minimal_follower_runs 0 "Following Following" $<TARGET_FILE:minimal_follower>)
+endif()
