@@ -36,6 +36,7 @@
 #include "pfollow/depth_frame.hpp"
 #include "pfollow/hs_histogram.hpp"
 #include "pfollow/opencv/image_view.hpp"
+#include "pfollow/rgbd_follower.hpp"
 #include "pfollow/steering.hpp"
 #include "pfollow/target_identifier.hpp"
 #include "sim/body_pose.hpp"
@@ -297,11 +298,54 @@ void BM_Pfollow_RgbdFrame6Players(benchmark::State& state) {
   state.counters["following"] = f.identifier->target_id() == 100 ? 1.0 : 0.0;
 }
 
+/// The library's whole step (pfollow::RgbdFollower: the same segmentation, regions, histograms,
+/// identification, obstacle window and steering, plus the player index per skeleton, the target's
+/// bearing and the wheel set points), sampled on the target's skeleton over the same frame.
+struct LibraryFrame {
+  std::optional<pfollow::RgbdFollowerd> follower = pfollow::RgbdFollowerd::create({}, kW, kH);
+  std::array<std::uint8_t, kPlayers> players{};
+  double t_s = 0;
+  explicit LibraryFrame(Fixture& f) {
+    std::mt19937 rng(20261216u);
+    for (std::size_t i = 0; i < kPlayers; ++i)
+      players[i] = static_cast<std::uint8_t>(f.people[i].player);
+    follower->begin_sampling();
+    while (!follower->identifier().sampling_full()) {
+      const pfollow::Skeletond s = pfollow::sim::kinect_skeleton(pose(f.people[0], rng, 0.01), 100);
+      if (follower->update(view(f, &s, 1)).sample != pfollow::SampleStatus::Ok) std::abort();
+    }
+    if (!follower->finish_sampling().ok() || !follower->follow()) std::abort();
+  }
+  pfollow::RgbdFrameViewd view(const Fixture& f, const pfollow::Skeletond* sk, int n) {
+    pfollow::RgbdFrameViewd v;
+    v.colour = f.image;
+    v.depth_packed = f.depth_view;
+    v.skeletons = sk;
+    v.skeleton_count = n;
+    v.player_index = players.data();
+    v.stamp_s = t_s += 1.0 / 30;
+    return v;
+  }
+  pfollow::RgbdStepResultd step(const Fixture& f) {
+    return follower->update(view(f, f.skeletons.data(), static_cast<int>(kPlayers)));
+  }
+};
+
+void BM_Pfollow_RgbdFollowerFrame(benchmark::State& state) {
+  Fixture& f = fixture();
+  static LibraryFrame lib(f);
+  const double ns = timed_loop(state, "library", [&] { return lib.step(f).decision.command; });
+  state.counters["us_per_frame"] = ns / 1e3;
+  state.counters["following"] = lib.follower->identifier().target_id() == 100 ? 1.0 : 0.0;
+  pfollow::bench::ratio_counter(state, "vs_component_frame", "library", "frame");
+}
+
 BENCHMARK(BM_OpenCV_ColourPart12Regions)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_ColourPart12Regions)->Unit(benchmark::kMicrosecond);
 // range(0): 0 = six frame-sized player masks, 1 = label image + player_region_mask().
 BENCHMARK(BM_Pfollow_SegmentPlayers)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_RgbdFrame6Players)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Pfollow_RgbdFollowerFrame)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -1,10 +1,10 @@
-// One stereo frame pair of paper 1's follower, end to end (issue 6, target 3): two CLUT
-// search-window updates (160 x 240 windows in 640 x 480 frames), two LUT saccade queries
-// (centring_move), the law-of-sines triangulation and four PID updates (distance, bearing, two
-// wheels). The baseline does the same steps with the obvious OpenCV CLUT code ("A1": split,
-// convertTo, divide, convertTo 8U, two cv::LUT, bitwise_and, cv::moments) in place of ClutTracker.
-// Target: ours <= 10 % of the baseline. main() checks once, outside the timing, that both give the
-// same centroids and distance.
+// One stereo frame pair of paper 1's follower, end to end: pfollow::StereoFollower (two CLUT
+// search-window updates, 160 x 240 windows in 640 x 480 frames, the search windows moved by the
+// units' motion, two LUT centring moves, the blobs' angular spread, the law-of-sines
+// triangulation), then FollowController, wheel_setpoints and WheelSpeedLoop. The baseline does the
+// same steps with the obvious OpenCV CLUT code ("A1": split, convertTo, divide, convertTo 8U, two
+// cv::LUT, bitwise_and, cv::moments) in place of the trackers. Target: ours <= 10 % of the
+// baseline. main() checks once, outside the timing, that both give the same centroids.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -20,10 +20,13 @@
 #include "bench_common.hpp"
 #include "opencv_baselines.hpp"
 #include "pfollow/clut_tracker.hpp"
+#include "pfollow/diff_drive.hpp"
+#include "pfollow/follow_controller.hpp"
 #include "pfollow/opencv/image_view.hpp"
-#include "pfollow/pid.hpp"
 #include "pfollow/ptu_lut.hpp"
+#include "pfollow/stereo_follower.hpp"
 #include "pfollow/triangulation.hpp"
+#include "pfollow/wheel_speed_loop.hpp"
 #include "sim/synthetic_frames.hpp"
 
 namespace {
@@ -69,48 +72,41 @@ struct Camera {
   cv::Mat frame;
   pfollow::ImageView view;
   pfollow::PanTiltd pose;
-  pfollow::ClutTrackerd tracker;
   cv::Rect window;  // the baseline's search window: the tracker's, fixed
 };
 
+/// The library's whole pair step (pfollow::StereoFollower), the follow controller, the
+/// diff-drive kinematics and the wheel loop; the OpenCV side shares everything after the centroids.
 struct Fixture {
   Camera left, right;
   pfollow::Clut clut;
   pfollow::bench::OpenCvClutTables tables;
   pfollow::PtuLutd lut = make_lut();
-  pfollow::TriangulationConfigd tri;
-  pfollow::Pidd pid_distance, pid_bearing, pid_left, pid_right;
-
-  static pfollow::ClutTrackerd tracker() { return *pfollow::ClutTrackerd::create({}); }
-  static pfollow::Pidd pid(double kp, double ki, double lim) {
-    pfollow::PidConfigd c;
-    c.kp = kp;
-    c.ki = ki;
-    c.output_min = -lim;
-    c.output_max = lim;
-    c.anti_windup = pfollow::AntiWindup::Clamping;
-    return *pfollow::Pidd::create(c);
-  }
+  pfollow::StereoConfigd rig;
+  std::optional<pfollow::StereoFollowerd> head;
+  pfollow::FollowControllerd controller = *pfollow::FollowControllerd::create({});
+  pfollow::WheelSpeedLoopd wheels = *pfollow::WheelSpeedLoopd::create({});
+  pfollow::DiffDriveConfigd base{0.40, 1.2};
+  double t_s = 0;
 
   Fixture()
-      : left{make_frame(300, 250, 1u), {}, {0.05, 0.0}, tracker(), {}},
-        right{make_frame(352, 246, 2u), {}, {-0.05, 0.0}, tracker(), {}},
-        pid_distance(pid(0.8, 0.1, 0.7)),
-        pid_bearing(pid(1.5, 0.0, 1.0)),
-        pid_left(pid(0.6, 2.0, 1.0)),
-        pid_right(pid(0.6, 2.0, 1.0)) {
-    tri.baseline_m = 0.30;
-    for (Camera* c : {&left, &right}) {
+      : left{make_frame(300, 250, 1u), {}, {0.05, 0.0}, {}},
+        right{make_frame(352, 246, 2u), {}, {-0.05, 0.0}, {}} {
+    rig.rig.baseline_m = 0.30;
+    head = pfollow::StereoFollowerd::create(rig, {}, lut, {}, lut);
+    for (int i = 0; i < 2; ++i) {
+      Camera* c = i == 0 ? &left : &right;
       c->view = *pfollow::opencv::to_view(c->frame, pfollow::PixelFormat::Bgr8);
       const pfollow::Rect learn =
-          pfollow::Rect::centered(c == &left ? 300.0 : 352.0, c == &left ? 250.0 : 246.0, 80, 120);
-      if (!c->tracker.learn(c->view, learn).ok()) {
+          pfollow::Rect::centered(i == 0 ? 300.0 : 352.0, i == 0 ? 250.0 : 246.0, 80, 120);
+      if (!head || !head->camera(i).learn(c->view, learn, c->pose).ok()) {
         std::fprintf(stderr, "learning failed\n");
         std::exit(1);
       }
-      const auto r = c->tracker.update(c->view);  // settle the window on the blob
-      c->window = pfollow::opencv::to_cv(r.search_window);
     }
+    const auto s = head->update(left.view, left.pose, 0, right.view, right.pose, 0);  // settle
+    left.window = pfollow::opencv::to_cv(s.left.blob.search_window);
+    right.window = pfollow::opencv::to_cv(s.right.blob.search_window);
     clut = pfollow::learn_clut(left.view, pfollow::Rect::centered(300.0, 250.0, 80, 120)).clut;
     tables = pfollow::bench::opencv_clut_tables(clut);
   }
@@ -135,28 +131,32 @@ Centroid a1_centroid(const Camera& c, const Fixture& f, OpenCvScratch& s) {
   return {true, c.window.x + m.m10 / m.m00, c.window.y + m.m01 / m.m00};
 }
 
-Centroid ours_centroid(Camera& c) {
-  const auto r = c.tracker.update(c.view);
-  if (!r.ok()) return {};
-  return {true, r.u, r.v};
+/// After the target: controller, kinematics, wheel loop. Returns a value that depends on all.
+double drive(Fixture& f, const pfollow::TriangulationResultd& t) {
+  f.t_s += 1.0 / 30.0;
+  const auto cmd =
+      f.controller.update(f.t_s, pfollow::FollowTargetd{t.distance_m, t.bearing_rad, f.t_s});
+  const pfollow::WheelPaird set = pfollow::wheel_setpoints(f.base, cmd.v_mps, cmd.omega_rad_s);
+  const pfollow::WheelDutyd d =
+      f.wheels.update(set, {0.9 * set.left_mps, 0.9 * set.right_mps}, 1.0 / 30.0);
+  return t.distance_m + 1e-12 * (d.left + d.right);
 }
 
-// The steps after the centroids: saccades, triangulation, control. Returns the distance (m).
+// The OpenCV side's steps after the centroids: the LUT's centring moves and the triangulation.
 double control_steps(Fixture& f, const Centroid& l, const Centroid& r) {
   if (!l.ok || !r.ok) return -1.0;
   const auto ml = f.lut.centring_move(l.u, l.v, f.left.pose);
   const auto mr = f.lut.centring_move(r.u, r.v, f.right.pose);
   if (!ml.ok() || !mr.ok()) return -1.0;
-  const auto t = pfollow::triangulate(f.tri, f.left.pose.pan_rad + ml.delta.pan_rad,
+  const auto t = pfollow::triangulate(f.rig.rig, f.left.pose.pan_rad + ml.delta.pan_rad,
                                       f.right.pose.pan_rad + mr.delta.pan_rad);
-  if (!t.ok()) return -1.0;
-  constexpr double dt_s = 1.0 / 30.0;
-  const double v_mps = -f.pid_distance.update(1.5, t.distance_m, dt_s).output;
-  const double w_radps = -f.pid_bearing.update(0.0, t.bearing_rad, dt_s).output;
-  const double half_track = 0.2;
-  const double duty_l = f.pid_left.update(v_mps - w_radps * half_track, 0.9 * v_mps, dt_s).output;
-  const double duty_r = f.pid_right.update(v_mps + w_radps * half_track, 0.9 * v_mps, dt_s).output;
-  return t.distance_m + 1e-12 * (duty_l + duty_r);
+  return t.ok() ? drive(f, t) : -1.0;
+}
+
+double ours_pair(Fixture& f) {
+  const pfollow::StereoStepd s =
+      f.head->update(f.left.view, f.left.pose, f.t_s, f.right.view, f.right.pose, f.t_s);
+  return s.target.ok() ? drive(f, s.target.target) : -1.0;
 }
 
 void BM_OpenCV_A1_StereoFramePair(benchmark::State& state) {
@@ -171,17 +171,13 @@ void BM_OpenCV_A1_StereoFramePair(benchmark::State& state) {
 
 void BM_Pfollow_StereoFramePair(benchmark::State& state) {
   Fixture& f = fixture();
-  const double ns = timed_loop(state, "ours", [&] {
-    const Centroid l = ours_centroid(f.left);
-    const Centroid r = ours_centroid(f.right);
-    return control_steps(f, l, r);
-  });
+  const double ns = timed_loop(state, "ours", [&] { return ours_pair(f); });
   state.counters["us_per_pair"] = ns / 1e3;
   pfollow::bench::ratio_counter(state, "share_of_A1", "ours", "a1");
   pfollow::bench::ratio_counter(state, "speedup_vs_A1", "a1", "ours");
 }
 
-void BM_Pfollow_StereoControlOnly(benchmark::State& state) {  // LUT x 2, triangulation, PID x 4
+void BM_Pfollow_StereoControlOnly(benchmark::State& state) {  // LUT x 2, triangulation, control
   Fixture& f = fixture();
   const Centroid l{true, 301.5, 249.0}, r{true, 351.0, 247.5};
   timed_loop(state, "control", [&] { return control_steps(f, l, r); });
@@ -197,11 +193,13 @@ int main(int argc, char** argv) {
   cv::setNumThreads(1);
   Fixture& f = fixture();
   OpenCvScratch s;
-  for (Camera* c : {&f.left, &f.right}) {
-    const Centroid a = a1_centroid(*c, f, s);
-    const Centroid o = ours_centroid(*c);
-    std::printf("centroid ours (%.4f, %.4f) A1 (%.4f, %.4f)\n", o.u, o.v, a.u, a.v);
-    if (!a.ok || !o.ok || std::abs(a.u - o.u) > 1e-9 || std::abs(a.v - o.v) > 1e-9) {
+  const auto step = f.head->update(f.left.view, f.left.pose, 0, f.right.view, f.right.pose, 0);
+  for (int i = 0; i < 2; ++i) {
+    const Camera& c = i == 0 ? f.left : f.right;
+    const pfollow::PtuTrackResultd& o = i == 0 ? step.left : step.right;
+    const Centroid a = a1_centroid(c, f, s);
+    std::printf("centroid ours (%.4f, %.4f) A1 (%.4f, %.4f)\n", o.blob.u, o.blob.v, a.u, a.v);
+    if (!a.ok || !o.ok() || std::abs(a.u - o.blob.u) > 1e-9 || std::abs(a.v - o.blob.v) > 1e-9) {
       std::fprintf(stderr, "MISMATCH between pfollow and OpenCV centroids\n");
       return 1;
     }

@@ -1,12 +1,11 @@
 /// @file
-/// Whole per-frame pipelines in steady state under a counting allocator (issue 6, target 4): zero
-/// heap allocations per frame, and each pipeline still does its job (so the test can fail).
-///   Stereo (paper 1): two ClutTracker::update on 640 x 480 frames, two PtuLut::centring_move,
-///   triangulate, four Pid::update (distance, bearing, two wheels), as
-///   benchmarks/bench_stereo_frame. RGB-D (paper 2): segment_players_packed on a packed depth frame
-///   with six players, ClothingRegionExtractor::regions, HsHistogrammer::compute_into (2 regions x
-///   6 candidates), score_body, TargetIdentifier::update, closest_depth_packed, Steering::update,
-///   as benchmarks/bench_rgbd_frame.
+/// Whole per-frame pipelines in steady state under a counting allocator: zero heap allocations per
+/// frame, and each pipeline still does its job (so the test can fail).
+///   Stereo ([P1]): pfollow::StereoFollower on two 640 x 480 frames (two CLUT updates, LUT
+///   centring moves, the triangulation), FollowController, wheel_setpoints and WheelSpeedLoop, as
+///   benchmarks/bench_stereo_frame. RGB-D ([P2]): pfollow::RgbdFollower on a packed depth frame
+///   with six players (segmentation, regions, HS histograms, identification, obstacle window,
+///   steering) and FollowController, as benchmarks/bench_rgbd_frame.
 /// Frames are rendered before counting. This file is its own test executable: it includes
 /// tests/support/alloc_counter.hpp (the replaced global operator new) and nothing else does here.
 #include <catch2/catch.hpp>
@@ -30,16 +29,22 @@
 #include "pfollow/clothing_regions.hpp"
 #include "pfollow/clut_tracker.hpp"
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/diff_drive.hpp"
+#include "pfollow/follow_controller.hpp"
 #include "pfollow/hs_histogram.hpp"
 #include "pfollow/opencv/image_view.hpp"
 #include "pfollow/pid.hpp"
 #include "pfollow/ptu_lut.hpp"
+#include "pfollow/rgbd_follower.hpp"
 #include "pfollow/steering.hpp"
+#include "pfollow/stereo_follower.hpp"
 #include "pfollow/target_identifier.hpp"
 #include "pfollow/triangulation.hpp"
+#include "pfollow/wheel_speed_loop.hpp"
 #include "sim/body_pose.hpp"
 #include "sim/synthetic_frames.hpp"
 #include "support/alloc_counter.hpp"
+#include "support/linear_lut.hpp"
 
 using pfollow::Joint;
 
@@ -57,26 +62,6 @@ constexpr int kCountedFrames = 50;
 
 constexpr double kRadPerPx = 0.0016;  // the LUT's (and the synthetic camera's) angle per pixel
 constexpr double kBaselineM = 0.30;
-
-// A linear LUT: delta pan = -k (u - cu), delta tilt = k (v - cv), so that from a level pose the
-// bearing of pixel u is pan - k (u - cu) (see PtuLut::centring_move: exact for tilt 0).
-pfollow::PtuLutd linear_lut() {
-  pfollow::PtuLutData<double> d;
-  d.grid = pfollow::LutGrid{kW, kH, 10};
-  const auto n = static_cast<std::size_t>(d.grid.node_count());
-  d.delta_pan_rad.resize(n);
-  d.delta_tilt_rad.resize(n);
-  d.measured.assign(n, 1);
-  for (int j = 0; j < d.grid.nodes_v(); ++j)
-    for (int i = 0; i < d.grid.nodes_u(); ++i) {
-      const auto k = static_cast<std::size_t>(d.grid.index(i, j));
-      d.delta_pan_rad[k] = -kRadPerPx * (d.grid.node_u(i) - d.grid.centre_u());
-      d.delta_tilt_rad[k] = kRadPerPx * (d.grid.node_v(j) - d.grid.centre_v());
-    }
-  auto lut = pfollow::PtuLutd::create(std::move(d));
-  REQUIRE(lut);
-  return *lut;
-}
 
 // Grey noisy background and a red ellipse (60 x 100 px semi-axes) centred at (cu, (H-1)/2),
 // sub-pixel through cv::ellipse's shift.
@@ -105,24 +90,11 @@ double bearing_from(double x_m, double y_m, double axis_y_m) {
 struct StereoCamera {
   pfollow::PanTiltd pose;  // level, pointing at the nominal target
   double axis_y_m = 0;
-  std::optional<pfollow::ClutTrackerd> tracker;
   // Pixel column of a target at (x, y): bearing = pan - k (u - cu).
   double column_of(double x_m, double y_m) const {
     return (kW - 1) / 2.0 + (pose.pan_rad - bearing_from(x_m, y_m, axis_y_m)) / kRadPerPx;
   }
 };
-
-pfollow::Pidd make_pid(double kp, double ki, double lim) {
-  pfollow::PidConfigd c;
-  c.kp = kp;
-  c.ki = ki;
-  c.output_min = -lim;
-  c.output_max = lim;
-  c.anti_windup = pfollow::AntiWindup::Clamping;
-  auto pid = pfollow::Pidd::create(c);
-  REQUIRE(pid);
-  return *pid;
-}
 
 // --- RGB-D frame
 // ------------------------------------------------------------------------------------
@@ -156,14 +128,29 @@ std::array<V3, 20> kinect_joints(const Person& p, std::mt19937& rng, double jitt
 // One rendered RGB-D frame: BGR, packed depth (player index bits) and the six skeletons.
 struct RgbdFrame : pfollow::sim::RgbdScene {
   std::array<pfollow::Skeletond, kPlayers> skeletons;
+  std::array<std::uint8_t, kPlayers> players{};
+  std::size_t count = 0;
 
-  RgbdFrame(std::mt19937& rng, std::uint64_t noise_seed) {
-    for (std::size_t i = 0; i < kPlayers; ++i) {
+  /// The first `people` of kPeople.
+  RgbdFrame(std::mt19937& rng, std::uint64_t noise_seed, std::size_t people = kPlayers)
+      : count(people) {
+    for (std::size_t i = 0; i < count; ++i) {
       draw(kPeople[i], kinect_joints(kPeople[i], rng, 0.0));
       skeletons[i] =
           pfollow::sim::kinect_skeleton(kinect_joints(kPeople[i], rng, 0.01), kTargetId + i);
+      players[i] = static_cast<std::uint8_t>(kPeople[i].player);
     }
     finish(noise_seed);
+  }
+  [[nodiscard]] pfollow::RgbdFrameViewd view(double t_s) const {
+    pfollow::RgbdFrameViewd v;
+    v.colour = image();
+    v.depth_packed = depth_view();
+    v.skeletons = skeletons.data();
+    v.skeleton_count = static_cast<int>(count);
+    v.player_index = players.data();
+    v.stamp_s = t_s;
+    return v;
   }
 
   [[nodiscard]] pfollow::DepthView depth_view() const {
@@ -185,18 +172,19 @@ struct RgbdOutcome {
   double pb_mismatch = 0;             // |score_body - the identifier's pb|, max over candidates
   double target_u_px = 0;
   pfollow::SteeringDecision decision{};
+  double v_mps = 0;  // the follow controller's command
 };
 
 }  // namespace
 
 TEST_CASE("pipelines: stereo frame pair, no allocation in steady state", "[pipelines][stereo]") {
-  const pfollow::PtuLutd lut = linear_lut();
+  const pfollow::PtuLutd lut = pfollow::test::linear_lut(kW, kH, kRadPerPx, 10);
   pfollow::TriangulationConfigd tri;
   tri.baseline_m = kBaselineM;
   REQUIRE(tri.validate() == pfollow::TriangulationError::Ok);
   // Both cameras level and pointing at (2 m, 0); the left pan axis at +w/2, the right at -w/2.
-  StereoCamera left{{bearing_from(2.0, 0.0, kBaselineM / 2), 0.0}, kBaselineM / 2, {}};
-  StereoCamera right{{bearing_from(2.0, 0.0, -kBaselineM / 2), 0.0}, -kBaselineM / 2, {}};
+  StereoCamera left{{bearing_from(2.0, 0.0, kBaselineM / 2), 0.0}, kBaselineM / 2};
+  StereoCamera right{{bearing_from(2.0, 0.0, -kBaselineM / 2), 0.0}, -kBaselineM / 2};
 
   // The target walks between 1.8 and 2.6 m with a lateral sway (slow enough for the search window);
   // frames rendered before counting.
@@ -222,15 +210,26 @@ TEST_CASE("pipelines: stereo frame pair, no allocation in steady state", "[pipel
     right_views.push_back(*pfollow::opencv::to_view(right_frames[static_cast<std::size_t>(k)],
                                                     pfollow::PixelFormat::Bgr8));
   }
-  for (StereoCamera* c : {&left, &right}) {
-    c->tracker = pfollow::ClutTrackerd::create({});
-    REQUIRE(c->tracker);
-    const double u0 = c->column_of(targets[0].x_m, targets[0].y_m);
-    const pfollow::ImageView& v0 = c == &left ? left_views[0] : right_views[0];
-    REQUIRE(c->tracker->learn(v0, pfollow::Rect::centered(u0, (kH - 1) / 2.0, 80, 120)).ok());
+  // The library's head: both cameras' PtuTrackers (linear LUTs, level poses) and the triangulation,
+  // then the follow controller, the diff-drive kinematics and the wheel loop.
+  pfollow::StereoConfigd rig;
+  rig.rig = tri;
+  rig.max_skew_s = 0.02;
+  auto head = pfollow::StereoFollowerd::create(rig, {}, lut, {}, lut);
+  REQUIRE(head);
+  for (int i = 0; i < 2; ++i) {
+    const StereoCamera& c = i == 0 ? left : right;
+    const double u0 = c.column_of(targets[0].x_m, targets[0].y_m);
+    const pfollow::ImageView& v0 = i == 0 ? left_views[0] : right_views[0];
+    REQUIRE(head->camera(i)
+                .learn(v0, pfollow::Rect::centered(u0, (kH - 1) / 2.0, 80, 120), c.pose)
+                .ok());
   }
-  pfollow::Pidd pid_distance = make_pid(0.8, 0.1, 0.7), pid_bearing = make_pid(1.5, 0.0, 1.0),
-                pid_left = make_pid(0.6, 2.0, 1.0), pid_right = make_pid(0.6, 2.0, 1.0);
+  auto controller = pfollow::FollowControllerd::create({});
+  auto wheels = pfollow::WheelSpeedLoopd::create({});
+  REQUIRE(controller);
+  REQUIRE(wheels);
+  const pfollow::DiffDriveConfigd base{0.40, 1.2};
 
   struct Outcome {
     bool ok = false;
@@ -241,23 +240,19 @@ TEST_CASE("pipelines: stereo frame pair, no allocation in steady state", "[pipel
   auto frame_pair = [&](int f) noexcept {
     const auto k = static_cast<std::size_t>(f % kPoses);
     Outcome& o = out[static_cast<std::size_t>(f)];
-    const auto tl = left.tracker->update(left_views[k]);
-    const auto tr = right.tracker->update(right_views[k]);
-    if (!tl.ok() || !tr.ok()) return;
-    const auto ml = lut.centring_move(tl.u, tl.v, left.pose);
-    const auto mr = lut.centring_move(tr.u, tr.v, right.pose);
-    if (!ml.ok() || !mr.ok()) return;
-    const auto t = pfollow::triangulate(tri, left.pose.pan_rad + ml.delta.pan_rad,
-                                        right.pose.pan_rad + mr.delta.pan_rad);
-    if (!t.ok()) return;
-    constexpr double dt_s = 1.0 / 30.0;
-    const double v_mps = -pid_distance.update(1.5, t.distance_m, dt_s).output;
-    const double w_radps = -pid_bearing.update(0.0, t.bearing_rad, dt_s).output;
-    constexpr double half_track_m = 0.2;
-    o.duty_left = pid_left.update(v_mps - w_radps * half_track_m, 0.9 * v_mps, dt_s).output;
-    o.duty_right = pid_right.update(v_mps + w_radps * half_track_m, 0.9 * v_mps, dt_s).output;
-    o.distance_m = t.distance_m;
-    o.bearing_rad = t.bearing_rad;
+    const double t_s = f / 30.0;
+    const pfollow::StereoStepd s =
+        head->update(left_views[k], left.pose, t_s, right_views[k], right.pose, t_s);
+    if (!s.target.ok()) return;
+    const auto cmd = controller->update(
+        t_s, pfollow::FollowTargetd{s.target.target.distance_m, s.target.target.bearing_rad, t_s});
+    const pfollow::WheelPaird set = pfollow::wheel_setpoints(base, cmd.v_mps, cmd.omega_rad_s);
+    const pfollow::WheelDutyd duty =
+        wheels->update(set, {0.9 * set.left_mps, 0.9 * set.right_mps}, 1.0 / 30.0);
+    o.duty_left = duty.left;
+    o.duty_right = duty.right;
+    o.distance_m = s.target.target.distance_m;
+    o.bearing_rad = s.target.target.bearing_rad;
     o.ok = true;
   };
   for (int f = 0; f < kWarmupFrames; ++f) frame_pair(f);
@@ -300,117 +295,53 @@ TEST_CASE("pipelines: RGB-D frame with six players, no allocation in steady stat
   for (std::size_t k = 0; k < kScenes; ++k)
     scenes.push_back(std::make_unique<RgbdFrame>(rng, 7u + k));
 
-  auto depth_hist = std::make_unique<pfollow::DepthHistograms>();
-  std::array<cv::Mat, pfollow::max_players> masks;
-  pfollow::PlayerMasks player_masks{};
-  for (std::size_t i = 0; i < masks.size(); ++i) {
-    masks[i] = cv::Mat(kH, kW, CV_8UC1);
-    player_masks.player[i] =
-        *pfollow::opencv::to_mutable_view(masks[i], pfollow::PixelFormat::Gray8);
-  }
-  const auto regions = pfollow::ClothingRegionExtractor::create({});
-  const auto hs = pfollow::HsHistogrammer::create({});
-  auto identifier = pfollow::TargetIdentifierd::create({});
-  const pfollow::SteeringConfigd steering_config{};
-  auto steering = pfollow::Steering<double>::create(steering_config);
-  REQUIRE(regions);
-  REQUIRE(hs);
-  REQUIRE(identifier);
-  REQUIRE(steering);
-
-  // Get Sample on the first frame: the target's region histograms with 100 jittered skeletons.
+  // The library's RGB-D step; Get Sample on the target alone (100 frames of jittered skeletons).
+  auto follower = pfollow::RgbdFollowerd::create({}, kW, kH);
+  auto controller = pfollow::FollowControllerd::create({});
+  REQUIRE(follower);
+  REQUIRE(controller);
   {
-    const RgbdFrame& s0 = *scenes[0];
-    const pfollow::PlayerSegmentation seg = pfollow::segment_players_packed(
-        s0.depth_view(), pfollow::DepthConfig{}, *depth_hist, player_masks);
-    REQUIRE(seg.ok());
-    REQUIRE(seg.player_count() == static_cast<int>(kPlayers));
-    auto shirt = std::make_unique<pfollow::HsHistogram>();
-    auto trousers = std::make_unique<pfollow::HsHistogram>();
-    identifier->begin_sampling();
-    while (!identifier->sampling_full()) {
-      const pfollow::Skeletond s =
+    RgbdFrame solo(rng, 3u, 1);
+    follower->begin_sampling();
+    double t_s = 0;
+    while (!follower->identifier().sampling_full()) {
+      solo.skeletons[0] =
           pfollow::sim::kinect_skeleton(kinect_joints(kPeople[0], rng, 0.01), kTargetId);
-      const pfollow::ClothingRegions r = regions->regions(s, kW, kH);
-      REQUIRE(hs->compute_into(s0.image(), r.shirt.rect, *shirt, player_masks.player[0]) ==
-              pfollow::HsHistogramStatus::Ok);
-      REQUIRE(hs->compute_into(s0.image(), r.trousers.rect, *trousers, player_masks.player[0]) ==
-              pfollow::HsHistogramStatus::Ok);
-      pfollow::TargetCandidated c;
-      c.tracking_id = kTargetId;
-      c.shirt = shirt.get();
-      c.trousers = trousers.get();
-      c.skeleton = &s;
-      REQUIRE(identifier->add_sample(c) == pfollow::SampleStatus::Ok);
+      const auto r = follower->update(solo.view(t_s += 1.0 / 30));
+      REQUIRE(r.status == pfollow::RgbdStepStatus::Ok);
+      REQUIRE(r.sample == pfollow::SampleStatus::Ok);
     }
-    REQUIRE(identifier->finish_sampling().ok());
+    REQUIRE(follower->finish_sampling().ok());
+    REQUIRE(follower->follow());
   }
-
-  std::array<std::unique_ptr<pfollow::HsHistogram>, kPlayers> shirts, trousers;
-  for (std::size_t i = 0; i < kPlayers; ++i) {
-    shirts[i] = std::make_unique<pfollow::HsHistogram>();
-    trousers[i] = std::make_unique<pfollow::HsHistogram>();
-  }
-  std::array<pfollow::TargetCandidated, pfollow::kMaxTargetCandidates> candidates{};
   constexpr int kFrames = kWarmupFrames + kCountedFrames;
   std::array<RgbdOutcome, kFrames> out{};
 
   auto frame = [&](int f) noexcept {
     const RgbdFrame& sc = *scenes[static_cast<std::size_t>(f) % kScenes];
     RgbdOutcome& o = out[static_cast<std::size_t>(f)];
-    const pfollow::DepthView depth = sc.depth_view();
-    const pfollow::ImageView image = sc.image();
-    const pfollow::PlayerSegmentation seg =
-        pfollow::segment_players_packed(depth, pfollow::DepthConfig{}, *depth_hist, player_masks);
-    o.segmented = seg.ok() && seg.player_count() == static_cast<int>(kPlayers);
-    std::size_t n = 0;
-    std::array<int, kPlayers> player_of{};
-    for (std::size_t i = 0; i < kPlayers; ++i) {
-      const int p = kPeople[i].player;
-      if (!seg.player(p).present()) continue;
-      const pfollow::ClothingRegions r = regions->regions(sc.skeletons[i], kW, kH);
-      const pfollow::ImageView mask = player_masks.player[static_cast<std::size_t>(p - 1)];
-      pfollow::TargetCandidated& c = candidates[n];
-      c = {};
-      c.tracking_id = sc.skeletons[i].tracking_id;
-      c.skeleton = &sc.skeletons[i];
-      if (r.shirt.ok() &&
-          hs->compute_into(image, r.shirt.rect, *shirts[i], mask) == pfollow::HsHistogramStatus::Ok)
-        c.shirt = shirts[i].get();
-      if (r.trousers.ok() && hs->compute_into(image, r.trousers.rect, *trousers[i], mask) ==
-                                 pfollow::HsHistogramStatus::Ok)
-        c.trousers = trousers[i].get();
-      player_of[n] = p;
-      ++n;
-    }
-    o.candidates = n;
-    const pfollow::IdentifyResult<double> id = identifier->update(candidates.data(), n);
-    for (std::size_t k = 0; k < n; ++k) {
+    const double t_s = 10 + f / 30.0;
+    const pfollow::RgbdStepResultd r = follower->update(sc.view(t_s));
+    o.segmented =
+        r.status == pfollow::RgbdStepStatus::Ok && r.players == static_cast<int>(kPlayers);
+    o.candidates = static_cast<std::size_t>(r.candidates);
+    for (std::size_t k = 0; k < o.candidates; ++k) {
       const pfollow::BodyScored b =
-          pfollow::score_body(identifier->body_model(), *candidates[k].skeleton);
-      o.pb_mismatch = std::max(o.pb_mismatch, std::abs(b.score - id.candidates[k].pb));
-      if (player_of[k] == 1) o.target_pb = b.score;
-      if (player_of[k] == 2) o.twin_pb = b.score;
+          pfollow::score_body(follower->identifier().body_model(), sc.skeletons[k]);
+      o.pb_mismatch = std::max(o.pb_mismatch, std::abs(b.score - r.identity.candidates[k].pb));
+      if (r.player_of_skeleton[k] == 1) o.target_pb = b.score;
+      if (r.player_of_skeleton[k] == 2) o.twin_pb = b.score;
     }
-    o.state = id.state;
-    o.target_id = id.target_id;
-    pfollow::SteeringInputd in;
-    in.image_width_px = kW;
-    if (id.has_target()) {
-      const int p = player_of[static_cast<std::size_t>(id.target_index)];
-      o.target_player = p;
-      const pfollow::PlayerStats& st = seg.player(p);
-      in.target_u_px = st.centroid_u();
-      in.target_distance_m = st.valid_depth_count > 0 ? st.median_depth_mm / 1000.0 : std::nan("");
-      const pfollow::ColumnRange cols =
-          pfollow::third_columns(steering_config, kW, steering->peek_third(in.target_u_px, kW));
-      const pfollow::ClosestDepth obstacle = pfollow::closest_depth_packed(
-          depth, pfollow::ClosestDepthQuery::columns(cols.begin, cols.end, p));
-      in.obstacle_depth_m =
-          obstacle.ok() ? obstacle.depth_mm / 1000.0 : std::numeric_limits<double>::infinity();
-      o.target_u_px = in.target_u_px;
-    }
-    o.decision = steering->update(in);
+    o.state = r.identity.state;
+    o.target_id = r.identity.target_id;
+    o.target_player = r.target_player;
+    o.target_u_px = r.target_u_px;
+    o.decision = r.decision;
+    const std::optional<pfollow::FollowTargetd> target =
+        r.has_target() ? std::optional<pfollow::FollowTargetd>(
+                             {r.target_distance_m, r.target_bearing_rad, t_s})
+                       : std::nullopt;
+    o.v_mps = controller->update(t_s, target, r.obstacle_depth_m).v_mps;
   };
 
   for (int f = 0; f < kWarmupFrames; ++f) frame(f);
@@ -420,7 +351,8 @@ TEST_CASE("pipelines: RGB-D frame with six players, no allocation in steady stat
   CHECK(allocations == 0);
 
   // Acquired after reacquire_frames (3) accepted frames, then followed: player 1, never the twin.
-  REQUIRE(identifier->config().reacquire_frames == static_cast<std::size_t>(kWarmupFrames));
+  REQUIRE(follower->identifier().config().reacquire_frames ==
+          static_cast<std::size_t>(kWarmupFrames));
   CHECK(out[kWarmupFrames - 1].state == pfollow::IdentityState::Acquired);
   // The target's centroid column in closed form: its torso at x = -1.5 m, 3.8 m away.
   const double target_u = (kW - 1) / 2.0 + kF * kPeople[0].x_m / kPeople[0].z_m;
@@ -442,6 +374,7 @@ TEST_CASE("pipelines: RGB-D frame with six players, no allocation in steady stat
     // The target in the left third (u < 210 px) at 3.8 m, beyond the follow distance: turn left.
     CHECK(o.decision.third == pfollow::ImageThird::Left);
     CHECK(o.decision.command == pfollow::SteeringCommand::Left);
+    CHECK(o.v_mps >= 0);  // the target beyond the set distance: never backwards
     if (f >= kWarmupFrames)
       CHECK((o.state == pfollow::IdentityState::Following ||
              o.state == pfollow::IdentityState::Uncertain));

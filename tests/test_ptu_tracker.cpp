@@ -63,6 +63,7 @@ TEST_CASE("PtuLut helpers: angle per pixel and the bearing offset, closed form o
 TEST_CASE("PtuTracker: bearing, spread and command of a tracked blob", "[ptu_tracker]") {
   pfollow::PtuTrackerConfigd cfg;
   cfg.bearing_offset_rad = 0.03;
+  cfg.predict_next_window = true;
   auto t = make_tracker(cfg);
   const int x0 = 60, y0 = static_cast<int>(kCv) - (kBlobH - 1) / 2;  // centred in v: tilt move 0
   const Canvas f = frame_with_blob(x0, y0);

@@ -309,6 +309,7 @@ class StereoTrack {
       tc[i].bearing_offset_rad = luts.offset_rad(static_cast<int>(i));
       tc[i].range = range_of(cams_[i].ptu->limits());
       tc[i].search = search;
+      tc[i].predict_next_window = static_cast<bool>(cams_[i].render_hint);
     }
     follower_ = StereoFollowerd::create(config_, tc[0], luts.left, tc[1], luts.right);
     if (!follower_) return "invalid stereo configuration";

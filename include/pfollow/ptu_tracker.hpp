@@ -97,6 +97,9 @@ struct PtuTrackerConfig {
   PanTiltRange<Scalar> range{};  ///< the unit's limits
   /// A centring move smaller than this in both axes is not sent (rad; 0 = send every move).
   Scalar min_move_rad = 0;
+  /// Widen PtuTrackResult::next_window by where the move brings the blob (one more reverse LUT
+  /// query, for cameras that capture a region of interest); otherwise it is the next search window.
+  bool predict_next_window = false;
   PtuSearchConfig<Scalar> search{};
 
   [[nodiscard]] PtuTrackerConfigError validate() const noexcept {
@@ -269,7 +272,9 @@ class PtuTracker {
     last_seen_pose_ = read;
     last_side_ = u <= static_cast<Scalar>(lut_.grid().centre_u()) ? 1 : -1;  // left half: pan +
     // The next frame's window: the present one joined with where the saccade brings the blob.
-    const auto after = lut_.predict_pixel(u, v, target - read);
+    const auto after = config_.predict_next_window
+                           ? lut_.predict_pixel(u, v, target - read)
+                           : PixelPrediction<Scalar>{LutStatus::NotConverged, 0, 0};
     if (after.ok()) {
       const Rect now = out.next_window;
       const Rect moved = Rect::centered(after.u, after.v, now.width, now.height);
