@@ -10,13 +10,9 @@
 /// Options, driver construction (simulator or recording), the loop and its log. Every per-frame
 /// decision is the library's (pfollow::RgbdFollower, pfollow::WheelSpeedLoop).
 
-#include <poll.h>
-#include <unistd.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -25,6 +21,7 @@
 #include "common/options.hpp"
 #include "common/output.hpp"
 #include "common/plot.hpp"
+#include "common/stdin_commands.hpp"
 #include "drivers/recorded_rgbd.hpp"
 #include "scenarios/rgbd_report.hpp"
 #include "scenarios/rgbd_scenarios.hpp"
@@ -184,99 +181,6 @@ bool make_drivers(const Options& o, Drivers& d, std::string& error) {
   return true;
 }
 
-/// Commands: typed on stdin (non-blocking, line by line) or the scripted Get Sample + Follow me.
-class Commands {
- public:
-  explicit Commands(bool use_stdin) : stdin_(use_stdin) {
-    if (!stdin_) queue_ = {"sample", "follow"};
-  }
-  /// The next command, when one is due and the follower is not sampling.
-  std::optional<std::string> next(Mode mode) {
-    std::string line;
-    while (stdin_ && read_line(line)) {
-      if (line == "sample" || line == "follow" || line == "stop" || line == "quit" ||
-          line == "status")
-        queue_.push_back(line);
-      else if (!line.empty())
-        std::fprintf(stderr, "\n%s: unknown command '%s' (sample, follow, stop, status, quit)\n",
-                     kProgram, line.c_str());
-    }
-    if (queue_.empty() || (mode == Mode::Sampling && queue_.front() != "stop" &&
-                           queue_.front() != "quit" && queue_.front() != "status"))
-      return std::nullopt;
-    std::string c = queue_.front();
-    queue_.pop_front();
-    return c;
-  }
-  [[nodiscard]] bool interactive() const { return stdin_; }
-
- private:
-  bool read_line(std::string& line) {
-    for (;;) {
-      if (const auto nl = buffer_.find('\n'); nl != std::string::npos) {
-        line = buffer_.substr(0, nl);
-        buffer_.erase(0, nl + 1);
-        while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-        return true;
-      }
-      if (eof_) return false;
-      pollfd p{0, POLLIN, 0};
-      if (poll(&p, 1, 0) <= 0 || (p.revents & (POLLIN | POLLHUP)) == 0) return false;
-      char chunk[256];
-      const ssize_t n = read(0, chunk, sizeof chunk);
-      if (n <= 0) {
-        eof_ = true;
-        if (!buffer_.empty()) buffer_.push_back('\n');
-        continue;
-      }
-      buffer_.append(chunk, static_cast<std::size_t>(n));
-    }
-  }
-  bool stdin_;
-  bool eof_ = false;
-  std::string buffer_;
-  std::deque<std::string> queue_;
-};
-
-/// The follower's CSV log, distance plot and counts.
-struct FollowLog {
-  ex::TextFile csv;
-  ex::Series dist{"measured distance (median depth)", {}, {}, {40, 160, 40}};
-  ex::Series truth{"true distance (body axis)", {}, {}, {200, 80, 30}};
-  std::size_t frames = 0, following = 0, with_target = 0, reacquired = 0;
-  explicit FollowLog(ex::OutputDir& out) : csv(out, "rgbd_follower.csv") {
-    csv.printf(
-        "t_s,mode,serial,state,chosen_id,target_p,target_pc,target_pb,candidates,measured_"
-        "distance_m,true_distance_m,left_setpoint_mps,right_setpoint_mps,left_mps,right_mps\n");
-  }
-  void add(const ex::StepResult& s, double true_d) {
-    const pfollow::RgbdStepResultd& r = s.report;
-    double p = NAN, pc = NAN, pb = NAN;
-    if (r.identity.has_target()) {
-      const auto& c = r.identity.candidates[static_cast<std::size_t>(r.identity.target_index)];
-      p = c.p, pc = c.has_pc ? c.pc : NAN, pb = c.has_pb ? c.pb : NAN;
-    }
-    ++frames;
-    if (r.mode == Mode::Following) {
-      ++following;
-      with_target += r.identity.has_target() ? 1U : 0U;
-      reacquired += r.identity.state == pfollow::IdentityState::Reacquired ? 1U : 0U;
-    }
-    csv.printf("%.4f,%s,%s,%s,%llu,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.3f,%.3f,%.4f,%.4f\n", s.stamp_s,
-               pfollow::to_string(r.mode), std::string(r.serial.view()).c_str(),
-               pfollow::to_string(r.identity.state),
-               static_cast<unsigned long long>(r.identity.target_id), p, pc, pb, r.candidates,
-               r.target_distance_m, true_d, s.setpoints.left_mps, s.setpoints.right_mps,
-               s.wheels.left_mps, s.wheels.right_mps);
-    dist.x.push_back(s.stamp_s), dist.y.push_back(r.target_distance_m);
-    truth.x.push_back(s.stamp_s), truth.y.push_back(true_d);
-    if (frames % 300 == 0)
-      std::fprintf(stderr, "  t %6.1f s  %-9s %s  %-10s P %.2f  d %.2f m\n", s.stamp_s,
-                   pfollow::to_string(r.mode), std::string(r.serial.view()).c_str(),
-                   pfollow::to_string(r.identity.state), p, r.target_distance_m);
-  }
-};
-
 /// Executes one command; false for quit.
 bool execute(const std::string& c, pfollow::RgbdFollowerd& follower, drv::RobotBase& base) {
   if (c == "quit") return false;
@@ -289,41 +193,6 @@ bool execute(const std::string& c, pfollow::RgbdFollowerd& follower, drv::RobotB
                 pfollow::to_string(follower.mode()),
                 follower.sampled() ? "sampled ('follow' resumes)" : "not sampled ('sample' first)");
   return true;
-}
-
-/// The true distance to the target (simulation), and the scripted return once it has left.
-double true_distance(Drivers& d, bool& retargeted) {
-  if (!d.world) return NAN;
-  const sim::PersonState tp = d.world->person(0);
-  if (!tp.present && !retargeted && d.cfg.retarget_return)
-    retargeted = ex::retarget_return(*d.world);
-  if (!tp.present) return NAN;
-  const auto p = d.world->robot_pose().to_world(
-      Eigen::Vector3d(d.cfg.sensor.mount_x_m, d.cfg.sensor.mount_y_m, 0));
-  return std::hypot(tp.x_m - p.x(), tp.y_m - p.y());
-}
-
-/// Closes the log, writes the plot and prints the summary.
-void finish(ex::OutputDir& out, FollowLog& log, bool with_truth, const std::string& note) {
-  log.csv.close();
-  std::vector<ex::Series> series{log.dist};
-  if (with_truth) series.push_back(log.truth);
-  ex::Plot pd{"rgbd_follower: distance to the followed person",
-              "time (s)",
-              "distance (m)",
-              series,
-              {{1.2, "hold band 1.2-1.4 m"}, {1.4, ""}}};
-  out.wrote("rgbd_follower_distance.png",
-            ex::write_png(pd, out.path("rgbd_follower_distance.png")));
-  std::printf(
-      "summary: %zu frames, %zu following, the target identified in %zu of them, "
-      "re-identified %zu times%s%s\n",
-      log.frames, log.following, log.with_target, log.reacquired, note.empty() ? "" : "; ",
-      note.c_str());
-  if (log.frames == 0)
-    std::printf("  no frame was processed\n");
-  else if (log.following == 0)
-    std::printf("  too little data: no frame was followed\n");
 }
 
 int run_follower(const Options& o, ex::OutputDir& out) {
@@ -350,8 +219,8 @@ int run_follower(const Options& o, ex::OutputDir& out) {
       "%s: source %s (%dx%d), base %s, commands %s\n", kProgram, d.source->name().c_str(),
       d.source->width_px(), d.source->height_px(), d.base->name().c_str(),
       o.use_stdin ? "from stdin (sample, follow, stop, status, quit)" : "sample, then follow");
-  Commands commands(o.use_stdin);
-  FollowLog log(out);
+  ex::Commands commands(o.use_stdin);
+  ex::FollowLog log(out);
   const auto wall0 = std::chrono::steady_clock::now();
   const double sim0 = d.clock->now_s();
   const std::size_t sample_n = d.cfg.follower.identifier.sample_frames;
@@ -390,14 +259,14 @@ int run_follower(const Options& o, ex::OutputDir& out) {
                   sr.ok() ? "done" : "FAILED", sr.frames, sr.shirt_samples, sr.trousers_samples);
       if (!sr.ok()) follower->begin_sampling();
     }
-    log.add(s, true_distance(d, retargeted));
+    log.add(s, ex::true_target_distance(d.world.get(), d.cfg, retargeted));
     if (commands.interactive() && d.world)  // typed commands: the simulator at wall-clock pace
       std::this_thread::sleep_until(wall0 + std::chrono::duration<double>(d.clock->now_s() - sim0));
   }
   (void)d.base->stop();
   if (rc == 0 && log.frames > 0 && follower->mode() == Mode::Sampling)
     rc = 1, note = "ended during Get Sample";
-  finish(out, log, d.world != nullptr, note);
+  ex::finish_follow_log(out, log, d.world != nullptr, note);
   if (recorder)
     std::printf("  recorded %zu frames to %s\n", recorder->frames(), o.record_dir.c_str());
   return rc;

@@ -18,6 +18,7 @@
 #include "common/output.hpp"
 #include "common/progress.hpp"
 #include "pfollow/opencv/ptu_lut_io.hpp"
+#include "scenarios/stereo_lut_files.hpp"
 #include "scenarios/stereo_report.hpp"
 #include "scenarios/stereo_scenarios.hpp"
 
@@ -29,7 +30,6 @@ namespace sim = pfollow::sim;
 
 enum Exit : int { kOk = 0, kFailed = 1, kBadOption = 2, kDevice = 3, kStopped = 130 };
 constexpr const char* kProgram = "stereo_follower";
-const char* kLutFile[2] = {"lut_left.yaml", "lut_right.yaml"};
 
 const cli::OptionParser& parser() {
   static const cli::OptionParser p(
@@ -135,7 +135,7 @@ int run_lut(const Options& o, ex::OutputDir& out, ex::SimStereoRig& rig, sim::Ma
   ex::report_lut(out, r);
   const std::string dir = o.command == "calibrate" ? o.lut_dir : o.out_dir;
   for (std::size_t i = 0; i < 2; ++i) {
-    const std::string path = dir + "/" + kLutFile[i];
+    const std::string path = dir + "/" + ex::kStereoLutFile[i];
     const auto s =
         pfollow::opencv::save_lut_yaml(path, r.luts().lut(static_cast<int>(i)), r.cameras[i].name);
     if (s != pfollow::opencv::LutFileStatus::Ok) {
@@ -213,40 +213,6 @@ int run_follow(const Options& o, ex::OutputDir& out, const ex::StereoLuts& luts,
   return r.run.end == ex::FollowEnd::Stopped ? kStopped : kOk;
 }
 
-/// Loads both LUT files of `dir`, checking that each is the named camera's and fits its image.
-std::optional<ex::StereoLuts> load_luts(const std::string& dir) {
-  std::array<std::optional<pfollow::PtuLutd>, 2> lut;
-  const sim::StereoRigSpec rig;
-  const auto specs = sim::stereo_camera_specs(rig);
-  for (std::size_t i = 0; i < 2; ++i) {
-    const std::string path = dir + "/" + kLutFile[i];
-    const char* side = i == 0 ? "left" : "right";
-    auto f = pfollow::opencv::load_lut_yaml<double>(path);
-    if (!f.ok()) {
-      std::fprintf(stderr,
-                   "%s: cannot load the %s camera's LUT: %s: %s (run '%s calibrate --out %s' "
-                   "first)\n",
-                   kProgram, side, pfollow::opencv::to_string(f.status), f.message.c_str(),
-                   kProgram, dir.c_str());
-      return std::nullopt;
-    }
-    const std::string& expected = specs[i].name;
-    if (!f.camera_name.empty() && f.camera_name != expected) {
-      std::fprintf(stderr, "%s: %s: the LUT of '%s', not of the %s (files swapped?)\n", kProgram,
-                   path.c_str(), f.camera_name.c_str(), expected.c_str());
-      return std::nullopt;
-    }
-    const int w = specs[i].model.width, h = specs[i].model.height;
-    if (f.lut->grid().image_width != w || f.lut->grid().image_height != h) {
-      std::fprintf(stderr, "%s: %s: LUT is for %dx%d images, the camera gives %dx%d\n", kProgram,
-                   path.c_str(), f.lut->grid().image_width, f.lut->grid().image_height, w, h);
-      return std::nullopt;
-    }
-    lut[i] = *f.lut;
-  }
-  return ex::StereoLuts(*lut[0], *lut[1]);
-}
-
 int run(const Options& o, ex::OutputDir& out) {
   std::optional<ex::StereoLuts> luts;
   int rc = kOk;
@@ -263,7 +229,7 @@ int run(const Options& o, ex::OutputDir& out) {
                     "Sec. VI-B)",
                     "follow_stereo");
   if (o.command == "follow") {
-    luts = load_luts(o.lut_dir);
+    luts = ex::load_stereo_luts(o.lut_dir, kProgram);
     if (!luts) return kFailed;
     std::printf("LUTs loaded from %s/\n", o.lut_dir.c_str());
     rc = run_follow(o, out, *luts, "Following the person (simulated hallway)", "follow");

@@ -1,13 +1,16 @@
 /// @file
 /// Paper 2's figures from the follow-rgbd scenario: the table printed by rgbd_follower, its CSV
-/// trace and the distance and confidence plots. Every write is checked through OutputDir.
+/// trace and the distance and confidence plots; the follower binary's own log. Every write is
+/// checked through OutputDir.
 #pragma once
 
+#include <cmath>
 #include <cstdio>
 #include <string>
 
 #include "common/output.hpp"
 #include "common/plot.hpp"
+#include "scenarios/rgbd_pipeline.hpp"
 #include "scenarios/rgbd_scenarios.hpp"
 
 namespace pfollow::examples {
@@ -77,6 +80,66 @@ inline void write_follow_rgbd(OutputDir& out, const FollowRgbdResult& r) {
   pp.y_max = 1.05;
   out.wrote("follow_rgbd_distance.png", write_png(pd, out.path("follow_rgbd_distance.png")));
   out.wrote("follow_rgbd_confidence.png", write_png(pp, out.path("follow_rgbd_confidence.png")));
+}
+
+/// The follower's CSV log, distance plot and counts.
+struct FollowLog {
+  TextFile csv;
+  Series dist{"measured distance (median depth)", {}, {}, {40, 160, 40}};
+  Series truth{"true distance (body axis)", {}, {}, {200, 80, 30}};
+  std::size_t frames = 0, following = 0, with_target = 0, reacquired = 0;
+  explicit FollowLog(OutputDir& out) : csv(out, "rgbd_follower.csv") {
+    csv.printf(
+        "t_s,mode,serial,state,chosen_id,target_p,target_pc,target_pb,candidates,measured_"
+        "distance_m,true_distance_m,left_setpoint_mps,right_setpoint_mps,left_mps,right_mps\n");
+  }
+  void add(const StepResult& s, double true_d) {
+    const RgbdStepResultd& r = s.report;
+    double p = NAN, pc = NAN, pb = NAN;
+    if (r.identity.has_target()) {
+      const auto& c = r.identity.candidates[static_cast<std::size_t>(r.identity.target_index)];
+      p = c.p, pc = c.has_pc ? c.pc : NAN, pb = c.has_pb ? c.pb : NAN;
+    }
+    ++frames;
+    if (r.mode == RgbdFollowerMode::Following) {
+      ++following;
+      with_target += r.identity.has_target() ? 1U : 0U;
+      reacquired += r.identity.state == IdentityState::Reacquired ? 1U : 0U;
+    }
+    csv.printf("%.4f,%s,%s,%s,%llu,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.3f,%.3f,%.4f,%.4f\n", s.stamp_s,
+               to_string(r.mode), std::string(r.serial.view()).c_str(), to_string(r.identity.state),
+               static_cast<unsigned long long>(r.identity.target_id), p, pc, pb, r.candidates,
+               r.target_distance_m, true_d, s.setpoints.left_mps, s.setpoints.right_mps,
+               s.wheels.left_mps, s.wheels.right_mps);
+    dist.x.push_back(s.stamp_s), dist.y.push_back(r.target_distance_m);
+    truth.x.push_back(s.stamp_s), truth.y.push_back(true_d);
+    if (frames % 300 == 0)
+      std::fprintf(stderr, "  t %6.1f s  %-9s %s  %-10s P %.2f  d %.2f m\n", s.stamp_s,
+                   to_string(r.mode), std::string(r.serial.view()).c_str(),
+                   to_string(r.identity.state), p, r.target_distance_m);
+  }
+};
+
+/// Closes the log, writes the plot and prints the summary.
+void finish_follow_log(OutputDir& out, FollowLog& log, bool with_truth, const std::string& note) {
+  log.csv.close();
+  std::vector<Series> series{log.dist};
+  if (with_truth) series.push_back(log.truth);
+  Plot pd{"rgbd_follower: distance to the followed person",
+          "time (s)",
+          "distance (m)",
+          series,
+          {{1.2, "hold band 1.2-1.4 m"}, {1.4, ""}}};
+  out.wrote("rgbd_follower_distance.png", write_png(pd, out.path("rgbd_follower_distance.png")));
+  std::printf(
+      "summary: %zu frames, %zu following, the target identified in %zu of them, "
+      "re-identified %zu times%s%s\n",
+      log.frames, log.following, log.with_target, log.reacquired, note.empty() ? "" : "; ",
+      note.c_str());
+  if (log.frames == 0)
+    std::printf("  no frame was processed\n");
+  else if (log.following == 0)
+    std::printf("  too little data: no frame was followed\n");
 }
 
 }  // namespace pfollow::examples

@@ -338,4 +338,17 @@ using ProgressFn = std::function<void(const char*, std::size_t, std::size_t)>;
   return res;
 }
 
+/// The true distance from the sensor to the target (NaN when absent or without a world), and the
+/// scripted return once it has left (retarget_return()).
+inline double true_target_distance(sim::SimWorld* world, const FollowRgbdConfig& cfg,
+                                   bool& retargeted) {
+  if (world == nullptr) return kNaN;
+  const sim::PersonState tp = world->person(0);
+  if (!tp.present && !retargeted && cfg.retarget_return) retargeted = retarget_return(*world);
+  if (!tp.present) return kNaN;
+  const auto p =
+      world->robot_pose().to_world(Eigen::Vector3d(cfg.sensor.mount_x_m, cfg.sensor.mount_y_m, 0));
+  return std::hypot(tp.x_m - p.x(), tp.y_m - p.y());
+}
+
 }  // namespace pfollow::examples

@@ -184,6 +184,14 @@ inline void report_follow(OutputDir& out, const FollowStereoResult& r, const std
     fig9.hlines = {{1.6, "wall", {90, 90, 90}}, {-1.6, "wall", {90, 90, 90}}};
     out.wrote(prefix + "_paths.png", write_png(fig9, out.path(prefix + "_paths.png")));
   }
+  if (!r.learning_view.empty()) {
+    bool ok = false;
+    try {
+      ok = cv::imwrite(out.path(prefix + "_learning.jpg"), r.learning_view);
+    } catch (const cv::Exception&) {
+    }
+    out.wrote(prefix + "_learning.jpg", ok);
+  }
   const double end_s = r.trace.empty() ? 0.0 : r.trace.back().t_s;
   std::printf(
       "  run %s after %d frames (%.1f s simulated); triangulated estimate in %.1f %% of the "

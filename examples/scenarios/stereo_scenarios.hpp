@@ -23,6 +23,7 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "drivers/interfaces.hpp"
 #include "pfollow/clut_tracker.hpp"
@@ -354,6 +355,10 @@ class StereoTrack {
   }
   [[nodiscard]] const drivers::ColourFrame& last_frame(int i) const {
     return frames_[static_cast<std::size_t>(i)];
+  }
+  /// Camera i's present CLUT search window (empty before learn()).
+  [[nodiscard]] Rect search_window(int i) const {
+    return follower_ ? follower_->camera(i).clut().search_window() : Rect{};
   }
 
  private:
@@ -914,6 +919,8 @@ struct FollowStereoResult {
   double stats_from_s = 0, stats_to_s = 0;
   double tracked_fraction = 0;  ///< frames with a triangulated estimate / frames
   double travelled_m = 0;       ///< robot path length
+  /// The left camera's view at learning (noise-free), learning window yellow, search window cyan.
+  cv::Mat learning_view;
   static constexpr double kPaperMeanM = 1.666920, kPaperSdM = 0.130456;  ///< paper 1, Sec. VI-B
 };
 
@@ -977,6 +984,14 @@ struct FollowStereoResult {
     out.run.end = dev ? FollowEnd::DeviceFailed : FollowEnd::SetupFailed;
     out.run.device = dev;
     return out;
+  }
+  out.learning_view = rig.left.snapshot();
+  if (!out.learning_view.empty()) {
+    const auto box = [&](const Rect& r, const cv::Scalar& c) {
+      cv::rectangle(out.learning_view, cv::Rect(r.x, r.y, r.width, r.height), c, 2);
+    };
+    box(windows[0], {0, 230, 255});
+    box(st.search_window(0), {255, 230, 0});
   }
   const double path_end = world.person_spec(0).path.back().t_s;
   const double duration = cfg.duration_s > 0 ? cfg.duration_s : path_end - world.now_s() - 0.1;

@@ -197,6 +197,14 @@ class SimPtuCamera final : public drivers::FrameSource, public drivers::PanTiltU
   [[nodiscard]] const SimPtuCameraSpec& spec() const noexcept { return spec_; }
   [[nodiscard]] const PtuCameraModel& model() const noexcept { return spec_.model; }
   [[nodiscard]] SceneRenderer& renderer() noexcept { return renderer_; }
+  /// The whole image at the head's present pose, noise-free, from a renderer of its own (the
+  /// frames' noise sequence and the clock are not touched): for pictures.
+  [[nodiscard]] cv::Mat snapshot() {
+    advance(clock_->now_s());
+    SceneRenderer still(spec_.model, 0);
+    const cv::Rect all(0, 0, spec_.model.width, spec_.model.height);
+    return render_ ? render_(still, pos_.pan_rad, pos_.tilt_rad, 0.0, all) : cv::Mat();
+  }
 
  private:
   [[nodiscard]] bool failed() const { return clock_->now_s() >= fail_at_s_; }
