@@ -12,7 +12,8 @@
 /// Safety layer, applied after the loops, in this order:
 /// 1. watchdog: no new observation for target_timeout_s -> the target is lost: the loops are reset
 ///    and the lost-target policy runs: Stop (the papers), or Search: turn on the spot towards the
-///    side where the target was last seen at search_turn_rad_s for search_max_s, then stop;
+///    side where the target was going (its last bearing extrapolated by search_lookahead_s with
+///    its angular rate) at search_turn_rad_s for search_max_s, then stop;
 /// 2. obstacle: an obstacle nearer than obstacle_stop_m ahead -> no forward speed (turning and
 ///    backing off stay allowed);
 /// 3. limits: |omega| <= max_turn_rad_s, v in [-max_backward_mps, max_forward_mps]; v changes by at
@@ -106,6 +107,10 @@ struct FollowControllerConfig {
   LostTargetPolicy lost_policy = LostTargetPolicy::Stop;
   Scalar search_turn_rad_s = Scalar(0.6);  ///< Search: turn rate (<= max_turn_rad_s applies)
   Scalar search_max_s = Scalar(8.0);       ///< Search: how long before giving up
+  /// Search side: the sign of the last bearing extrapolated this far ahead by the target's angular
+  /// rate (s; 0 = the last bearing alone). A person who walks out of view is searched for where
+  /// they were going, not where they were last centred.
+  Scalar search_lookahead_s = Scalar(0.5);
 
   [[nodiscard]] FollowConfigError validate() const noexcept {
     const auto nonneg = [](Scalar x) { return x >= 0 && std::isfinite(x); };
@@ -121,7 +126,7 @@ struct FollowControllerConfig {
       return FollowConfigError::InvalidAccelLimits;
     if (!pos(target_timeout_s)) return FollowConfigError::InvalidTimeout;
     if (!nonneg(obstacle_stop_m)) return FollowConfigError::InvalidObstacleStop;
-    if (!nonneg(search_turn_rad_s) || !nonneg(search_max_s) ||
+    if (!nonneg(search_turn_rad_s) || !nonneg(search_max_s) || !nonneg(search_lookahead_s) ||
         (lost_policy != LostTargetPolicy::Stop && lost_policy != LostTargetPolicy::Search))
       return FollowConfigError::InvalidSearch;
     return FollowConfigError::Ok;
@@ -224,6 +229,7 @@ class FollowController {
       return out;
     }
     const Scalar dt = have_now_ ? std::clamp(now_s - last_now_s_, Scalar(0), kMaxStep) : Scalar(0);
+    heading_rad_ += w_ * dt;  // the commanded turn, integrated: the target's angle in a fixed frame
     last_now_s_ = have_now_ ? std::max(last_now_s_, now_s) : now_s;
     have_now_ = true;
     if (observation) {
@@ -299,10 +305,20 @@ class FollowController {
     const auto b = bearing_pid_.update(Scalar(0), o.bearing_rad, dt);
     if (d.ok() && std::isfinite(d.output)) v_loop_ = d.output;
     if (b.ok() && std::isfinite(b.output)) w_loop_ = b.output;
+    // The target's angular rate (low-pass, 0.2 s) in the frame of the integrated heading.
+    const Scalar angle = o.bearing_rad + heading_rad_;
+    if (loops_live_) {
+      const Scalar raw = (angle - last_angle_rad_) / dt;
+      if (std::isfinite(raw)) rate_rad_s_ += dt / (Scalar(0.2) + dt) * (raw - rate_rad_s_);
+    } else {
+      rate_rad_s_ = 0;
+    }
+    last_angle_rad_ = angle;
+    const Scalar ahead = o.bearing_rad + config_.search_lookahead_s * rate_rad_s_;
+    if (ahead != 0 && std::isfinite(ahead)) last_side_ = ahead > 0 ? 1 : -1;
     have_target_ = true;
     loops_live_ = true;
     last_stamp_s_ = o.stamp_s;
-    last_side_ = o.bearing_rad >= 0 ? 1 : -1;
   }
 
   void lose() noexcept {
@@ -336,6 +352,9 @@ class FollowController {
   bool loops_live_ = false;
   Scalar last_stamp_s_ = 0;
   int last_side_ = 1;
+  Scalar heading_rad_ = 0;     // integral of the commanded turn rate
+  Scalar last_angle_rad_ = 0;  // the last observation's bearing + heading_rad_
+  Scalar rate_rad_s_ = 0;      // the target's filtered angular rate
 };
 
 using FollowControllerd = FollowController<double>;
