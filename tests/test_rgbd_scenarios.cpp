@@ -1,6 +1,6 @@
 // Tests for the paper-2 side of issue 5: scenario follow-rgbd
 // (examples/scenarios/rgbd_scenarios.hpp) in its short form, the per-frame pipeline and wheel loop
-// (rgbd_pipeline.hpp), the simulated Kinect (examples/sim/sim_rgbd.hpp) and recorded sessions
+// (common/rgbd_loop.hpp), the simulated Kinect (examples/sim/sim_rgbd.hpp) and recorded sessions
 // (examples/drivers/recorded_rgbd.hpp).
 #include <catch2/catch.hpp>
 

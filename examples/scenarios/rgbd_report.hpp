@@ -10,7 +10,7 @@
 
 #include "common/output.hpp"
 #include "common/plot.hpp"
-#include "scenarios/rgbd_pipeline.hpp"
+#include "common/rgbd_loop.hpp"
 #include "scenarios/rgbd_scenarios.hpp"
 
 namespace pfollow::examples {

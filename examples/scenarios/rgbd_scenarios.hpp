@@ -1,10 +1,10 @@
 /// @file
-/// Scenario `follow-rgbd` (issue 5, paper 2 end to end): a simulated Kinect on the simulated robot;
+/// Scenario `follow-rgbd` (paper 2 end to end): a simulated Kinect on the simulated robot;
 /// the target stands in front for "Get Sample", then walks down the hallway ("Follow me"), leaves
 /// through a side door and comes back; two distractors cross the hallway beyond it (the target's
-/// clothes and 10 cm shorter; the target's body in other clothes). Per frame the pipeline of
-/// rgbd_pipeline.hpp (segmentation, clothing histograms, body lengths, TargetIdentifier, steering,
-/// wheel PIDs) drives SimRobotBase; the sensor's ground truth scores every frame.
+/// clothes and 10 cm shorter; the target's body in other clothes). Per frame the loop of
+/// common/rgbd_loop.hpp (pfollow::RgbdFollower, pfollow::WheelSpeedLoop) drives SimRobotBase; the
+/// sensor's ground truth scores every frame.
 ///
 /// Figures (decided definitions; the paper gives only "the accuracy of recognizing the specified
 /// person is 92 %"):
@@ -31,7 +31,7 @@
 #include <vector>
 
 #include "drivers/interfaces.hpp"
-#include "scenarios/rgbd_pipeline.hpp"
+#include "common/rgbd_loop.hpp"
 #include "sim/sim_base.hpp"
 #include "sim/sim_rgbd.hpp"
 #include "sim/world.hpp"
