@@ -38,8 +38,10 @@ struct Plot {
   std::vector<Series> series;
   std::vector<HLine> hlines;
   /// Axis ranges; NaN = from the data (with 5 % margin).
-  double x_min = std::numeric_limits<double>::quiet_NaN(), x_max = std::numeric_limits<double>::quiet_NaN();
-  double y_min = std::numeric_limits<double>::quiet_NaN(), y_max = std::numeric_limits<double>::quiet_NaN();
+  double x_min = std::numeric_limits<double>::quiet_NaN(),
+         x_max = std::numeric_limits<double>::quiet_NaN();
+  double y_min = std::numeric_limits<double>::quiet_NaN(),
+         y_max = std::numeric_limits<double>::quiet_NaN();
   int width_px = 900, height_px = 500;
 };
 
@@ -102,7 +104,8 @@ inline std::string fmt(double v, double step) {
   for (double t = std::ceil(x0 / xs) * xs; t <= x1 + 1e-9 * xs; t += xs) {
     const int u = static_cast<int>(std::lround(X(t)));
     cv::line(img, {u, area.y}, {u, area.y + area.height}, grid, 1);
-    cv::putText(img, fmt(t, xs), {u - 12, area.y + area.height + 20}, font, 0.45, ink, 1, cv::LINE_AA);
+    cv::putText(img, fmt(t, xs), {u - 12, area.y + area.height + 20}, font, 0.45, ink, 1,
+                cv::LINE_AA);
   }
   for (double t = std::ceil(y0 / ys) * ys; t <= y1 + 1e-9 * ys; t += ys) {
     const int v = static_cast<int>(std::lround(Y(t)));
@@ -112,14 +115,17 @@ inline std::string fmt(double v, double step) {
   cv::rectangle(img, area, ink, 1);
   for (const HLine& h : p.hlines) {
     const int v = static_cast<int>(std::lround(Y(h.y)));
-    for (int u = area.x; u < area.x + area.width; u += 12) cv::line(img, {u, v}, {u + 6, v}, h.bgr, 1, cv::LINE_AA);
-    if (!h.label.empty()) cv::putText(img, h.label, {area.x + 6, v - 5}, font, 0.42, h.bgr, 1, cv::LINE_AA);
+    for (int u = area.x; u < area.x + area.width; u += 12)
+      cv::line(img, {u, v}, {u + 6, v}, h.bgr, 1, cv::LINE_AA);
+    if (!h.label.empty())
+      cv::putText(img, h.label, {area.x + 6, v - 5}, font, 0.42, h.bgr, 1, cv::LINE_AA);
   }
   cv::Mat clip = img(area);
   for (const Series& s : p.series) {
     std::vector<cv::Point> pts;
     const auto flush = [&]() {
-      if (pts.size() >= 2 && !s.points) cv::polylines(clip, pts, false, s.bgr, s.thickness, cv::LINE_AA);
+      if (pts.size() >= 2 && !s.points)
+        cv::polylines(clip, pts, false, s.bgr, s.thickness, cv::LINE_AA);
       pts.clear();
     };
     for (std::size_t i = 0; i < std::min(s.x.size(), s.y.size()); ++i) {
@@ -135,7 +141,8 @@ inline std::string fmt(double v, double step) {
     flush();
   }
   cv::putText(img, p.title, {left, 22}, font, 0.6, ink, 1, cv::LINE_AA);
-  cv::putText(img, p.x_label, {area.x + area.width / 2 - 40, p.height_px - 15}, font, 0.5, ink, 1, cv::LINE_AA);
+  cv::putText(img, p.x_label, {area.x + area.width / 2 - 40, p.height_px - 15}, font, 0.5, ink, 1,
+              cv::LINE_AA);
   cv::putText(img, p.y_label, {8, top - 8}, font, 0.45, ink, 1, cv::LINE_AA);
   int ly = area.y + 18;
   for (const Series& s : p.series) {

@@ -6,10 +6,12 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <string>
 
+#include "common/timing.hpp"
 #include "drivers/interfaces.hpp"
 #include "pfollow/depth_frame.hpp"
 #include "pfollow/diff_drive.hpp"
@@ -54,6 +56,8 @@ struct StepResult {
   drivers::WheelSpeeds wheels{};
   WheelDutyd duty{};
   double stamp_s = 0;
+  double step_us = 0;      ///< wall time of the library's frame step (us)
+  double step_cpu_us = 0;  ///< its thread CPU time (us)
 };
 
 /// One sensor frame, then the wheel loop every wheel_dt_s until the next frame time. Stops the base
@@ -90,7 +94,10 @@ class RgbdSession {
       out.status = StepStatus::RecorderFailure;
       return out;
     }
+    const StepTimer timer;
     out.report = follower_.update(frame_view(frame_));
+    out.step_us = timer.wall_us();
+    out.step_cpu_us = timer.cpu_us();
     out.setpoints = out.report.wheel_setpoints;
     const double t_end = frame_.stamp_s + period_s_;
     for (double t = std::max(clock_.now_s(), frame_.stamp_s); t < t_end - 1e-9;) {

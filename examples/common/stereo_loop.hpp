@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -19,6 +20,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "common/timing.hpp"
 #include "drivers/interfaces.hpp"
 #include "pfollow/clut_tracker.hpp"
 #include "pfollow/diff_drive.hpp"
@@ -225,6 +227,8 @@ using TargetShape = pfollow::TargetShape;
 struct StereoObservation {
   StereoStepd step;
   double stamp_s = 0;
+  double step_us = 0;      ///< wall time of the library's pair step (us)
+  double step_cpu_us = 0;  ///< its thread CPU time (us)
   [[nodiscard]] bool tracked(int i) const { return i == 0 ? step.left.ok() : step.right.ok(); }
   /// The triangulated target, when the pair gave one.
   [[nodiscard]] std::optional<TriangulationResultd> target() const {
@@ -294,8 +298,11 @@ class StereoTrack {
     std::array<PanTiltd, 2> read;
     for (std::size_t i = 0; i < 2; ++i)
       if (auto e = grab(cams_[i], frames_[i], read[i])) return e;
+    const StepTimer timer;
     out.step = follower_->update(view_of(frames_[0].bgr), read[0], frames_[0].stamp_s,
                                  view_of(frames_[1].bgr), read[1], frames_[1].stamp_s);
+    out.step_us = timer.wall_us();
+    out.step_cpu_us = timer.cpu_us();
     out.stamp_s = frames_[0].stamp_s;
     for (std::size_t i = 0; i < 2; ++i) {
       const PtuTrackResultd& r = i == 0 ? out.step.left : out.step.right;

@@ -181,12 +181,12 @@ inline bool retarget_return(sim::SimWorld& world, double margin_m = 0.35, double
 }
 
 /// Per-frame callback: (phase "sample" / "follow", frame index, frames planned).
-using ProgressFn = std::function<void(const char*, std::size_t, std::size_t)>;
+using RgbdProgressFn = std::function<void(const char*, std::size_t, std::size_t)>;
 
 /// Runs follow-rgbd (see the file comment). `stop_requested` (optional) is polled every frame
 /// (Ctrl-C); the base is stopped at the end in every case.
 [[nodiscard]] inline FollowRgbdResult run_follow_rgbd(
-    const FollowRgbdConfig& cfg, const ProgressFn& progress = {},
+    const FollowRgbdConfig& cfg, const RgbdProgressFn& progress = {},
     const std::function<bool()>& stop_requested = {}) {
   const auto wall0 = std::chrono::steady_clock::now();
   FollowRgbdResult res;

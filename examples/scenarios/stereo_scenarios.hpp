@@ -471,6 +471,9 @@ struct FollowTracePoint {
   double robot_x_m, robot_y_m, robot_yaw_rad, person_x_m, person_y_m;
   double v_mps, omega_rad_s, left_set_mps, right_set_mps, left_mps, right_mps;
   bool tracked_left, tracked_right;
+  FollowState state;  ///< the controller's
+  double step_us;     ///< wall time of the library's pair step
+  double step_cpu_us;  ///< its thread CPU time
 };
 
 struct FollowStereoResult {
@@ -580,7 +583,10 @@ struct FollowStereoResult {
                        s.left_mps,
                        s.right_mps,
                        s.obs.tracked(0),
-                       s.obs.tracked(1)};
+                       s.obs.tracked(1),
+                       s.command.state,
+                       s.obs.step_us,
+                       s.obs.step_cpu_us};
     out.travelled_m += std::hypot(rp.x_m - last_x, rp.y_m - last_y);
     last_x = rp.x_m, last_y = rp.y_m;
     out.trace.push_back(q);

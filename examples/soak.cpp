@@ -1,0 +1,183 @@
+/// @file
+/// soak: both followers on the simulator for a long unattended run, episode after episode (people
+/// come, are sampled, walk away, leave and return, distractors cross; every episode a new seed),
+/// with one RgbdFollower and one wheel loop kept for the whole run. Reports the peak and the
+/// growth of the resident memory after the first minute, the library steps' per-frame latency
+/// percentiles (thread CPU time, and wall time), and the count of every status seen. Exit 1 when
+/// the memory grew after the first minute or a frame's CPU time was more than 10x the median.
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "common/options.hpp"
+#include "common/output.hpp"
+#include "scenarios/rgbd_scenarios.hpp"
+#include "scenarios/stereo_scenarios.hpp"
+
+namespace {
+
+namespace ex = pfollow::examples;
+namespace sim = pfollow::sim;
+using Clock = std::chrono::steady_clock;
+
+long rss_kib() {  // resident set size of this process
+  std::ifstream f("/proc/self/statm");
+  long pages = 0, resident = 0;
+  f >> pages >> resident;
+  return resident * (sysconf(_SC_PAGESIZE) / 1024);
+}
+long peak_rss_kib() {
+  std::ifstream f("/proc/self/status");
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+struct Stats {
+  std::vector<float> step_us;  // thread CPU time of the library's step
+  std::vector<float> wall_us;  // its wall time (includes the machine's other load)
+  std::map<std::string, long> statuses;
+  long episodes = 0;
+  void count(const std::string& s) { ++statuses[s]; }
+  [[nodiscard]] double pct(double q, bool wall = false) const {
+    if (step_us.empty()) return 0;
+    std::vector<float> v = wall ? wall_us : step_us;
+    const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return v[k];
+  }
+  [[nodiscard]] double max() const {
+    return step_us.empty() ? 0 : *std::max_element(step_us.begin(), step_us.end());
+  }
+  void print(const char* name) const {
+    std::printf(
+        "%s: %ld episodes, %zu frames; library step per frame (us): p50 %.0f  p90 %.0f  p99 "
+        "%.0f  p99.9 %.0f  max %.0f (%.1fx the median)\n",
+        name, episodes, step_us.size(), pct(0.5), pct(0.9), pct(0.99), pct(0.999), max(),
+        max() / std::max(1.0, pct(0.5)));
+    for (const auto& [s, n] : statuses) std::printf("  %-36s %ld\n", s.c_str(), n);
+  }
+};
+
+/// One RGB-D episode (the follow-rgbd scene, 320 x 240) with the long-lived follower and loop.
+void rgbd_episode(std::uint64_t seed, pfollow::RgbdFollowerd& follower,
+                  pfollow::WheelSpeedLoopd& wheels, Stats& st,
+                  const ex::FollowRgbdConfig& base_cfg) {
+  ex::FollowRgbdConfig cfg = base_cfg;
+  cfg.seed = seed;
+  sim::SimWorld world(sim::follow_walk_scene(cfg.scene), seed);
+  sim::SimRobotBase base(world);
+  sim::SimRgbdSensor sensor(world, cfg.sensor, seed + 1);
+  ex::RgbdSession session(sensor, base, world, follower, wheels, cfg.wheel_dt_s,
+                          1.0 / cfg.sensor.frame_rate_hz);
+  follower.begin_sampling();
+  bool retargeted = false;
+  while (world.now_s() < cfg.scene.duration_s && !ex::stop_requested()) {
+    const ex::StepResult s = session.step();
+    if (s.status != ex::StepStatus::Ok) {
+      st.count(std::string("session: ") +
+               (s.status == ex::StepStatus::EndOfStream ? "EndOfStream" : "failure"));
+      break;
+    }
+    const auto& r = s.report;
+    st.step_us.push_back(static_cast<float>(s.step_cpu_us));
+    st.wall_us.push_back(static_cast<float>(s.step_us));
+    st.count(std::string("step ") + pfollow::to_string(r.status));
+    st.count(std::string("mode ") + pfollow::to_string(r.mode));
+    if (r.mode == pfollow::RgbdFollowerMode::Following) {
+      st.count(std::string("identity ") + pfollow::to_string(r.identity.state));
+      st.count(std::string("command ") + pfollow::to_string(r.decision.command));
+    }
+    if (r.mode == pfollow::RgbdFollowerMode::Sampling &&
+        r.samples >= cfg.follower.identifier.sample_frames) {
+      const auto fs = follower.finish_sampling();
+      st.count(std::string("sampling ") + pfollow::to_string(fs.status));
+      if (fs.ok())
+        (void)follower.follow();
+      else
+        follower.begin_sampling();
+    }
+    (void)ex::true_target_distance(&world, cfg, retargeted);  // the scripted return
+  }
+  follower.stop();
+  ++st.episodes;
+}
+
+/// One stereo episode (follow-stereo) on the simulator's oracle LUTs.
+void stereo_episode(std::uint64_t seed, const ex::StereoLuts& luts, Stats& st) {
+  ex::FollowStereoConfig cfg;
+  cfg.seed = seed;
+  cfg.follow.controller.lost_policy = pfollow::LostTargetPolicy::Search;
+  cfg.follow.head_search.enabled = true;
+  const auto r = ex::run_follow_stereo(luts, cfg, {}, ex::stop_requested);
+  for (const auto& q : r.trace) {
+    st.step_us.push_back(static_cast<float>(q.step_cpu_us));
+    st.wall_us.push_back(static_cast<float>(q.step_us));
+    st.count(std::string("left ") + (q.tracked_left ? "Tracking" : "not tracking"));
+    st.count(std::string("right ") + (q.tracked_right ? "Tracking" : "not tracking"));
+    st.count(std::string("follow ") + pfollow::to_string(q.state));
+  }
+  st.count(std::string("run ") + ex::to_string(r.run.end));
+  ++st.episodes;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const ex::cli::OptionParser parser(
+      "soak", "Both followers on the simulator for a long unattended run (see the file comment).",
+      {},
+      {{"duration-s", "S", "wall-clock length of the run (default 1800)"},
+       {"follower", "F", "rgbd, stereo or both (default both, alternating episodes)"}});
+  std::string error;
+  const auto p = parser.parse(argc, argv, error);
+  if (!p) return std::fprintf(stderr, "soak: %s (see --help)\n", error.c_str()), 2;
+  if (p->help) return std::fputs(parser.help().c_str(), stdout), 0;
+  ex::cli::Values v(*p);
+  const double duration_s = v.number("duration-s", 1, 1e6, 1800, "must be a duration in s");
+  const std::string which = v.choice("follower", {"rgbd", "stereo", "both"}, "both");
+  if (!v.ok()) return std::fprintf(stderr, "soak: %s\n", v.error().c_str()), 2;
+  ex::install_stop_signals();
+  ex::FollowRgbdConfig rgbd_cfg;
+  rgbd_cfg.sensor.width_px = 320, rgbd_cfg.sensor.height_px = 240;
+  auto follower = pfollow::RgbdFollowerd::create(rgbd_cfg.follower, 320, 240);
+  auto wheels = pfollow::WheelSpeedLoopd::create(rgbd_cfg.wheels);
+  const auto specs = sim::stereo_camera_specs(sim::StereoRigSpec{});
+  auto l = ex::model_lut(specs[0].model, 10), r = ex::model_lut(specs[1].model, 10);
+  if (!follower || !wheels || !l || !r) return std::fprintf(stderr, "soak: setup failed\n"), 1;
+  const ex::StereoLuts luts(*l, *r);
+  Stats rgbd, stereo;
+  const auto t0 = Clock::now();
+  long rss_first_minute = -1;
+  std::uint64_t seed = 100;
+  const auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  while (elapsed() < duration_s && !ex::stop_requested()) {
+    if (which != "stereo") rgbd_episode(++seed, *follower, *wheels, rgbd, rgbd_cfg);
+    if (which != "rgbd" && elapsed() < duration_s) stereo_episode(++seed, luts, stereo);
+    if (rss_first_minute < 0 && elapsed() >= 60) rss_first_minute = rss_kib();
+    std::fprintf(stderr, "  %.0f s: rgbd %zu frames, stereo %zu frames, rss %ld KiB\n", elapsed(),
+                 rgbd.step_us.size(), stereo.step_us.size(), rss_kib());
+  }
+  const long rss_end = rss_kib();
+  std::printf(
+      "soak: %.0f s wall; resident memory after the first minute %ld KiB, at the end %ld KiB, "
+      "peak %ld KiB\n",
+      elapsed(), rss_first_minute, rss_end, peak_rss_kib());
+  if (which != "stereo") rgbd.print("rgbd_follower");
+  if (which != "rgbd") stereo.print("stereo_follower");
+  bool ok =
+      rss_first_minute < 0 || rss_end - rss_first_minute <= 2048;  // 2 MiB: the allocator's slack
+  for (const Stats* s : {&rgbd, &stereo})
+    if (!s->step_us.empty() && s->max() > 10 * s->pct(0.5)) ok = false;
+  std::printf(
+      "soak: %s (memory growth after the first minute <= 2 MiB, no frame over 10x the median)\n",
+      ok ? "PASSED" : "FAILED");
+  return ok ? 0 : 1;
+}
