@@ -57,11 +57,14 @@ struct Stats {
     return step_us.empty() ? 0 : *std::max_element(step_us.begin(), step_us.end());
   }
   void print(const char* name) const {
+    std::printf("%s: %ld episodes, %zu frames\n", name, episodes, step_us.size());
     std::printf(
-        "%s: %ld episodes, %zu frames; library step per frame (us): p50 %.0f  p90 %.0f  p99 "
-        "%.0f  p99.9 %.0f  max %.0f (%.1fx the median)\n",
-        name, episodes, step_us.size(), pct(0.5), pct(0.9), pct(0.99), pct(0.999), max(),
-        max() / std::max(1.0, pct(0.5)));
+        "  library step, thread CPU (us): p50 %.0f  p90 %.0f  p99 %.0f  p99.9 %.0f  max %.0f "
+        "(%.1fx the median)\n",
+        pct(0.5), pct(0.9), pct(0.99), pct(0.999), max(), max() / std::max(1.0, pct(0.5)));
+    std::printf(
+        "  library step, wall (us):       p50 %.0f  p90 %.0f  p99 %.0f  p99.9 %.0f  max %.0f\n",
+        pct(0.5, true), pct(0.9, true), pct(0.99, true), pct(0.999, true), pct(1.0, true));
     for (const auto& [s, n] : statuses) std::printf("  %-36s %ld\n", s.c_str(), n);
   }
 };
