@@ -170,9 +170,11 @@ int main(int argc, char** argv) {
   }
   const long rss_end = rss_kib();
   std::printf(
-      "soak: %.0f s wall; resident memory after the first minute %ld KiB, at the end %ld KiB, "
-      "peak %ld KiB\n",
-      elapsed(), rss_first_minute, rss_end, peak_rss_kib());
+      "soak: %.0f s wall; resident memory (KiB): after the first minute %s, at the end %ld, "
+      "peak %ld\n",
+      elapsed(),
+      rss_first_minute < 0 ? "n/a (a shorter run)" : std::to_string(rss_first_minute).c_str(),
+      rss_end, peak_rss_kib());
   if (which != "stereo") rgbd.print("rgbd_follower");
   if (which != "rgbd") stereo.print("stereo_follower");
   bool ok =
