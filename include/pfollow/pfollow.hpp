@@ -7,6 +7,7 @@
 #include "pfollow/clothing_regions.hpp"
 #include "pfollow/clut_tracker.hpp"
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/depth_people.hpp"
 #include "pfollow/detail/simd.hpp"
 #include "pfollow/diff_drive.hpp"
 #include "pfollow/follow_controller.hpp"

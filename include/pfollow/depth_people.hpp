@@ -1,0 +1,549 @@
+/// @file
+/// People found in a depth image without a body tracker (after Munaro & Menegatti, "Fast RGB-D
+/// people tracking for service robots", 2014): the floor from the sensor's mount (height, pitch,
+/// roll) refined by a least-squares plane through the points near it, the points above the floor
+/// binned into a ground-plane height map, its connected components, clusters split where two people
+/// stand side by side (a valley in the height profile), and a filter on stature and width. Per
+/// person: a body-index label image in the form of the Kinect SDK's player index, the image box,
+/// the top of the head above the floor (stature), the width at shoulder height, the centroid and
+/// its depth.
+///
+/// Frames: the depth camera's optical frame (x right, y down, z forward, metres); the ground frame
+/// of the sensor: forward (the optical axis levelled), left, up from the floor (REP-103 axes,
+/// origin on the floor below the sensor). Image u right, v down. A pitch > 0 looks down; a roll > 0
+/// turns the image clockwise as seen from behind the sensor.
+///
+/// No I/O; detect() is noexcept and allocation-free (create() allocates the maps once).
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <vector>
+
+#include "pfollow/depth_frame.hpp"
+#include "pfollow/image_view.hpp"
+
+namespace pfollow {
+
+/// Why a DepthPeopleConfig is invalid (Ok = valid).
+enum class DepthPeopleConfigError : std::uint8_t {
+  Ok,
+  InvalidIntrinsics,  ///< a focal length not > 0, or a non-finite value
+  InvalidMount,       ///< height not > 0, or |pitch|, |roll| >= pi/2, or non-finite
+  InvalidGrid,        ///< cell, range or width not > 0, or more than 2^22 cells
+  InvalidHeights,     ///< point or person height bounds not ordered, or negative
+  InvalidWidths,      ///< person width bounds not ordered, or not > 0
+  InvalidStep,        ///< pixel_step outside [1, 16]
+};
+
+[[nodiscard]] constexpr const char* to_string(DepthPeopleConfigError e) noexcept {
+  switch (e) {
+    case DepthPeopleConfigError::Ok:
+      return "Ok";
+    case DepthPeopleConfigError::InvalidIntrinsics:
+      return "InvalidIntrinsics";
+    case DepthPeopleConfigError::InvalidMount:
+      return "InvalidMount";
+    case DepthPeopleConfigError::InvalidGrid:
+      return "InvalidGrid";
+    case DepthPeopleConfigError::InvalidHeights:
+      return "InvalidHeights";
+    case DepthPeopleConfigError::InvalidWidths:
+      return "InvalidWidths";
+    case DepthPeopleConfigError::InvalidStep:
+      return "InvalidStep";
+  }
+  return "Unknown";
+}
+
+/// The detector's parameters (metres, radians, pixels).
+struct DepthPeopleConfig {
+  double fx_px = 525, fy_px = 525, cx_px = 319.5, cy_px = 239.5;  ///< pinhole of the depth image
+  double mount_height_m = 1.2;  ///< the optical centre above the floor
+  double pitch_rad = 0;         ///< > 0 looks down (from the accelerometer)
+  double roll_rad = 0;
+  bool refine_floor = true;  ///< fit the floor plane to the points within floor_band_m of it
+  double floor_band_m = 0.10;
+  double cell_m = 0.05;             ///< height-map cell
+  double max_range_m = 5.0;         ///< forward extent of the map
+  double half_width_m = 3.0;        ///< lateral extent of the map, each side
+  double min_point_height_m = 0.2;  ///< points below are floor (or too low to matter)
+  double max_point_height_m = 2.4;  ///< points above are ceiling, lamps
+  double min_person_height_m = 1.0, max_person_height_m = 2.1;  ///< stature filter
+  double min_person_width_m = 0.2, max_person_width_m = 0.9;    ///< one person's lateral extent
+  /// A person's head: the cluster's lateral profile within head_band_m of its top is at most
+  /// max_head_width_m wide, and somewhere lower (shoulders, arms) by more than head_band_m; a wall,
+  /// a door or a cupboard is flat on top.
+  double head_band_m = 0.15;
+  double max_head_width_m = 0.35;
+  /// A cluster's lateral height profile is split at its deepest valley when that lies this much
+  /// below the lower of the highest points on its two sides (two heads beside each other; a single
+  /// person's head between its shoulders is a peak, not a valley).
+  double split_valley_depth_m = 0.08;
+  int min_cells = 4;   ///< a person covers at least this many map cells
+  int pixel_step = 2;  ///< the height map reads every pixel_step-th pixel in u and v
+
+  [[nodiscard]] DepthPeopleConfigError validate() const noexcept {
+    using E = DepthPeopleConfigError;
+    const auto fin = [](double x) { return std::isfinite(x); };
+    if (!(fx_px > 0 && fy_px > 0 && fin(fx_px) && fin(fy_px) && fin(cx_px) && fin(cy_px)))
+      return E::InvalidIntrinsics;
+    if (!(mount_height_m > 0 && fin(mount_height_m) && std::abs(pitch_rad) < 1.5 &&
+          std::abs(roll_rad) < 1.5 && floor_band_m > 0 && fin(floor_band_m)))
+      return E::InvalidMount;
+    if (!(cell_m > 0 && max_range_m > 0 && half_width_m > 0 && fin(max_range_m) &&
+          fin(half_width_m)) ||
+        (max_range_m / cell_m) * (2 * half_width_m / cell_m) > double(1 << 22) || min_cells < 1)
+      return E::InvalidGrid;
+    if (!(min_point_height_m >= 0 && min_point_height_m < max_point_height_m &&
+          min_person_height_m <= max_person_height_m && max_person_height_m <= max_point_height_m &&
+          fin(max_point_height_m) && split_valley_depth_m > 0 && fin(split_valley_depth_m)))
+      return E::InvalidHeights;
+    if (!(min_person_width_m > 0 && min_person_width_m <= max_person_width_m &&
+          fin(max_person_width_m) && head_band_m > 0 && max_head_width_m > 0 && fin(head_band_m) &&
+          fin(max_head_width_m)))
+      return E::InvalidWidths;
+    if (pixel_step < 1 || pixel_step > 16) return E::InvalidStep;
+    return E::Ok;
+  }
+};
+
+/// Most people reported per frame (the Kinect SDK's player count).
+inline constexpr int kMaxDepthPeople = max_players;
+
+/// One person found in the depth image.
+struct DepthPerson {
+  int label = 0;                 ///< 1..kMaxDepthPeople, as written to the label image
+  Rect box{};                    ///< image box of the person's pixels
+  std::int64_t pixel_count = 0;  ///< labelled pixels
+  double height_m = 0;           ///< top of the head above the floor (stature)
+  double shoulder_width_m = 0;   ///< lateral extent at shoulder height (0.82 of the stature)
+  double centroid_u_px = 0, centroid_v_px = 0;
+  double depth_m = 0;                ///< mean z of the person's pixels (optical axis)
+  double forward_m = 0, left_m = 0;  ///< the person's centre on the ground frame
+};
+
+/// Outcome of DepthPeopleDetector::detect().
+enum class DepthPeopleStatus : std::uint8_t {
+  Ok,             ///< people (possibly none) found
+  InvalidDepth,   ///< the depth view is invalid or not create()'s size
+  InvalidLabels,  ///< the label view is given but not Gray8 of the depth's size
+};
+
+[[nodiscard]] constexpr const char* to_string(DepthPeopleStatus s) noexcept {
+  switch (s) {
+    case DepthPeopleStatus::Ok:
+      return "Ok";
+    case DepthPeopleStatus::InvalidDepth:
+      return "InvalidDepth";
+    case DepthPeopleStatus::InvalidLabels:
+      return "InvalidLabels";
+  }
+  return "Unknown";
+}
+
+/// The people of one frame; with status Ok every field of people[0 .. count) is finite.
+struct DepthPeople {
+  DepthPeopleStatus status = DepthPeopleStatus::InvalidDepth;
+  int count = 0;
+  std::array<DepthPerson, kMaxDepthPeople> people{};
+  int clusters = 0;           ///< connected components before the filters
+  int floor_points = 0;       ///< points used for the floor fit (0: the mount's floor)
+  double floor_offset_m = 0;  ///< the fitted floor's height at the sensor, above the mount's floor
+  [[nodiscard]] bool ok() const noexcept { return status == DepthPeopleStatus::Ok; }
+};
+
+/// See the file comment.
+class DepthPeopleDetector {
+ public:
+  using Config = DepthPeopleConfig;
+
+  /// A detector for depth images of width x height (1..4096), nullopt for an invalid config.
+  [[nodiscard]] static std::optional<DepthPeopleDetector> create(const Config& c, int width,
+                                                                 int height) {
+    if (c.validate() != DepthPeopleConfigError::Ok || width < 1 || height < 1 || width > 4096 ||
+        height > 4096)
+      return std::nullopt;
+    return DepthPeopleDetector(c, width, height);
+  }
+
+  /// People in `depth_mm` (depth in millimetres, 0 = no reading). `labels` (optional, Gray8 of the
+  /// same size) receives each person's label, 0 elsewhere.
+  [[nodiscard]] DepthPeople detect(const DepthView& depth_mm,
+                                   const MutableImageView& labels = {}) noexcept {
+    DepthPeople out;
+    if (!depth_mm.valid() || depth_mm.width != width_ || depth_mm.height != height_) return out;
+    const bool write_labels = labels.data != nullptr;
+    if (write_labels && (!labels.valid() || labels.format != PixelFormat::Gray8 ||
+                         labels.width != width_ || labels.height != height_)) {
+      out.status = DepthPeopleStatus::InvalidLabels;
+      return out;
+    }
+    out.status = DepthPeopleStatus::Ok;
+    fit_floor(depth_mm, out);
+    build_map(depth_mm);
+    out.clusters = cluster();
+    split_and_filter(out);
+    describe(depth_mm, labels, write_labels, out);
+    return out;
+  }
+
+  [[nodiscard]] const Config& config() const noexcept { return c_; }
+
+ private:
+  struct Ground {
+    double forward, left, up;
+  };
+  struct Cell {
+    std::uint16_t count;
+    float max_up;
+  };
+  struct Cluster {
+    int fi0, fi1, li0, li1;  // cell bounds (inclusive)
+    int cells;
+    float top;
+    int label;      // 0 = rejected
+    double sum_fi;  // sum of the cells' forward indices (nearest first: by the mean)
+  };
+
+  DepthPeopleDetector(const Config& c, int w, int h) : c_(c), width_(w), height_(h) {
+    nf_ = static_cast<int>(std::ceil(c.max_range_m / c.cell_m));
+    nl_ = static_cast<int>(std::ceil(2 * c.half_width_m / c.cell_m));
+    const auto n = static_cast<std::size_t>(nf_) * static_cast<std::size_t>(nl_);
+    map_.assign(n, Cell{0, 0});
+    comp_.assign(n, 0);
+    stack_.assign(n, 0);
+    profile_.assign(static_cast<std::size_t>(nl_), 0.f);
+    clusters_.reserve(256);
+    cos_p_ = std::cos(c.pitch_rad), sin_p_ = std::sin(c.pitch_rad);
+    cos_r_ = std::cos(c.roll_rad), sin_r_ = std::sin(c.roll_rad);
+  }
+
+  /// The ground coordinates of pixel (u, v) at depth z (m), with the fitted floor correction.
+  [[nodiscard]] Ground ground(int u, int v, double z) const noexcept {
+    const double xc = (u - c_.cx_px) * z / c_.fx_px, yc = (v - c_.cy_px) * z / c_.fy_px;
+    const double x = cos_r_ * xc - sin_r_ * yc, y = sin_r_ * xc + cos_r_ * yc;  // un-roll
+    const double forward = z * cos_p_ - y * sin_p_, down = z * sin_p_ + y * cos_p_;
+    const double left = -x;
+    const double up = c_.mount_height_m - down - (fa_ + fb_ * forward + fc_ * left);
+    return {forward, left, up};
+  }
+
+  /// The floor: up = a + b forward + c left through the points near the mount's floor (two passes,
+  /// the second within half the band of the first fit).
+  void fit_floor(const DepthView& d, DepthPeople& out) noexcept {
+    fa_ = fb_ = fc_ = 0;
+    if (!c_.refine_floor) return;
+    for (int pass = 0; pass < 2; ++pass) {
+      const double band = pass == 0 ? c_.floor_band_m : c_.floor_band_m / 2;
+      double s[4][4] = {};  // normal equations of [1 f l] . p = up, with the right side in s[.][3]
+      int n = 0;
+      const int step = std::max(2, c_.pixel_step);
+      for (int v = height_ / 3; v < height_; v += step) {
+        const std::uint16_t* row = d.row(v);
+        for (int u = 0; u < width_; u += step) {
+          if (row[u] == 0) continue;
+          const Ground g = ground(u, v, row[u] * 1e-3);
+          if (std::abs(g.up) > band) continue;
+          const double a[3] = {1.0, g.forward, g.left};
+          for (int i = 0; i < 3; ++i) {
+            for (int j = 0; j < 3; ++j) s[i][j] += a[i] * a[j];
+            s[i][3] += a[i] * g.up;
+          }
+          ++n;
+        }
+      }
+      if (n < 50) return;  // too little floor in view: the mount's floor stands
+      double x[3];
+      if (!solve3(s, x)) return;
+      fa_ += x[0], fb_ += x[1], fc_ += x[2];
+      out.floor_points = n;
+    }
+    out.floor_offset_m = fa_;
+  }
+
+  static bool solve3(double m[4][4], double x[3]) noexcept {  // Gaussian elimination, pivoting
+    for (int k = 0; k < 3; ++k) {
+      int p = k;
+      for (int i = k + 1; i < 3; ++i)
+        if (std::abs(m[i][k]) > std::abs(m[p][k])) p = i;
+      if (!(std::abs(m[p][k]) > 1e-12)) return false;
+      for (int j = 0; j < 4; ++j) std::swap(m[k][j], m[p][j]);
+      for (int i = k + 1; i < 3; ++i) {
+        const double f = m[i][k] / m[k][k];
+        for (int j = k; j < 4; ++j) m[i][j] -= f * m[k][j];
+      }
+    }
+    for (int k = 2; k >= 0; --k) {
+      double r = m[k][3];
+      for (int j = k + 1; j < 3; ++j) r -= m[k][j] * x[j];
+      x[k] = r / m[k][k];
+      if (!std::isfinite(x[k])) return false;
+    }
+    return true;
+  }
+
+  /// Map cell of a ground point, -1 outside.
+  [[nodiscard]] int cell_of(const Ground& g) const noexcept {
+    const double fi = g.forward / c_.cell_m, li = (g.left + c_.half_width_m) / c_.cell_m;
+    if (!(fi >= 0 && fi < nf_ && li >= 0 && li < nl_)) return -1;
+    return static_cast<int>(fi) * nl_ + static_cast<int>(li);
+  }
+
+  /// The cluster id of a point's cell, else of a neighbouring cell (a point the subsampled map
+  /// missed); 0 for none.
+  [[nodiscard]] int cluster_near(const Ground& g) const noexcept {
+    const double fd = g.forward / c_.cell_m, ld = (g.left + c_.half_width_m) / c_.cell_m;
+    if (!(fd >= -1 && fd < nf_ + 1 && ld >= -1 && ld < nl_ + 1)) return 0;
+    const int fi = static_cast<int>(std::floor(fd)), li = static_cast<int>(std::floor(ld));
+    if (fi >= 0 && fi < nf_ && li >= 0 && li < nl_) {
+      const int id = comp_[static_cast<std::size_t>(fi * nl_ + li)];
+      if (id > 0) return id;
+    }
+    for (int df = -1; df <= 1; ++df)
+      for (int dl = -1; dl <= 1; ++dl) {
+        const int f2 = fi + df, l2 = li + dl;
+        if (f2 < 0 || f2 >= nf_ || l2 < 0 || l2 >= nl_) continue;
+        const int id = comp_[static_cast<std::size_t>(f2 * nl_ + l2)];
+        if (id > 0) return id;
+      }
+    return 0;
+  }
+
+  void build_map(const DepthView& d) noexcept {
+    std::fill(map_.begin(), map_.end(), Cell{0, 0});
+    for (int v = 0; v < height_; v += c_.pixel_step) {
+      const std::uint16_t* row = d.row(v);
+      for (int u = 0; u < width_; u += c_.pixel_step) {
+        if (row[u] == 0) continue;
+        const Ground g = ground(u, v, row[u] * 1e-3);
+        if (g.up < c_.min_point_height_m || g.up > c_.max_point_height_m) continue;
+        const int k = cell_of(g);
+        if (k < 0) continue;
+        Cell& cell = map_[static_cast<std::size_t>(k)];
+        if (cell.count < 65535) ++cell.count;
+        cell.max_up = std::max(cell.max_up, static_cast<float>(g.up));
+      }
+    }
+  }
+
+  /// Connected components of the occupied cells (neighbours up to two cells apart) into comp_
+  /// (cluster index + 1).
+  int cluster() noexcept {
+    std::fill(comp_.begin(), comp_.end(), 0);
+    clusters_.clear();
+    for (int k0 = 0; k0 < nf_ * nl_; ++k0) {
+      if (map_[static_cast<std::size_t>(k0)].count == 0 || comp_[static_cast<std::size_t>(k0)] != 0)
+        continue;
+      if (clusters_.size() == clusters_.capacity()) break;  // allocation-free: bounded
+      const int id = static_cast<int>(clusters_.size()) + 1;
+      Cluster cl{nf_, -1, nl_, -1, 0, 0.f, 0, 0.0};
+      std::size_t top = 0;
+      stack_[top++] = k0;
+      comp_[static_cast<std::size_t>(k0)] = id;
+      while (top > 0) {
+        const int k = stack_[--top];
+        const int fi = k / nl_, li = k % nl_;
+        cl.fi0 = std::min(cl.fi0, fi), cl.fi1 = std::max(cl.fi1, fi);
+        cl.li0 = std::min(cl.li0, li), cl.li1 = std::max(cl.li1, li);
+        ++cl.cells;
+        cl.sum_fi += fi;
+        cl.top = std::max(cl.top, map_[static_cast<std::size_t>(k)].max_up);
+        for (int df = -2; df <= 2; ++df)  // cells up to 2 apart join (a side face, a gap)
+          for (int dl = -2; dl <= 2; ++dl) {
+            const int f2 = fi + df, l2 = li + dl;
+            if (f2 < 0 || f2 >= nf_ || l2 < 0 || l2 >= nl_) continue;
+            const auto k2 = static_cast<std::size_t>(f2 * nl_ + l2);
+            if (map_[k2].count == 0 || comp_[k2] != 0) continue;
+            comp_[k2] = id;
+            stack_[top++] = static_cast<int>(k2);
+          }
+      }
+      clusters_.push_back(cl);
+    }
+    return static_cast<int>(clusters_.size());
+  }
+
+  /// Splits clusters at height-profile valleys (people side by side), then filters on stature and
+  /// width; assigns labels 1..kMaxDepthPeople nearest first.
+  void split_and_filter(DepthPeople& out) noexcept {
+    const std::size_t n0 = clusters_.size();
+    for (std::size_t i = 0; i < n0; ++i) {
+      for (int guard = 0; guard < 4; ++guard) {
+        const int cut = valley(clusters_[i], static_cast<int>(i) + 1);
+        if (cut < 0 || clusters_.size() == clusters_.capacity()) break;
+        // The part left of the cut becomes a new cluster (its cells relabelled).
+        Cluster& a = clusters_[i];
+        Cluster b = a;
+        b.li1 = cut - 1;
+        a.li0 = cut;
+        const int new_id = static_cast<int>(clusters_.size()) + 1;
+        relabel(a, static_cast<int>(i) + 1, b, new_id);
+        clusters_.push_back(b);
+      }
+    }
+    (void)out;
+    const double w_min = c_.min_person_width_m, w_max = c_.max_person_width_m;
+    for (std::size_t i = 0; i < clusters_.size(); ++i) {
+      Cluster& cl = clusters_[i];
+      const double width = (cl.li1 - cl.li0 + 1) * c_.cell_m;
+      const bool sized = cl.cells >= c_.min_cells && cl.top >= c_.min_person_height_m &&
+                         cl.top <= c_.max_person_height_m && width >= w_min - c_.cell_m &&
+                         width <= w_max + c_.cell_m;
+      cl.label = sized && has_head(cl, static_cast<int>(i) + 1) ? -1 : 0;
+    }
+    // Nearest first (smallest forward index), up to kMaxDepthPeople.
+    for (int label = 1; label <= kMaxDepthPeople; ++label) {
+      Cluster* best = nullptr;
+      for (Cluster& cl : clusters_)
+        if (cl.label == -1 &&
+            (best == nullptr || cl.sum_fi / cl.cells < best->sum_fi / best->cells))
+          best = &cl;
+      if (best == nullptr) break;
+      best->label = label;
+    }
+    for (Cluster& cl : clusters_)
+      if (cl.label < 0) cl.label = 0;
+  }
+
+  /// The cluster's lateral height profile into profile_[li0 .. li1].
+  void profile(const Cluster& cl, int id) noexcept {
+    for (int l = cl.li0; l <= cl.li1; ++l) profile_[static_cast<std::size_t>(l)] = 0.f;
+    for (int f = cl.fi0; f <= cl.fi1; ++f)
+      for (int l = cl.li0; l <= cl.li1; ++l) {
+        const auto k = static_cast<std::size_t>(f * nl_ + l);
+        if (comp_[k] == id)
+          profile_[static_cast<std::size_t>(l)] =
+              std::max(profile_[static_cast<std::size_t>(l)], map_[k].max_up);
+      }
+  }
+
+  /// See DepthPeopleConfig::head_band_m.
+  bool has_head(const Cluster& cl, int id) noexcept {
+    profile(cl, id);
+    const float band = static_cast<float>(c_.head_band_m);
+    int top_cols = 0;
+    bool lower = false;
+    for (int l = cl.li0; l <= cl.li1; ++l) {
+      const float h = profile_[static_cast<std::size_t>(l)];
+      if (h >= cl.top - band)
+        ++top_cols;
+      else if (h > 0)
+        lower = true;
+    }
+    return lower && top_cols * c_.cell_m <= c_.max_head_width_m + c_.cell_m;
+  }
+
+  /// The lateral cut of a cluster at a valley of its height profile, or -1.
+  int valley(const Cluster& cl, int id) noexcept {
+    const int n = cl.li1 - cl.li0 + 1;
+    if (n * c_.cell_m < 2 * c_.min_person_width_m) return -1;
+    profile(cl, id);
+    // The deepest valley between two person-high sides.
+    const int margin = std::max(1, static_cast<int>(c_.min_person_width_m / (2 * c_.cell_m)));
+    int best = -1;
+    float best_depth = static_cast<float>(c_.split_valley_depth_m);
+    for (int l = cl.li0 + margin; l <= cl.li1 - margin; ++l) {
+      float left_peak = 0, right_peak = 0;
+      for (int a = cl.li0; a < l; ++a)
+        left_peak = std::max(left_peak, profile_[static_cast<std::size_t>(a)]);
+      for (int a = l + 1; a <= cl.li1; ++a)
+        right_peak = std::max(right_peak, profile_[static_cast<std::size_t>(a)]);
+      const float smaller = std::min(left_peak, right_peak);
+      if (smaller < static_cast<float>(c_.min_person_height_m)) continue;
+      const float depth = smaller - profile_[static_cast<std::size_t>(l)];
+      if (depth > best_depth) best_depth = depth, best = l;
+    }
+    return best;
+  }
+
+  void relabel(Cluster& a, int id_a, Cluster& b, int id_b) noexcept {
+    a.cells = b.cells = 0;
+    a.top = b.top = 0.f;
+    a.sum_fi = b.sum_fi = 0;
+    for (int f = b.fi0; f <= b.fi1; ++f)
+      for (int l = b.li0; l <= a.li1; ++l) {
+        const auto k = static_cast<std::size_t>(f * nl_ + l);
+        if (comp_[k] != id_a) continue;
+        Cluster& to = l < a.li0 ? b : a;
+        if (l < a.li0) comp_[k] = id_b;
+        ++to.cells;
+        to.sum_fi += f;
+        to.top = std::max(to.top, map_[k].max_up);
+      }
+  }
+
+  /// One pass at full resolution: labels, boxes, centroids, depths, stature, shoulder width.
+  void describe(const DepthView& d, const MutableImageView& labels, bool write,
+                DepthPeople& out) noexcept {
+    struct Acc {
+      int u0 = std::numeric_limits<int>::max(), v0 = std::numeric_limits<int>::max(), u1 = -1,
+          v1 = -1;
+      std::int64_t n = 0;
+      double su = 0, sv = 0, sz = 0, sf = 0, sl = 0, top = 0;
+    };
+    std::array<Acc, kMaxDepthPeople + 1> acc{};
+    // Shoulder width: the lateral extent of the points within 3 cm of 0.82 x the cluster's top.
+    std::array<double, kMaxDepthPeople + 1> lmin{}, lmax{}, shoulder{};
+    lmin.fill(std::numeric_limits<double>::infinity());
+    lmax.fill(-std::numeric_limits<double>::infinity());
+    for (const Cluster& cl : clusters_)
+      if (cl.label > 0) shoulder[static_cast<std::size_t>(cl.label)] = 0.82 * cl.top;
+    for (int v = 0; v < height_; ++v) {
+      const std::uint16_t* row = d.row(v);
+      std::uint8_t* lab = write ? labels.row(v) : nullptr;
+      for (int u = 0; u < width_; ++u) {
+        int label = 0;
+        if (row[u] != 0) {
+          const Ground g = ground(u, v, row[u] * 1e-3);
+          if (g.up >= 0.05 && g.up <= c_.max_point_height_m) {
+            const int id = cluster_near(g);
+            if (id > 0) label = clusters_[static_cast<std::size_t>(id - 1)].label;
+            if (label > 0) {
+              Acc& a = acc[static_cast<std::size_t>(label)];
+              a.u0 = std::min(a.u0, u), a.u1 = std::max(a.u1, u);
+              a.v0 = std::min(a.v0, v), a.v1 = std::max(a.v1, v);
+              ++a.n, a.su += u, a.sv += v, a.sz += row[u] * 1e-3, a.sf += g.forward, a.sl += g.left;
+              a.top = std::max(a.top, g.up);
+              const auto li = static_cast<std::size_t>(label);
+              if (std::abs(g.up - shoulder[li]) <= 0.03)
+                lmin[li] = std::min(lmin[li], g.left), lmax[li] = std::max(lmax[li], g.left);
+            }
+          }
+        }
+        if (lab != nullptr) lab[u] = static_cast<std::uint8_t>(label);
+      }
+    }
+    for (int label = 1; label <= kMaxDepthPeople; ++label) {
+      const Acc& a = acc[static_cast<std::size_t>(label)];
+      if (a.n == 0) continue;
+      DepthPerson& p = out.people[static_cast<std::size_t>(out.count++)];
+      const auto n = static_cast<double>(a.n);
+      p.label = label;
+      p.box = {a.u0, a.v0, a.u1 - a.u0 + 1, a.v1 - a.v0 + 1};
+      p.pixel_count = a.n;
+      p.height_m = a.top;
+      const std::size_t li = static_cast<std::size_t>(label);
+      p.shoulder_width_m = lmax[li] >= lmin[li] ? lmax[li] - lmin[li] : 0.0;
+      p.centroid_u_px = a.su / n, p.centroid_v_px = a.sv / n;
+      p.depth_m = a.sz / n, p.forward_m = a.sf / n, p.left_m = a.sl / n;
+    }
+  }
+
+  Config c_;
+  int width_, height_;
+  int nf_ = 0, nl_ = 0;
+  double cos_p_ = 1, sin_p_ = 0, cos_r_ = 1, sin_r_ = 0;
+  double fa_ = 0, fb_ = 0, fc_ = 0;  // the fitted floor correction
+  std::vector<Cell> map_;
+  std::vector<int> comp_;
+  std::vector<int> stack_;
+  std::vector<float> profile_;
+  std::vector<Cluster> clusters_;
+};
+
+}  // namespace pfollow
