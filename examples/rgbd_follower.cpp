@@ -96,18 +96,8 @@ std::optional<Options> options(const cli::Parsed& p, std::string& error) {
   o.duration_s = v.number("duration-s", 1e-3, 36000, 0, "not a duration in (0, 36000] s");
   const std::string res = v.choice("resolution", {"640x480", "320x240", "160x120"}, "640x480");
   o.width_px = std::stoi(res), o.height_px = std::stoi(res.substr(res.find('x') + 1));
-  if (p.has("sim-fail")) {
-    const std::string s = p.get("sim-fail");
-    const auto at = s.find('@');
-    char* end = nullptr;
-    o.fail_device = s.substr(0, at);
-    o.fail_at_s = at == std::string::npos ? -1 : std::strtod(s.c_str() + at + 1, &end);
-    if (at == std::string::npos || *end != '\0' || !(o.fail_at_s >= 0) ||
-        (o.fail_device != "sensor" && o.fail_device != "base"))
-      v.fail("sim-fail", "expected sensor@T or base@T with T >= 0 s", s);
-    else if (o.source != "sim")
-      v.fail("sim-fail", "needs --source sim", s);
-  }
+  if (v.device_at("sim-fail", {"sensor", "base"}, o.fail_device, o.fail_at_s) && o.source != "sim")
+    v.fail("sim-fail", "needs --source sim", p.get("sim-fail"));
   error = v.error();
   return v.ok() ? std::optional<Options>(o) : std::nullopt;
 }

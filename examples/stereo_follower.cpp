@@ -100,16 +100,7 @@ std::optional<Options> options(const cli::Parsed& p, std::string& error) {
   o.frames = static_cast<int>(v.integer("frames", 1, 10000000, -1, "must be a positive integer"));
   o.duration_s = v.number("duration-s", 1e-3, 1e6, -1, "must be a positive number of seconds");
   o.search = v.choice("lost-policy", {"stop", "search"}, "stop") == "search";
-  if (p.has("sim-fail")) {
-    const std::string s = p.get("sim-fail");
-    const auto at = s.find('@');
-    o.fail_device = s.substr(0, at);
-    char* end = nullptr;
-    o.fail_at_s = at == std::string::npos ? -1 : std::strtod(s.c_str() + at + 1, &end);
-    if (at == std::string::npos || *end != '\0' || !(o.fail_at_s >= 0) ||
-        (o.fail_device != "left" && o.fail_device != "right" && o.fail_device != "base"))
-      v.fail("sim-fail", "expected left@T, right@T or base@T with T >= 0 s", s);
-  }
+  (void)v.device_at("sim-fail", {"left", "right", "base"}, o.fail_device, o.fail_at_s);
   error = v.error();
   return v.ok() ? std::optional<Options>(o) : std::nullopt;
 }

@@ -101,6 +101,25 @@ class Values {
     if (v.empty()) fail(name, "must not be empty", v);
     return v;
   }
+  /// DEV@T of --name (a device of `devices` failing at T >= 0 s): false when not given; on a bad
+  /// value the error names the devices.
+  bool device_at(const std::string& name, const std::vector<std::string>& devices,
+                 std::string& device, double& t_s) {
+    if (!p_.has(name)) return false;
+    const std::string s = p_.get(name);
+    const auto at = s.find('@');
+    char* end = nullptr;
+    device = s.substr(0, at);
+    t_s = at == std::string::npos ? -1 : std::strtod(s.c_str() + at + 1, &end);
+    if (at == std::string::npos || *end != '\0' || !(t_s >= 0) ||
+        std::find(devices.begin(), devices.end(), device) == devices.end()) {
+      std::string list;
+      for (const auto& d : devices) list += (list.empty() ? "" : ", ") + d + "@T";
+      fail(name, ("expected " + list + " with T >= 0 s").c_str(), s);
+      return false;
+    }
+    return true;
+  }
   /// Records an error of the caller's own check.
   void fail(const std::string& name, const char* what, const std::string& value) {
     if (error_.empty()) error_ = "--" + name + ": " + what + ": " + value;
