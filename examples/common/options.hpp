@@ -312,6 +312,12 @@ class OptionParser {
   /// Reads FILE's keys into `given` (command-line values already there win).
   bool read_config(const std::string& path, std::map<std::string, std::string>& given,
                    std::set<std::string>& from_file, std::string& error) const {
+    if (std::FILE* f = std::fopen(path.c_str(), "r")) {  // (OpenCV would log its own complaint)
+      std::fclose(f);
+    } else {
+      error = "--config " + path + ": cannot open the file";
+      return false;
+    }
     cv::FileStorage fs;
     try {
       if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {
