@@ -15,6 +15,7 @@
 #include "drivers/udp_socket.hpp"
 #include "drivers/visca.hpp"
 #include "drivers/visca_ptu.hpp"
+#include "support/alloc_counter.hpp"
 #include "support/visca_emulator.hpp"
 
 namespace v = pfollow::drivers::visca;
@@ -477,8 +478,8 @@ TEST_CASE("visca ptu: a garbled reply is BadReply, the next command works", "[vi
   REQUIRE(ptu->position(at) == DeviceStatus::Ok);
   CHECK(at.pan_rad == Approx(-3 * kDeg).margin(ptu->limits().pan_step_rad));
   // A garbled Completion: is_moving reports BadReply once, then the unit is usable.
+  emu.garble_next_completion();
   REQUIRE(ptu->move_absolute({0, 0}, 1.0) == DeviceStatus::Ok);
-  emu.garble_next_reply();
   CHECK(wait_stopped(*ptu, 2.0) == DeviceStatus::BadReply);
   CHECK(ptu->move_absolute({1 * kDeg, 0}) == DeviceStatus::Ok);
 }
@@ -554,4 +555,29 @@ TEST_CASE("visca ptu over IP: a control error reply is BadReply, then the sequen
   emu.control_error_next_command(0x02);
   CHECK(ptu->move_absolute({1 * kDeg, 0}) == DeviceStatus::BadReply);
   CHECK(ptu->last_error().find("0F 02") != std::string::npos);
+}
+
+TEST_CASE("visca ptu: the control loop's calls do not allocate", "[visca]") {
+  for (const auto link : {ViscaEmulator::Link::Pty, ViscaEmulator::Link::UdpHeader}) {
+    ViscaEmulator emu(link);
+    auto ptu = make_ptu(emu, link);
+    REQUIRE(ptu->start() == DeviceStatus::Ok);
+    PanTiltd at;
+    bool moving = false;
+    REQUIRE(ptu->move_absolute({1 * kDeg, 0}) == DeviceStatus::Ok);
+    REQUIRE(ptu->position(at) == DeviceStatus::Ok);
+    pfollow::test::AllocationCounter counter;
+    int ok = 0;
+    std::string failures;
+    for (int i = 0; i < 10; ++i) {  // a 30 Hz loop: each move (2 deg, 13 ms) ends before the next
+      const DeviceStatus s[3] = {ptu->move_absolute({(i % 2 ? 1 : -1) * kDeg, 0}, 1.0),
+                                 ptu->is_moving(moving), ptu->position(at)};
+      for (const DeviceStatus x : s)
+        if (x == DeviceStatus::Ok) ++ok;
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    }
+    CHECK(counter.allocations() == 0);
+    CHECK(ok == 30);
+    if (ok != 30) FAIL_CHECK(ptu->last_error());
+  }
 }

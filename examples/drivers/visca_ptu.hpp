@@ -397,14 +397,15 @@ class ViscaPtu final : public PanTiltUnit {
   enum class Got : std::uint8_t { Nothing, Ack, Completion, Address, Error };
 
   /// Sends `m` and waits for the reply it is owed.
-  DeviceStatus command(const visca::Message& m, const std::string& what, Await await) {
+  DeviceStatus command(const visca::Message& m, const char* what, Await await) {
     if (const DeviceStatus s = service(); s != DeviceStatus::Ok) return s;
     return exchange(m, what, await);
   }
 
-  DeviceStatus exchange(const visca::Message& m, const std::string& what, Await await) {
+  DeviceStatus exchange(const visca::Message& m, const char* what, Await await) {
     if (!started_ || disconnected_)
-      return fail(DeviceStatus::Disconnected, what + ": device not started or disconnected");
+      return fail(DeviceStatus::Disconnected,
+                  std::string(what) + ": device not started or disconnected");
     awaiting_ = await;
     got_ = Got::Nothing;
     ack_socket_ = 0;
@@ -412,7 +413,7 @@ class ViscaPtu final : public PanTiltUnit {
     const IoStatus w = transport_->send(m, false, timeout_ms());
     if (w != IoStatus::Ok) {
       awaiting_.reset();
-      return io_fail(w, what + ": " + transport_->last_error());
+      return io_fail(w, std::string(what) + ": " + transport_->last_error());
     }
     const DeviceStatus s = pump([this] { return got_ != Got::Nothing; },
                                 Clock::now() + seconds(config_.reply_timeout_s));
@@ -426,7 +427,7 @@ class ViscaPtu final : public PanTiltUnit {
         return garbled(what);
       }
       return fail(DeviceStatus::Timeout,
-                  what + ": no reply within " + std::to_string(timeout_ms()) + " ms");
+                  std::string(what) + ": no reply within " + std::to_string(timeout_ms()) + " ms");
     }
     return DeviceStatus::Ok;
   }
@@ -557,23 +558,25 @@ class ViscaPtu final : public PanTiltUnit {
     }
   }
 
-  DeviceStatus error_status(const visca::Message& raw, const std::string& what, bool is_move) {
+  DeviceStatus error_status(const visca::Message& raw, const char* what, bool is_move) {
     const std::uint8_t code = raw.size >= 3 ? raw[2] : 0;
     DeviceStatus s = DeviceStatus::BadReply;
     if (code == 0x02) s = DeviceStatus::NotSupported;
     if (code == 0x41) s = is_move ? DeviceStatus::OutOfRange : DeviceStatus::NotSupported;
-    return fail(s, what + ": " + visca::error_text(code) + " (reply " + visca::to_hex(raw) + ")");
+    return fail(s, std::string(what) + ": " + visca::error_text(code) + " (reply " +
+                       visca::to_hex(raw) + ")");
   }
-  DeviceStatus garbled(const std::string& what) {
+  DeviceStatus garbled(const char* what) {
     std::array<std::uint8_t, 16> last{};
     const std::size_t n = std::min<std::size_t>(recent_pos_, last.size());
     for (std::size_t i = 0; i < n; ++i) last[i] = recent_[(recent_pos_ - n + i) % recent_.size()];
-    return fail(DeviceStatus::BadReply, what + ": garbled reply (last bytes received: " +
-                                            visca::to_hex(last.data(), n) + ")");
+    return fail(DeviceStatus::BadReply,
+                std::string(what) +
+                    ": garbled reply (last bytes received: " + visca::to_hex(last.data(), n) + ")");
   }
-  DeviceStatus take_framing(const std::string& what) {
+  DeviceStatus take_framing(const char* what) {
     const std::string f = std::exchange(framing_error_, std::string{});
-    return fail(DeviceStatus::BadReply, what + ": " + f);
+    return fail(DeviceStatus::BadReply, std::string(what) + ": " + f);
   }
   DeviceStatus io_fail(IoStatus s, const std::string& what) {
     if (s == IoStatus::Timeout) return fail(DeviceStatus::Timeout, what);

@@ -92,6 +92,10 @@ class ViscaEmulator {
   void garble_next_reply() {
     locked([&] { garble_next_ = true; });
   }
+  /// Garbles the next move Completion (z0 5y FF, y = 1 or 2) instead of the next reply.
+  void garble_next_completion() {
+    locked([&] { garble_completion_ = true; });
+  }
   /// The next command (not an inquiry unless `on_inquiry`) gets this error reply instead of its
   /// ACK: 02 and 03 on socket 0, the others on socket 1.
   void error_next_command(std::uint8_t code, bool on_inquiry = false) {
@@ -369,9 +373,10 @@ class ViscaEmulator {
     for (; k < pending_.size() && pending_[k].due <= now; ++k) {
       Pending& p = pending_[k];
       if (p.socket != 0) busy_[static_cast<std::size_t>(p.socket)] = false;
-      if (garble_next_ && p.bytes.size >= 2) {
+      const bool completion = p.bytes.size == 3 && (p.bytes[1] == 0x51 || p.bytes[1] == 0x52);
+      if ((garble_next_ || (garble_completion_ && completion)) && p.bytes.size >= 2) {
         p.bytes.bytes[1] ^= 0x0F;
-        garble_next_ = false;
+        (completion && garble_completion_ ? garble_completion_ : garble_next_) = false;
       }
       send_reply(p.bytes);
       if (fd_ < 0) return;
@@ -434,8 +439,8 @@ class ViscaEmulator {
   std::array<bool, 3> busy_{};
   double start_pan_ = 0, start_tilt_ = 0, target_pan_ = 0, target_tilt_ = 0;
   Clock::time_point move_start_{}, move_end_{};
-  bool silent_ = false, garble_next_ = false, split_ = false, close_after_ack_ = false,
-       close_after_flush_ = false, error_on_inquiry_ = false;
+  bool silent_ = false, garble_next_ = false, garble_completion_ = false, split_ = false,
+       close_after_ack_ = false, close_after_flush_ = false, error_on_inquiry_ = false;
   std::uint8_t error_next_ = 0, error_during_move_ = 0, control_error_ = 0;
   int address_sets_ = 0, if_clears_ = 0, inquiries_ = 0, moves_ = 0, seq_resets_ = 0;
   std::vector<drivers::visca::Message> commands_;
