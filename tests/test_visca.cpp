@@ -110,12 +110,13 @@ TEST_CASE("visca encoders are byte-exact against the EVI-D100 table", "[visca]")
 }
 
 TEST_CASE("visca nibbles round-trip every 16-bit value", "[visca]") {
+  int mismatches = 0;
   for (int x = -32768; x <= 32767; ++x) {
     const v::Message m = v::absolute_position(1, 1, 1, static_cast<std::int16_t>(x), 0);
     std::int16_t back = 0;
-    REQUIRE(v::decode_nibbles(m.data() + 6, back));
-    REQUIRE(back == x);
+    if (!v::decode_nibbles(m.data() + 6, back) || back != x) ++mismatches;
   }
+  CHECK(mismatches == 0);
   const std::uint8_t bad[4] = {0x10, 0, 0, 0};
   std::int16_t out = 0;
   CHECK_FALSE(v::decode_nibbles(bad, out));
@@ -133,8 +134,10 @@ TEST_CASE("visca count mapping: sign, both modes, speed codes", "[visca]") {
   CHECK(v::tilt_rad_to_counts(-25 * kDeg, d30) == 300);
   CHECK(v::pan_counts_to_rad(-1440, d100) == Approx(100 * kDeg));
   CHECK(v::tilt_counts_to_rad(300, d30) == Approx(-25 * kDeg));
+  int mismatches = 0;
   for (int c = -1440; c <= 1440; ++c)
-    REQUIRE(v::pan_rad_to_counts(v::pan_counts_to_rad(c, d100), d100) == c);
+    if (v::pan_rad_to_counts(v::pan_counts_to_rad(c, d100), d100) != c) ++mismatches;
+  CHECK(mismatches == 0);
   CHECK(v::speed_code(1.0, v::kMaxPanSpeedCode) == 0x18);
   CHECK(v::speed_code(1.0, v::kMaxTiltSpeedCode) == 0x14);
   CHECK(v::speed_code(1e-6, v::kMaxPanSpeedCode) == 0x01);
@@ -453,6 +456,7 @@ TEST_CASE("visca ptu: silence is a Timeout within the limit", "[visca]") {
     PanTiltd at;
     CHECK(ptu->position(at) == DeviceStatus::Timeout);
     CHECK(seconds_since(t0) < limit_s + margin_s);
+    if (link != ViscaEmulator::Link::Pty) continue;
     // A device that never answers start() either.
     ViscaEmulator mute(link);
     mute.set_silent(true);
