@@ -2,6 +2,8 @@
 // ViscaPtu driver against the EVI-D100 emulator over a pseudo-terminal and over UDP.
 #include <catch2/catch.hpp>
 
+#include <termios.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -584,4 +586,37 @@ TEST_CASE("visca ptu: the control loop's calls do not allocate", "[visca]") {
     CHECK(ok == 30);
     if (ok != 30) FAIL_CHECK(ptu->last_error());
   }
+}
+
+TEST_CASE("visca ptu over UDP: the camera gone is Disconnected", "[visca]") {
+  ViscaEmulator emu(ViscaEmulator::Link::UdpRaw);
+  auto ptu = make_ptu(emu, ViscaEmulator::Link::UdpRaw);
+  REQUIRE(ptu->start() == DeviceStatus::Ok);
+  emu.stop();  // the port is closed: the next datagram draws an ICMP port unreachable
+  const auto t0 = Clock::now();
+  CHECK(ptu->move_absolute({1 * kDeg, 0}) == DeviceStatus::Disconnected);
+  CHECK(seconds_since(t0) < 0.5);
+  CHECK(ptu->last_error().find("refused") != std::string::npos);
+}
+
+TEST_CASE("serial port: 38400 baud raw on a pseudo-terminal, reads with a deadline", "[visca]") {
+  ViscaEmulator emu(ViscaEmulator::Link::Pty);
+  emu.set_silent(true);
+  pfollow::drivers::SerialPort port;
+  REQUIRE(port.open({emu.device_path(), 38400}));
+  termios tio{};
+  REQUIRE(::tcgetattr(port.fd(), &tio) == 0);
+  CHECK(::cfgetospeed(&tio) == B38400);
+  CHECK((tio.c_cflag & CSIZE) == CS8);
+  CHECK((tio.c_cflag & (PARENB | CSTOPB | CRTSCTS)) == 0);
+  CHECK((tio.c_lflag & (ICANON | ECHO)) == 0);
+  std::uint8_t b[4];
+  std::size_t n = 1;
+  const auto t0 = Clock::now();
+  CHECK(port.read_some(b, sizeof b, n, 100) == pfollow::drivers::IoStatus::Timeout);
+  CHECK(n == 0);
+  CHECK(seconds_since(t0) >= 0.09);
+  CHECK(seconds_since(t0) < 0.5);
+  const std::uint8_t inq[] = {0x81, 0x09, 0x06, 0x12, 0xFF};
+  CHECK(port.write_all(inq, sizeof inq, 100) == pfollow::drivers::IoStatus::Ok);
 }
