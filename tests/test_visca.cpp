@@ -54,9 +54,16 @@ std::vector<v::Message> parse_all(v::ReplyParser& p, const std::vector<std::uint
 
 ViscaPtuConfig test_config(v::PositionMode mode = v::PositionMode::EviD100) {
   ViscaPtuConfig c;
-  c.reply_timeout_s = 0.2;
+  c.reply_timeout_s = 0.5;  // generous: only the tests that expect no reply wait for it
   c.inquiry_interval_s = 0.05;
   c.mode = mode;
+  return c;
+}
+
+/// For the tests that wait for a reply that never comes.
+ViscaPtuConfig short_timeout_config() {
+  ViscaPtuConfig c = test_config();
+  c.reply_timeout_s = 0.2;
   return c;
 }
 
@@ -445,7 +452,7 @@ TEST_CASE("visca ptu: every error reply is a non-Ok status with the reply", "[vi
 TEST_CASE("visca ptu: silence is a Timeout within the limit", "[visca]") {
   for (const auto link : {ViscaEmulator::Link::Pty, ViscaEmulator::Link::UdpHeader}) {
     ViscaEmulator emu(link);
-    auto ptu = make_ptu(emu, link);
+    auto ptu = make_ptu(emu, link, short_timeout_config());
     REQUIRE(ptu->start() == DeviceStatus::Ok);
     emu.set_silent(true);
     const double limit_s = 0.2, margin_s = 0.3;
@@ -462,7 +469,7 @@ TEST_CASE("visca ptu: silence is a Timeout within the limit", "[visca]") {
     // A device that never answers start() either.
     ViscaEmulator mute(link);
     mute.set_silent(true);
-    auto ptu2 = make_ptu(mute, link);
+    auto ptu2 = make_ptu(mute, link, short_timeout_config());
     t0 = Clock::now();
     CHECK(ptu2->start() == DeviceStatus::Timeout);
     CHECK(seconds_since(t0) < 2 * limit_s + margin_s);
@@ -471,7 +478,7 @@ TEST_CASE("visca ptu: silence is a Timeout within the limit", "[visca]") {
 
 TEST_CASE("visca ptu: a garbled reply is BadReply, the next command works", "[visca]") {
   ViscaEmulator emu(ViscaEmulator::Link::Pty);
-  auto ptu = make_ptu(emu, ViscaEmulator::Link::Pty);
+  auto ptu = make_ptu(emu, ViscaEmulator::Link::Pty, short_timeout_config());
   REQUIRE(ptu->start() == DeviceStatus::Ok);
   emu.garble_next_reply();
   CHECK(ptu->move_absolute({3 * kDeg, 0}) == DeviceStatus::BadReply);
