@@ -3,9 +3,13 @@
 // every rejected input and invalid config field.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <iterator>
 #include <limits>
+#include <random>
+#include <string>
 #include <vector>
 
 #include "pfollow/pid.hpp"
@@ -257,8 +261,8 @@ TEMPLATE_TEST_CASE("Pid: clamping and back-calculation steps in closed form", "[
   CHECK(r.output == near<T>(1));
   // e = -0.1 while still... v' = -0.2 + 0.12 < 1: integrates down.
   CHECK(clamp.update(T(-0.1), T(0), T(0.1)).i_term == near<T>(0.12));
-  // I-only, constant error 1, ki h = 0.3 a step: 0.3, 0.6, 0.9, then the integral stops AT the limit
-  // (holding 0.9 would leave the output short of it for ever), and stays there.
+  // I-only, constant error 1, ki h = 0.3 a step: 0.3, 0.6, 0.9, then the integral stops AT the
+  // limit (holding 0.9 would leave the output short of it for ever), and stays there.
   pfollow::PidConfig<T> ic;
   ic.kp = T(0);
   ic.ki = T(3);
@@ -708,4 +712,147 @@ TEMPLATE_TEST_CASE("Pid: update, track, set_config and reset allocate nothing", 
     CHECK(counter.allocations() == 0);
     CHECK(std::isfinite(sum));
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Overflowing samples: finite inputs of extreme magnitude never poison the state
+
+namespace {
+/// All numbers of a result finite.
+template <typename T>
+bool result_finite(const pfollow::PidResult<T>& r) {
+  return std::isfinite(r.output) && std::isfinite(r.p_term) && std::isfinite(r.i_term) &&
+         std::isfinite(r.d_term) && std::isfinite(r.feed_forward) && std::isfinite(r.error);
+}
+}  // namespace
+
+TEST_CASE("Pid: a denormal dt or an overflowing error is NonFiniteResult, state untouched",
+          "[pid]") {
+  // 1 / (Tf + h) is infinite for h = 4.9e-324 (and Tf * inv NaN), even with kd = 0.
+  auto pid = make(pfollow::PidConfigd{});
+  auto twin = make(pfollow::PidConfigd{});
+  REQUIRE(pid.update(1, 0, 0.01).status == PidStatus::Ok);
+  REQUIRE(twin.update(1, 0, 0.01).status == PidStatus::Ok);
+  const auto before = pid.last_result();
+  const auto r = pid.update(1, 0, 4.9e-324);
+  CHECK(r.status == PidStatus::NonFiniteResult);
+  CHECK_FALSE(r.ok());
+  CHECK(r.output == before.output);
+  CHECK(std::string(pfollow::to_string(r.status)) == "NonFiniteResult");
+  // The next sample is what it would have been without the bad one.
+  const auto next = pid.update(1, 0.5, 0.01);
+  const auto expected = twin.update(1, 0.5, 0.01);
+  CHECK(next.status == PidStatus::Ok);
+  CHECK(next.output == expected.output);
+  CHECK(next.d_term == expected.d_term);
+  CHECK(result_finite(next));
+
+  // ki e h = 0 * inf: r - y overflows.
+  pfollow::PidConfigd ci;
+  ci.ki = 1;
+  auto pi = make(ci);
+  REQUIRE(pi.update(0, 0, 0.01).ok());
+  CHECK(pi.update(1e308, -1e308, 0.01).status == PidStatus::NonFiniteResult);
+  CHECK(pi.i_term() == 0);
+  const auto after = pi.update(1, 0, 0.01);
+  CHECK(after.status == PidStatus::Ok);
+  CHECK(after.i_term == Approx(0.01));
+  // Fixed-sample-time mode: the accumulator is restored too.
+  ci.sample_time_s = 0.01;
+  auto fixed = make(ci);
+  auto fixed_twin = make(ci);
+  (void)fixed.update(0, 0, 0.01);
+  (void)fixed_twin.update(0, 0, 0.01);
+  (void)fixed.update(0, 0, 0.004);
+  (void)fixed_twin.update(0, 0, 0.004);
+  CHECK(fixed.update(1e308, -1e308, 0.01).status == PidStatus::NonFiniteResult);
+  CHECK(fixed.update(1, 0, 0.003).status == fixed_twin.update(1, 0, 0.003).status);
+  CHECK(fixed.update(1, 0, 0.004).output == fixed_twin.update(1, 0, 0.004).output);
+}
+
+TEST_CASE("Pid (float): dt = 1e-45 is NonFiniteResult and the loop continues", "[pid]") {
+  pfollow::PidConfigf c;
+  c.kd = 0.1f;
+  auto pid = make(c);
+  REQUIRE(pid.update(1.0f, 0.0f, 0.01f).ok());
+  const auto r = pid.update(1.0f, 0.2f, 1e-45f);
+  CHECK(r.status == PidStatus::NonFiniteResult);
+  const auto next = pid.update(1.0f, 0.2f, 0.01f);
+  CHECK(next.status == PidStatus::Ok);
+  CHECK(next.d_term == Approx(-0.1 * 0.2 / 0.01).epsilon(1e-5));
+  CHECK(result_finite(next));
+}
+
+TEST_CASE("Pid: set_config whose bumpless transfer overflows changes nothing", "[pid]") {
+  pfollow::PidConfigd c;
+  c.kp = 1;
+  auto pid = make(c);
+  REQUIRE(pid.update(1e300, -1e300, 0.01).ok());  // e = 2e300, P = 2e300
+  const auto before = pid.last_result();
+  c.kp = 1e10;  // P would be 2e310
+  CHECK(pid.set_config(c) == PidConfigError::NonFiniteTransfer);
+  CHECK(pid.config().kp == 1);
+  CHECK(pid.last_result().output == before.output);
+  CHECK(pid.update(1, 0, 0.01).status == PidStatus::Ok);
+}
+
+TEMPLATE_TEST_CASE("Pid: randomised extreme inputs, status Ok => every term finite", "[pid]", float,
+                   double) {
+  using T = TestType;
+  const unsigned seed = 20261216;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  const T big = std::numeric_limits<T>::max(), tiny = std::numeric_limits<T>::denorm_min();
+  const T specials[] = {T(0),
+                        T(1),
+                        T(-1),
+                        big,
+                        -big,
+                        big / T(3),
+                        tiny,
+                        -tiny,
+                        T(1e-3),
+                        std::numeric_limits<T>::quiet_NaN(),
+                        std::numeric_limits<T>::infinity(),
+                        -std::numeric_limits<T>::infinity(),
+                        T(1e30),
+                        T(-1e30)};
+  const auto pick = [&]() -> T {
+    if (rng() % 3 == 0) return specials[rng() % std::size(specials)];
+    std::uniform_real_distribution<double> e(-40, 40);
+    const double mag = std::pow(10.0, e(rng));
+    return T((rng() % 2 ? 1 : -1) * std::min(mag, double(big)));
+  };
+  int ok = 0, rejected = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    pfollow::PidConfig<T> c;
+    c.kp = std::fabs(pick());
+    c.ki = std::fabs(pick());
+    c.kd = std::fabs(pick());
+    c.derivative_filter_s = std::fabs(pick());
+    c.anti_windup = static_cast<AntiWindup>(rng() % 3);
+    if (rng() % 2) {
+      c.output_min = T(-1);
+      c.output_max = T(1);
+    }
+    if (rng() % 3 == 0) c.sample_time_s = T(0.01);
+    auto pid = pfollow::Pid<T>::create(c);
+    if (!pid) continue;  // e.g. NaN or infinite gains
+    for (int k = 0; k < 50; ++k) {
+      const auto r = (rng() % 10 == 0) ? pid->track(pick(), pick(), pick(), std::fabs(pick()))
+                                       : pid->update(pick(), pick(), std::fabs(pick()), pick());
+      if (r.status == PidStatus::Ok) {
+        ++ok;
+        INFO("trial " << trial << " k " << k);
+        REQUIRE(result_finite(r));
+      } else {
+        ++rejected;
+      }
+      REQUIRE(result_finite(pid->last_result()));
+      REQUIRE(std::isfinite(pid->i_term()));
+    }
+  }
+  INFO("ok " << ok << " rejected " << rejected);
+  CHECK(ok > 100);
+  CHECK(rejected > 100);
 }

@@ -38,6 +38,9 @@ enum class PidConfigError : std::uint8_t {
   InvalidDeadband,          ///< deadband NaN, infinite or < 0
   InvalidErrorWrap,  ///< error_wrap_period NaN, infinite, < 0, or > 0 without ProportionalOn::Error
   InvalidMode,       ///< an enum field holds no enumerator
+  /// set_config() only (never from validate()): the bumpless transfer at the last sample's inputs
+  /// overflows with the new gains; nothing was changed
+  NonFiniteTransfer,
 };
 
 /// Outcome of Pid::update().
@@ -49,6 +52,9 @@ enum class PidStatus : std::uint8_t {
   NonFiniteMeasurement,    ///< measurement NaN or infinite; rejected
   NonFiniteFeedForward,    ///< feed-forward NaN or infinite; rejected
   NonFiniteAppliedOutput,  ///< track(): applied output NaN or infinite; rejected
+  /// A term overflowed (an error beyond the Scalar range, a dt_s so small that 1 / (Tf + dt_s) is
+  /// infinite, ...): rejected, the state is left as it was (the next sample is computed normally)
+  NonFiniteResult,
 };
 
 [[nodiscard]] constexpr const char* to_string(PidConfigError e) noexcept {
@@ -79,6 +85,8 @@ enum class PidStatus : std::uint8_t {
       return "InvalidErrorWrap";
     case PidConfigError::InvalidMode:
       return "InvalidMode";
+    case PidConfigError::NonFiniteTransfer:
+      return "NonFiniteTransfer";
   }
   return "Unknown";
 }
@@ -99,6 +107,8 @@ enum class PidStatus : std::uint8_t {
       return "NonFiniteFeedForward";
     case PidStatus::NonFiniteAppliedOutput:
       return "NonFiniteAppliedOutput";
+    case PidStatus::NonFiniteResult:
+      return "NonFiniteResult";
   }
   return "Unknown";
 }
@@ -225,8 +235,9 @@ using PidResultf = PidResult<float>;
 ///   None:            I_k = I'_k
 ///   Clamping:        when v'_k = P_k + I'_k + D_k + f_k is beyond a limit L and s Ki e_k pushes
 ///                    further beyond it, the integral moves only up to the limit:
-///                    I_k = max(I_(k-1), L - P_k - D_k - f_k) at the upper limit (min at the lower);
-///                    else I'_k (conditional integration that lets the output reach the limit).
+///                    I_k = max(I_(k-1), L - P_k - D_k - f_k) at the upper limit (min at the
+///                    lower); else I'_k (conditional integration that lets the output reach the
+///                    limit).
 ///   BackCalculation: I_k = I'_k + (h / Tt)(u_k - v_k), solved implicitly (backward Euler):
 ///                    I_k = (I'_k + a (L - P_k - D_k - f_k)) / (1 + a), a = h / Tt, L the limit
 ///                    v'_k exceeds. Stable for every h / Tt. Tt = tracking_time_s, or when 0:
@@ -253,7 +264,9 @@ using PidResultf = PidResult<float>;
 /// Rejected inputs (dt_s <= 0 or non-finite, non-finite setpoint / measurement / feed-forward /
 /// applied output) return their status with the previous output and terms (0 before the first
 /// sample: applying it holds the actuator) and leave every state, including the sample-time
-/// accumulator, untouched.
+/// accumulator, untouched. So does a sample whose terms overflow (NonFiniteResult: finite inputs
+/// of extreme magnitude, e.g. r - y beyond the Scalar range, or a dt_s of a few denormals): one
+/// bad sample never poisons the state, and an Ok result never holds a NaN or an infinity.
 template <typename Scalar = double>
 class Pid {
  public:
@@ -274,6 +287,7 @@ class Pid {
     if (bad != PidStatus::Ok) return rejected(bad);
     Scalar h = dt_s;
     const Scalar period = config_.sample_time_s;
+    const Scalar elapsed_before = elapsed_s_;
     if (period > Scalar(0)) {
       if (initialized_) {
         const Scalar elapsed = elapsed_s_ + dt_s;
@@ -290,7 +304,9 @@ class Pid {
       }
       h = period;
     }
-    return compute(setpoint, measurement, h, feed_forward, nullptr);
+    const Result r = compute(setpoint, measurement, h, feed_forward, nullptr);
+    if (r.status != PidStatus::Ok) elapsed_s_ = elapsed_before;
+    return r;
   }
 
   /// One sample of period sample_time_s, now (for a loop driven by its own timer). InvalidDt when
@@ -299,8 +315,9 @@ class Pid {
                                      Scalar feed_forward = Scalar(0)) noexcept {
     const PidStatus bad = check(setpoint, measurement, config_.sample_time_s, feed_forward);
     if (bad != PidStatus::Ok) return rejected(bad);
-    elapsed_s_ = Scalar(0);
-    return compute(setpoint, measurement, config_.sample_time_s, feed_forward, nullptr);
+    const Result r = compute(setpoint, measurement, config_.sample_time_s, feed_forward, nullptr);
+    if (r.status == PidStatus::Ok) elapsed_s_ = Scalar(0);
+    return r;
   }
 
   /// Manual mode / tracking: the actuator is driven by applied_output (manual, another controller);
@@ -313,8 +330,9 @@ class Pid {
     if (bad == PidStatus::Ok && !std::isfinite(applied_output))
       bad = PidStatus::NonFiniteAppliedOutput;
     if (bad != PidStatus::Ok) return rejected(bad);
-    elapsed_s_ = Scalar(0);
-    return compute(setpoint, measurement, dt_s, feed_forward, &applied_output);
+    const Result r = compute(setpoint, measurement, dt_s, feed_forward, &applied_output);
+    if (r.status == PidStatus::Ok) elapsed_s_ = Scalar(0);
+    return r;
   }
 
   /// Clears the filter, the derivative memory, the last output and the sample-time accumulator; the
@@ -332,30 +350,41 @@ class Pid {
   [[nodiscard]] PidConfigError set_config(const Config& config) noexcept {
     const PidConfigError err = config.validate();
     if (err != PidConfigError::Ok) return err;
-    if (config.sample_time_s != config_.sample_time_s) elapsed_s_ = Scalar(0);
-    tracking_s_ = tracking_time(config);
     if (!initialized_) {
+      if (config.sample_time_s != config_.sample_time_s) elapsed_s_ = Scalar(0);
+      tracking_s_ = tracking_time(config);
       config_ = config;
       return err;
     }
+    // Computed into locals first: an overflow changes nothing (NonFiniteTransfer).
     const Scalar old_pd = last_.p_term + last_.d_term;
+    Scalar prev_x = prev_x_, filtered = filtered_derivative_, error = last_.error;
     if (config.derivative_on != config_.derivative_on || config.deadband != config_.deadband ||
         config.error_wrap_period != config_.error_wrap_period) {
       // The derivative input changes meaning: restart its memory at the last inputs.
       const Signals s = signals(config, last_setpoint_, last_measurement_);
-      prev_x_ = s.x;
-      if (config.derivative_on != config_.derivative_on) filtered_derivative_ = Scalar(0);
-      last_.error = s.e;
+      prev_x = s.x;
+      if (config.derivative_on != config_.derivative_on) filtered = Scalar(0);
+      error = s.e;
     }
+    const Signals s = signals(config, last_setpoint_, last_measurement_);
+    const Scalar sign = config.action == PidAction::Reverse ? Scalar(-1) : Scalar(1);
+    const Scalar p = sign * config.kp * s.p;
+    const Scalar d = sign * config.kd * filtered;
+    const Scalar integral =
+        clamp(integral_ + old_pd - (p + d), config.integral_min, config.integral_max);
+    const Scalar v = p + integral + d + last_.feed_forward;
+    if (!all_finite(p, d, integral, v, error, prev_x)) return PidConfigError::NonFiniteTransfer;
+    if (config.sample_time_s != config_.sample_time_s) elapsed_s_ = Scalar(0);
+    tracking_s_ = tracking_time(config);
     config_ = config;
-    const Signals s = signals(config_, last_setpoint_, last_measurement_);
-    const Scalar sign = action_sign();
-    last_.p_term = sign * config_.kp * s.p;
-    last_.d_term = sign * config_.kd * filtered_derivative_;
-    integral_ = clamp(integral_ + old_pd - (last_.p_term + last_.d_term), config_.integral_min,
-                      config_.integral_max);
+    prev_x_ = prev_x;
+    filtered_derivative_ = filtered;
+    last_.error = error;
+    last_.p_term = p;
+    last_.d_term = d;
+    integral_ = integral;
     last_.i_term = integral_;
-    const Scalar v = last_.p_term + last_.i_term + last_.d_term + last_.feed_forward;
     last_.output = clamp(v, config_.output_min, config_.output_max);
     last_.saturated = v != last_.output;
     return err;
@@ -427,6 +456,11 @@ class Pid {
     return PidStatus::Ok;
   }
 
+  template <typename... T>
+  static bool all_finite(T... x) noexcept {
+    return (std::isfinite(x) && ...);
+  }
+
   Result rejected(PidStatus status) const noexcept {
     Result r = last_;
     r.status = status;
@@ -447,16 +481,15 @@ class Pid {
     const Config& c = config_;
     const Scalar sign = action_sign();
     const Signals s = signals(c, r, y);
+    Scalar filtered = Scalar(0);
     if (initialized_) {
       const Scalar dx = wrap(s.x - prev_x_, c.error_wrap_period);
       // The division depends on h only, so it stays off the sample-to-sample dependency chain.
       const Scalar inv = Scalar(1) / (c.derivative_filter_s + h);
-      filtered_derivative_ = (c.derivative_filter_s * inv) * filtered_derivative_ + dx * inv;
-    } else {
-      filtered_derivative_ = Scalar(0);
+      filtered = (c.derivative_filter_s * inv) * filtered_derivative_ + dx * inv;
     }
     const Scalar p = sign * c.kp * s.p;
-    const Scalar d = sign * c.kd * filtered_derivative_;
+    const Scalar d = sign * c.kd * filtered;
     const Scalar pdf = p + d + f;
     Scalar integral;
     if (applied != nullptr) {
@@ -479,12 +512,17 @@ class Pid {
         integral = (tt * integral + h * (limit - pdf)) * inv;
       }
     }
-    integral_ = clamp(integral, c.integral_min, c.integral_max);
+    integral = clamp(integral, c.integral_min, c.integral_max);
+    const Scalar v = pdf + integral;
+    // Every term and the sum finite, or nothing changes (a NaN fails the comparison too).
+    if (!all_finite(filtered, v, p, d, integral, s.e, s.x))
+      return rejected(PidStatus::NonFiniteResult);
+    filtered_derivative_ = filtered;
+    integral_ = integral;
     prev_x_ = s.x;
     last_setpoint_ = r;
     last_measurement_ = y;
     initialized_ = true;
-    const Scalar v = pdf + integral_;
     const Scalar out = clamp(v, c.output_min, c.output_max);
     // Stored and returned field by field from registers: copying a just-written struct with wide
     // loads stalls on store forwarding (a third of the update's time).
