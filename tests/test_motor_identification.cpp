@@ -4,11 +4,13 @@
 // responses), or from a discrete plant's own difference equation: never from the code under test.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "pfollow/motor_identification.hpp"
@@ -563,4 +565,143 @@ TEST_CASE("ARX: the simulated fit uses the model's own outputs, the measured one
   pfollow::simulate_arx(fit, log.view(), got.data());
   for (std::size_t k = 0; k < 200; ++k) CHECK(got[k] == Approx(sim[k]).margin(1e-12));
   CHECK(fit.fit_percent == Approx(pfollow::nrmse_fit_percent(data.y.data(), sim.data(), 200, 1)));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Extreme values: an Ok result is finite, nothing that passes check_log reaches UB
+
+namespace {
+template <typename S>
+bool fopdt_finite(const pfollow::FopdtFit<S>& f) {
+  return std::isfinite(f.model.gain) && std::isfinite(f.model.time_constant_s) &&
+         std::isfinite(f.model.delay_s) && std::isfinite(f.output_offset) &&
+         std::isfinite(f.sample_time_s) && std::isfinite(f.fit_percent) &&
+         std::isfinite(f.rms_error);
+}
+template <typename S>
+bool arx_finite(const pfollow::ArxFit<S>& f) {
+  bool ok = std::isfinite(f.offset) && std::isfinite(f.sample_time_s) &&
+            std::isfinite(f.fit_percent) && std::isfinite(f.prediction_fit_percent) &&
+            std::isfinite(f.rcond);
+  for (const S a : f.a) ok = ok && std::isfinite(a);
+  for (const S b : f.b) ok = ok && std::isfinite(b);
+  return ok;
+}
+}  // namespace
+
+TEST_CASE("A log whose time span overflows is NonFiniteTime at the last sample",
+          "[motor_identification]") {
+  // Regular steps of max / 10, from -max to +max: each interval is finite, the span is not.
+  const double max = std::numeric_limits<double>::max();
+  Log log = prbs_log(1);
+  log.t_s.resize(21);
+  log.u.resize(21);
+  log.y.resize(21);
+  for (std::size_t k = 0; k < 21; ++k) log.t_s[k] = (static_cast<double>(k) - 10.0) * (max / 10);
+  const TypedLog<double> typed(log);
+  const auto check = pfollow::check_log(typed.view());
+  CHECK(check.status == IdentificationStatus::NonFiniteTime);
+  CHECK(check.bad_sample == 20);
+  CHECK(std::isnan(check.sample_time_s));
+  const auto fopdt = pfollow::identify_fopdt(typed.view());
+  CHECK(fopdt.status == IdentificationStatus::NonFiniteTime);
+  CHECK(fopdt.bad_sample == 20);
+  CHECK(pfollow::identify_arx(typed.view(), ArxOrder{1, 1, 1}).status ==
+        IdentificationStatus::NonFiniteTime);
+  // The same log on a finite span of the same shape is fine.
+  for (std::size_t k = 0; k < 21; ++k) log.t_s[k] = static_cast<double>(k) * 0.05;
+  CHECK(pfollow::check_log(TypedLog<double>(log).view()).ok());
+}
+
+TEST_CASE("ARX: one output of 1.1e117 among 20 rows is NonFiniteResult, not Ok with a NaN fit",
+          "[motor_identification]") {
+  // y_k = 0.5 y_(k-1) + u_(k-1), u = +-1, then y_18 = 1.1e117: the simulated response of the
+  // ARX(2, 1, 0) fit overflows (its fit was NaN with status Ok).
+  Log data;
+  std::mt19937 rng(3);
+  for (std::size_t k = 0; k < 20; ++k) {
+    data.t_s.push_back(0.01 * static_cast<double>(k));
+    data.u.push_back(rng() % 2 ? 1.0 : -1.0);
+    data.y.push_back(k > 0 ? 0.5 * data.y[k - 1] + data.u[k - 1] : 0.0);
+  }
+  data.y[18] = 1.1e117;
+  const TypedLog<double> log(data);
+  const auto fit = pfollow::identify_arx(log.view(), ArxOrder{2, 1, 0});
+  CHECK(fit.status == IdentificationStatus::NonFiniteResult);
+  CHECK(fit.a.empty());
+  CHECK(std::isnan(fit.fit_percent));
+  // Every other small order on this log: Ok only with finite numbers.
+  for (int na = 0; na <= 2; ++na)
+    for (int nb = 1; nb <= 2; ++nb)
+      for (int nk = 0; nk <= 1; ++nk) {
+        const auto f = pfollow::identify_arx(log.view(), ArxOrder{na, nb, nk});
+        INFO(na << " " << nb << " " << nk << ": " << pfollow::to_string(f.status));
+        CHECK((f.ok() ? arx_finite(f) : f.a.empty()));
+      }
+}
+
+TEST_CASE("ARX (float): a coefficient beyond float's range is NonFiniteResult, not b1 = inf",
+          "[motor_identification]") {
+  // y_k = 0.5 y_(k-1) + 1e45 u_(k-1), with u ~ 1e-30: y ~ 1e15, b1 = 1e45 > FLT_MAX.
+  std::vector<double> u = prbs_input(200, -1.0, 1.0, 9);
+  for (double& x : u) x *= 1e-30;
+  const Log data = discrete_plant({-0.5}, {1e45}, 1, 0.0, u);
+  const auto in_double = pfollow::identify_arx(TypedLog<double>(data).view(), ArxOrder{1, 1, 1});
+  REQUIRE(in_double.ok());
+  CHECK(in_double.b[0] == Approx(1e45).epsilon(1e-6));
+  const TypedLog<float> log(data);
+  const auto fit = pfollow::identify_arx(log.view(), ArxOrder{1, 1, 1});
+  CHECK(fit.status == IdentificationStatus::NonFiniteResult);
+  CHECK(fit.b.empty());
+  CHECK(std::string(pfollow::to_string(fit.status)) == "NonFiniteResult");
+}
+
+TEMPLATE_TEST_CASE("identification: randomised extreme logs, status Ok => every number finite",
+                   "[motor_identification]", float, double) {
+  using S = TestType;
+  const unsigned seed = 424242;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  const double max = static_cast<double>(std::numeric_limits<S>::max());
+  const double specials[] = {
+      0.0,     1.0,    -1.0,     max,  -max,
+      max / 3, 1e-300, 4.9e-324, kNaN, std::numeric_limits<double>::infinity(),
+      1e117,   -1e30};
+  int ok = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const std::size_t n = 20 + rng() % 40;
+    const double scale_u = std::pow(10.0, std::uniform_real_distribution<double>(-30, 30)(rng));
+    const double scale_y = std::pow(10.0, std::uniform_real_distribution<double>(-30, 30)(rng));
+    const double ts = std::pow(10.0, std::uniform_real_distribution<double>(-300, 300)(rng));
+    Log data = discrete_plant({-0.6}, {0.8}, 1, 0.1,
+                              prbs_input(n, -1.0, 1.0, static_cast<std::uint32_t>(rng())));
+    for (std::size_t k = 0; k < n; ++k) {
+      data.t_s.push_back(0);
+      data.t_s[k] = static_cast<double>(k) * ts;
+      data.u[k] *= scale_u;
+      data.y[k] *= scale_y;
+    }
+    data.t_s.resize(n);
+    for (int e = static_cast<int>(rng() % 3); e > 0; --e) {  // a few extreme samples
+      std::vector<double>* column = rng() % 2 ? &data.y : &data.u;
+      (*column)[rng() % n] = specials[rng() % (sizeof specials / sizeof specials[0])];
+    }
+    for (double& x : data.u) x = std::clamp(x, -max, max);  // finite in S, or a rejection
+    for (double& x : data.y) x = std::isfinite(x) ? std::clamp(x, -max, max) : x;
+    const TypedLog<S> log(data);
+    INFO("trial " << trial);
+    const auto fopdt = pfollow::identify_fopdt(log.view());
+    if (fopdt.ok()) {
+      ++ok;
+      REQUIRE(fopdt_finite(fopdt));
+    }
+    const auto arx = pfollow::identify_arx(
+        log.view(), ArxOrder{1 + static_cast<int>(rng() % 2), 1, static_cast<int>(rng() % 2)});
+    if (arx.ok()) {
+      ++ok;
+      REQUIRE(arx_finite(arx));
+    }
+  }
+  INFO("ok " << ok);
+  CHECK(ok >= 3);  // not vacuous
 }

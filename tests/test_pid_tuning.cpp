@@ -3,9 +3,12 @@
 // I-only second-order loop), SIMC on the wheel motor, bad inputs, and no allocation.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <random>
+#include <string>
 #include <vector>
 
 #include "pfollow/pid_tuning.hpp"
@@ -209,7 +212,8 @@ TEMPLATE_TEST_CASE("simulate_closed_loop: P-only first-order loop matches its cl
   const auto sp = pfollow::simulate_closed_loop(m, c, spec);
   REQUIRE(sp.status == ClosedLoopStatus::Ok);
   CHECK_FALSE(sp.metrics.settled);
-  CHECK(std::isnan(sp.metrics.settling_time_s));
+  CHECK(sp.metrics.settling_time_s == T(1));  // not settled: the run's duration, a lower bound
+  CHECK(sp.metrics.risen);
   const double rise = -tau * std::log(1 - 0.9 / y_inf) + tau * std::log(1 - 0.1 / y_inf);
   CHECK(static_cast<double>(sp.metrics.rise_time_s) == Approx(rise).margin(2e-5));
   // IAE = integral of r - y: 0.05 t + 0.95 tau (1 - e^(-t/tau)) over 1 s, rectangle rule within h.
@@ -409,4 +413,135 @@ TEMPLATE_TEST_CASE("tune_pid and simulate_closed_loop with a reserved trace allo
   REQUIRE(b.ok());
   CHECK(a.metrics.settling_time_s == b.metrics.settling_time_s);
   CHECK(a.metrics.overshoot_fraction == b.metrics.overshoot_fraction);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Extreme values: Ok only with finite metrics, no undefined conversion, bounded memory
+
+namespace {
+template <typename T>
+bool metrics_finite(const pfollow::StepMetrics<T>& m) {
+  return std::isfinite(m.rise_time_s) && std::isfinite(m.settling_time_s) &&
+         std::isfinite(m.overshoot_fraction) && std::isfinite(m.peak_time_s) &&
+         std::isfinite(m.peak_effort) && std::isfinite(m.final_value) && std::isfinite(m.iae);
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("simulate_closed_loop: a delay far beyond the run never reaches the output",
+                   "[pid_tuning]", float, double) {
+  using T = TestType;
+  pfollow::PidConfig<T> c;
+  c.kp = T(2);
+  pfollow::ClosedLoopSpec<T> spec;  // 5 s at 1 ms
+  // 1e20 s / 1 ms is beyond every integer type; 1e9 s would be a 1e12-element history.
+  for (const double delay : {1e20, 1e9, 5.0005}) {
+    INFO("delay " << delay);
+    const pfollow::FopdtModel<T> m{T(1), T(1), T(delay)};
+    std::vector<pfollow::ClosedLoopSample<T>> trace;
+    const auto with_trace = pfollow::simulate_closed_loop(m, c, spec, &trace);
+    const auto without = pfollow::simulate_closed_loop(m, c, spec);
+    for (const auto& res : {with_trace, without}) {
+      REQUIRE(res.status == ClosedLoopStatus::Ok);
+      CHECK(res.metrics.final_value == 0);
+      CHECK_FALSE(res.metrics.risen);
+      CHECK_FALSE(res.metrics.settled);
+      CHECK(res.metrics.rise_time_s == T(5));
+      CHECK(res.metrics.settling_time_s == T(5));
+      CHECK(static_cast<double>(res.metrics.iae) ==
+            Approx(5.001).epsilon(1e-4));  // |1 - 0| x 5001 x h
+      CHECK(metrics_finite(res.metrics));
+    }
+    REQUIRE(trace.size() == 5001);
+    CHECK(trace.back().y == 0);
+    CHECK(trace.back().u == T(2));
+  }
+  // A delay of more than kMaxSimDelaySteps steps inside a longer run, without a trace.
+  pfollow::ClosedLoopSpec<T> longer;
+  longer.duration_s = T(20000);
+  const pfollow::FopdtModel<T> m{T(1), T(1), T(17000)};
+  CHECK(pfollow::simulate_closed_loop(m, c, longer).status == ClosedLoopStatus::DelayTooLong);
+  CHECK(std::string(pfollow::to_string(ClosedLoopStatus::DelayTooLong)) == "DelayTooLong");
+}
+
+TEMPLATE_TEST_CASE("simulate_closed_loop: an overflowing IAE is NonFiniteMetric, not Ok",
+                   "[pid_tuning]", float, double) {
+  using T = TestType;
+  pfollow::PidConfig<T> c;
+  c.kp = 0;  // u = 0, y stays at 0: |r - y| = r for 5001 samples
+  pfollow::ClosedLoopSpec<T> spec;
+  spec.setpoint = std::numeric_limits<T>::max() / T(2);
+  spec.dt_s = T(1);
+  spec.duration_s = T(10);
+  const auto res = pfollow::simulate_closed_loop(wheel<T>(), c, spec);
+  CHECK(res.status == ClosedLoopStatus::NonFiniteMetric);
+  CHECK_FALSE(res.ok());
+  // r - y beyond the Scalar range: the Pid refuses the sample, the loop is Diverged.
+  spec.setpoint = std::numeric_limits<T>::max();
+  spec.initial_output = -std::numeric_limits<T>::max();
+  CHECK(pfollow::simulate_closed_loop(wheel<T>(), c, spec).status == ClosedLoopStatus::Diverged);
+}
+
+TEMPLATE_TEST_CASE("pid tuning: randomised extreme models and specs, status Ok => finite",
+                   "[pid_tuning]", float, double) {
+  using T = TestType;
+  const unsigned seed = 7041;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  const T big = std::numeric_limits<T>::max();
+  const T specials[] = {T(0),
+                        T(1),
+                        T(-1),
+                        big,
+                        -big,
+                        big / 4,
+                        T(1e-3),
+                        T(0.5),
+                        T(1e30),
+                        T(-1e30),
+                        std::numeric_limits<T>::denorm_min(),
+                        std::numeric_limits<T>::min(),
+                        std::numeric_limits<T>::quiet_NaN(),
+                        std::numeric_limits<T>::infinity()};
+  const auto pick = [&]() -> T {
+    if (rng() % 3 == 0) return specials[rng() % (sizeof specials / sizeof specials[0])];
+    std::uniform_real_distribution<double> e(-30, 30);
+    return T((rng() % 2 ? 1 : -1) * std::pow(10.0, e(rng)));
+  };
+  int ok = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const pfollow::FopdtModel<T> m{pick(), std::fabs(pick()), std::fabs(pick())};
+    const auto rule = static_cast<TuningRule>(rng() % 4);
+    const auto gains = pfollow::tune_pid(m, rule, std::fabs(pick()));
+    if (gains) {
+      INFO("trial " << trial);
+      REQUIRE(std::isfinite(gains->kp));
+      REQUIRE(std::isfinite(gains->ki));
+      REQUIRE(std::isfinite(gains->kd));
+    }
+    pfollow::PidConfig<T> c;
+    if (gains && rng() % 2) {
+      c.set_gains(*gains);
+    } else {
+      c.kp = std::fabs(pick());
+      c.ki = std::fabs(pick());
+    }
+    if (rng() % 2) {
+      c.output_min = T(-1);
+      c.output_max = T(1);
+    }
+    pfollow::ClosedLoopSpec<T> spec;
+    spec.setpoint = pick();
+    spec.initial_output = rng() % 2 ? T(0) : pick();
+    spec.dt_s = std::fabs(pick());
+    spec.duration_s = spec.dt_s * T(1 + rng() % 300);
+    spec.reference = rng() % 2 ? StepReference::Setpoint : StepReference::FinalValue;
+    const auto res = pfollow::simulate_closed_loop(m, c, spec);
+    if (res.ok()) {
+      ++ok;
+      INFO("trial " << trial);
+      REQUIRE(metrics_finite(res.metrics));
+    }
+  }
+  INFO("ok " << ok);
+  CHECK(ok > 10);
 }

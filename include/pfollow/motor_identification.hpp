@@ -58,12 +58,13 @@ namespace pfollow {
 /// offending sample (the first one).
 enum class IdentificationStatus : std::uint8_t {
   Ok,
-  InvalidConfig,      ///< config.validate() != Ok
-  InvalidOrder,       ///< ARX: not 0 <= na <= 16, 1 <= nb <= 16, 0 <= nk <= 10000
-  TooShort,           ///< fewer than min_samples samples, or fewer ARX rows than 2 x its parameters
-  NonFiniteTime,      ///< t_s[bad_sample] is NaN or infinite
-  NonFiniteInput,     ///< u[bad_sample] is NaN or infinite
-  NonFiniteOutput,    ///< y[bad_sample] is NaN or infinite
+  InvalidConfig,    ///< config.validate() != Ok
+  InvalidOrder,     ///< ARX: not 0 <= na <= 16, 1 <= nb <= 16, 0 <= nk <= 10000
+  TooShort,         ///< fewer than min_samples samples, or fewer ARX rows than 2 x its parameters
+  NonFiniteTime,    ///< t_s[bad_sample] is NaN or infinite, or the span t_s[N-1] - t_s[0] overflows
+                    ///< (bad_sample = N - 1)
+  NonFiniteInput,   ///< u[bad_sample] is NaN or infinite
+  NonFiniteOutput,  ///< y[bad_sample] is NaN or infinite
   TimeNotIncreasing,  ///< t_s[bad_sample] <= t_s[bad_sample - 1]
   IrregularSampling,  ///< |t_s[bad_sample] - t_s[bad_sample - 1] - Ts| > sampling_tolerance Ts
   ConstantInput,      ///< u never changes: nothing to identify from
@@ -71,6 +72,9 @@ enum class IdentificationStatus : std::uint8_t {
   IllConditioned,     ///< the least-squares problem is rank deficient (reciprocal condition <
                       ///< rcond_min)
   NoStableFit,        ///< FOPDT: no delay gives a stable first-order lag (0 < a < 1, K != 0)
+  /// A coefficient or fit is not finite or beyond the Scalar range (data of extreme magnitude, or
+  /// an ARX model whose simulated response overflows): no result is Ok with a NaN or an infinity
+  NonFiniteResult,
 };
 
 [[nodiscard]] constexpr const char* to_string(IdentificationStatus s) noexcept {
@@ -101,6 +105,8 @@ enum class IdentificationStatus : std::uint8_t {
       return "IllConditioned";
     case IdentificationStatus::NoStableFit:
       return "NoStableFit";
+    case IdentificationStatus::NonFiniteResult:
+      return "NonFiniteResult";
   }
   return "Unknown";
 }
@@ -253,7 +259,11 @@ template <typename Scalar>
     dev += v * v;
   }
   if (!(dev > 0)) return std::numeric_limits<Scalar>::quiet_NaN();
-  return static_cast<Scalar>(100.0 * (1.0 - std::sqrt(err / dev)));
+  const double fit = 100.0 * (1.0 - std::sqrt(err / dev));
+  // Below the Scalar range (or an overflowed err): -inf, a defined conversion.
+  if (fit < -static_cast<double>(std::numeric_limits<Scalar>::max()))
+    return -std::numeric_limits<Scalar>::infinity();
+  return static_cast<Scalar>(fit);
 }
 
 /// Checks a log in this order: config, size (TooShort), finiteness per sample (t, u, y), strictly
@@ -285,6 +295,7 @@ template <typename Scalar>
   }
   const double ts = (static_cast<double>(log.t_s[n - 1]) - static_cast<double>(log.t_s[0])) /
                     static_cast<double>(n - 1);
+  if (!(std::isfinite(ts) && ts > 0)) return fail(IdentificationStatus::NonFiniteTime, n - 1);
   const double tol = static_cast<double>(config.sampling_tolerance) * ts;
   for (std::size_t k = 1; k < n; ++k) {
     const double dt = static_cast<double>(log.t_s[k]) - static_cast<double>(log.t_s[k - 1]);
@@ -307,6 +318,12 @@ template <typename Scalar>
 }
 
 namespace detail {
+
+/// True when x is finite and within the range of Scalar (so that the conversion is defined).
+template <typename Scalar>
+[[nodiscard]] inline bool representable(double x) noexcept {
+  return std::abs(x) <= static_cast<double>(std::numeric_limits<Scalar>::max());
+}
 
 /// FOPDT parameters of the output-error fit, in double.
 struct FopdtParams {
@@ -616,6 +633,15 @@ template <typename Scalar>
   }
   r.iterations = detail::refine_fopdt(best, best_sse, ts, max_delay_s, u.data(), y.data(), n,
                                       config.max_iterations, y_hat);
+  const double fit = nrmse_fit_percent(y.data(), y_hat.data(), n);
+  const double rms = std::sqrt(best_sse / static_cast<double>(n));
+  if (!detail::representable<Scalar>(best.gain) ||
+      !detail::representable<Scalar>(best.time_constant_s) ||
+      !detail::representable<Scalar>(best.delay_s) || !detail::representable<Scalar>(best.offset) ||
+      !detail::representable<Scalar>(fit) || !detail::representable<Scalar>(rms)) {
+    r.status = IdentificationStatus::NonFiniteResult;
+    return r;
+  }
   const FopdtModel<Scalar> model{static_cast<Scalar>(best.gain),
                                  static_cast<Scalar>(best.time_constant_s),
                                  static_cast<Scalar>(best.delay_s)};
@@ -625,8 +651,8 @@ template <typename Scalar>
   }
   r.model = model;
   r.output_offset = static_cast<Scalar>(best.offset);
-  r.fit_percent = static_cast<Scalar>(nrmse_fit_percent(y.data(), y_hat.data(), n));
-  r.rms_error = static_cast<Scalar>(std::sqrt(best_sse / static_cast<double>(n)));
+  r.fit_percent = static_cast<Scalar>(fit);
+  r.rms_error = static_cast<Scalar>(rms);
   return r;
 }
 
@@ -649,7 +675,11 @@ void simulate_arx(const ArxFit<Scalar>& fit, const MotorLogView<Scalar>& log,
     for (std::size_t j = 0; j < nb; ++j) {
       v += static_cast<double>(fit.b[j]) * static_cast<double>(log.u[k - nk - j]);
     }
-    y_out[k] = static_cast<Scalar>(v);
+    // Beyond the Scalar range: +-inf (a defined conversion; the response has diverged).
+    y_out[k] = detail::representable<Scalar>(v) || std::isnan(v)
+                   ? static_cast<Scalar>(v)
+                   : (v > 0 ? std::numeric_limits<Scalar>::infinity()
+                            : -std::numeric_limits<Scalar>::infinity());
   }
 }
 
@@ -703,6 +733,10 @@ template <typename Scalar>
     r.status = IdentificationStatus::IllConditioned;
     return r;
   }
+  if (!std::all_of(theta.begin(), theta.end(), detail::representable<Scalar>)) {
+    r.status = IdentificationStatus::NonFiniteResult;
+    return r;
+  }
   r.a.resize(na);
   r.b.resize(nb);
   for (std::size_t i = 0; i < na; ++i) r.a[i] = static_cast<Scalar>(theta[i]);
@@ -718,11 +752,21 @@ template <typename Scalar>
     for (std::size_t c = 0; c < params; ++c) v += x(row, static_cast<Eigen::Index>(c)) * theta[c];
     predicted[k] = v;
   }
-  r.prediction_fit_percent =
-      static_cast<Scalar>(nrmse_fit_percent(y.data(), predicted.data(), n, n0));
+  const double prediction_fit = nrmse_fit_percent(y.data(), predicted.data(), n, n0);
+  r.prediction_fit_percent = detail::representable<Scalar>(prediction_fit)
+                                 ? static_cast<Scalar>(prediction_fit)
+                                 : std::numeric_limits<Scalar>::quiet_NaN();
   std::vector<Scalar> simulated(n);
   simulate_arx(r, log, simulated.data());
   r.fit_percent = nrmse_fit_percent(log.y, simulated.data(), n, n0);
+  if (!std::isfinite(r.fit_percent) || !std::isfinite(r.prediction_fit_percent)) {
+    const ArxOrder kept = r.order;
+    const std::size_t bad_sample = r.bad_sample;
+    r = ArxFit<Scalar>{};
+    r.order = kept;
+    r.bad_sample = bad_sample;
+    r.status = IdentificationStatus::NonFiniteResult;
+  }
   return r;
 }
 

@@ -129,17 +129,19 @@ using ClosedLoopSpecf = ClosedLoopSpec<float>;
 /// ref = the setpoint or the final value.
 template <typename Scalar = double>
 struct StepMetrics {
-  /// 10 % to 90 % of the step, first crossings, interpolated between samples; NaN if 90 % is never
-  /// reached.
-  Scalar rise_time_s = std::numeric_limits<Scalar>::quiet_NaN();
-  /// Time after which y stays within the settling band (2 %) of ref (the interpolated last exit);
-  /// NaN if y is outside the band at the end.
-  Scalar settling_time_s = std::numeric_limits<Scalar>::quiet_NaN();
+  /// 10 % to 90 % of the step, first crossings, interpolated between samples. When 90 % is never
+  /// reached (risen = false) the run's duration, a lower bound (decided: an Ok result holds no
+  /// NaN).
+  Scalar rise_time_s = Scalar(0);
+  /// Time after which y stays within the settling band (2 %) of ref (the interpolated last exit).
+  /// When y is outside the band at the end (settled = false) the run's duration, a lower bound.
+  Scalar settling_time_s = Scalar(0);
   Scalar overshoot_fraction = Scalar(0);  ///< max(0, peak beyond ref) / |step|
   Scalar peak_time_s = Scalar(0);         ///< time of the peak of y in the step direction
   Scalar peak_effort = Scalar(0);         ///< max |u| (plant input units)
   Scalar final_value = Scalar(0);         ///< y at the end
   Scalar iae = Scalar(0);                 ///< integral of |setpoint - y| dt (rectangle rule)
+  bool risen = false;                     ///< y reached 90 % of the step
   bool settled = false;                   ///< y within the band at the end
 };
 using StepMetricsd = StepMetrics<double>;
@@ -160,7 +162,13 @@ enum class ClosedLoopStatus : std::uint8_t {
   InvalidConfig,  ///< the PidConfig fails validate()
   InvalidSpec,    ///< dt_s or duration_s not finite > 0, duration_s < dt_s, more than 2^31 steps, a
                   ///< non-finite setpoint / initial output / feed-forward, a zero step, bad band
-  Diverged,       ///< y became non-finite (an unstable loop); metrics up to then
+  Diverged,       ///< y or a Pid term became non-finite (an unstable loop); metrics up to then
+  /// The delay spans more than kMaxSimDelaySteps steps of a run at least that long and no trace was
+  /// given: the delayed-input history would need more than 128 MiB
+  DelayTooLong,
+  /// A metric overflowed (e.g. the IAE of a setpoint near the Scalar range): finite numbers only
+  /// come with Ok
+  NonFiniteMetric,
 };
 
 [[nodiscard]] constexpr const char* to_string(ClosedLoopStatus s) noexcept {
@@ -175,6 +183,10 @@ enum class ClosedLoopStatus : std::uint8_t {
       return "InvalidSpec";
     case ClosedLoopStatus::Diverged:
       return "Diverged";
+    case ClosedLoopStatus::DelayTooLong:
+      return "DelayTooLong";
+    case ClosedLoopStatus::NonFiniteMetric:
+      return "NonFiniteMetric";
   }
   return "Unknown";
 }
@@ -195,6 +207,15 @@ namespace detail {
 /// kPidSimRing samples on the stack, else (longer delays without a trace) a heap ring.
 inline constexpr std::size_t kPidSimRing = 1024;
 
+}  // namespace detail
+
+/// Longest delay, in steps, that simulate_closed_loop() simulates without a trace when the run is
+/// longer than it (the history ring; 2^24 doubles = 128 MiB). A delay longer than the run needs no
+/// history (the input never reaches the output) and is always fine.
+inline constexpr std::size_t kMaxSimDelaySteps = std::size_t{1} << 24;
+
+namespace detail {
+
 template <typename Scalar, typename OnSample>
 ClosedLoopStatus run_closed_loop(const FopdtModel<Scalar>& model, const PidConfig<Scalar>& config,
                                  const ClosedLoopSpec<Scalar>& spec, std::size_t steps,
@@ -203,23 +224,31 @@ ClosedLoopStatus run_closed_loop(const FopdtModel<Scalar>& model, const PidConfi
   const Scalar h = spec.dt_s;
   const Scalar k_gain = model.gain, t_c = model.time_constant_s;
   const Scalar delay_steps = model.delay_s / h;
-  std::size_t n = static_cast<std::size_t>(std::floor(delay_steps));
-  Scalar eps = model.delay_s - static_cast<Scalar>(n) * h;
-  if (eps >= h) {  // rounding of floor()
-    ++n;
-    eps = Scalar(0);
+  // A delay beyond the run: the input never reaches y within it (weights 0, no history). Tested
+  // before the conversion, which would be undefined for delay_s / h beyond every integer type.
+  const bool beyond_run = !(delay_steps < static_cast<Scalar>(steps + 1));
+  std::size_t n = 0;
+  Scalar eps = Scalar(0);
+  if (!beyond_run) {
+    n = static_cast<std::size_t>(std::floor(delay_steps));
+    eps = model.delay_s - static_cast<Scalar>(n) * h;
+    if (eps >= h) {  // rounding of floor()
+      ++n;
+      eps = Scalar(0);
+    }
+    if (eps < Scalar(0)) eps = Scalar(0);
   }
-  if (eps < Scalar(0)) eps = Scalar(0);
   const Scalar a = std::exp(-h / t_c);
   const Scalar a_part = std::exp(-(h - eps) / t_c);
-  const Scalar b_old = k_gain * (a_part - a);          // weight of u_(k-n-1)
-  const Scalar b_new = k_gain * (Scalar(1) - a_part);  // weight of u_(k-n)
+  const Scalar b_old = beyond_run ? Scalar(0) : k_gain * (a_part - a);  // weight of u_(k-n-1)
+  const Scalar b_new = beyond_run ? Scalar(0) : k_gain * (Scalar(1) - a_part);  // of u_(k-n)
 
   std::array<Scalar, kPidSimRing> ring{};
   std::vector<Scalar> heap_ring;
   const std::size_t ring_size = n + 2;
   Scalar* ring_data = ring.data();
   if (trace == nullptr && ring_size > kPidSimRing) {
+    if (n > kMaxSimDelaySteps) return ClosedLoopStatus::DelayTooLong;
     heap_ring.assign(ring_size, Scalar(0));
     ring_data = heap_ring.data();
   }
@@ -239,7 +268,11 @@ ClosedLoopStatus run_closed_loop(const FopdtModel<Scalar>& model, const PidConfi
       return ClosedLoopStatus::Diverged;
     }
     const PidResult<Scalar> r = pid->update(spec.setpoint, y, h, spec.feed_forward);
-    const Scalar u = r.ok() ? r.output : Scalar(0);
+    if (!r.ok()) {  // a term overflowed (NonFiniteResult): the loop has left the Scalar range
+      if (trace != nullptr) trace->resize(k);
+      return ClosedLoopStatus::Diverged;
+    }
+    const Scalar u = r.output;
     on_sample(t, y, u);
     Scalar u_old, u_new;  // u_(k-n-1), u_(k-n); 0 before t = 0
     if (trace != nullptr) {
@@ -264,7 +297,8 @@ ClosedLoopStatus run_closed_loop(const FopdtModel<Scalar>& model, const PidConfi
 /// included) and measures the response. If trace is not null it is resized to the samples and
 /// filled (t, r, y, u); reserve() it beforehand (steps + 1 = round(duration_s / dt_s) + 1 samples)
 /// and nothing is allocated. Without a trace, delays up to 1022 steps need no allocation either
-/// (longer ones use a heap ring; an allocation failure terminates, the function being noexcept).
+/// (longer ones use a heap ring of up to kMaxSimDelaySteps, else DelayTooLong; an allocation
+/// failure terminates, the function being noexcept). When Ok every metric is finite.
 /// StepReference::FinalValue runs the loop twice (the first run finds the final value).
 template <typename Scalar>
 [[nodiscard]] ClosedLoopResult<Scalar> simulate_closed_loop(
@@ -358,9 +392,16 @@ template <typename Scalar>
   res.status = detail::run_closed_loop(model, config, spec, steps, trace, on_sample);
   m.final_value = last_y;
   m.overshoot_fraction = std::max(peak_z - Scalar(1), Scalar(0));
-  if (!std::isnan(t90)) m.rise_time_s = t90 - t10;
+  const Scalar run_s = static_cast<Scalar>(steps) * spec.dt_s;
+  m.risen = !std::isnan(t90);
+  m.rise_time_s = m.risen ? t90 - t10 : run_s;
   m.settled = inside && res.status == ClosedLoopStatus::Ok;
-  if (m.settled) m.settling_time_s = entered_t;
+  m.settling_time_s = m.settled ? entered_t : run_s;
+  if (res.status == ClosedLoopStatus::Ok &&
+      !(std::isfinite(m.rise_time_s) && std::isfinite(m.settling_time_s) &&
+        std::isfinite(m.overshoot_fraction) && std::isfinite(m.peak_time_s) &&
+        std::isfinite(m.peak_effort) && std::isfinite(m.final_value) && std::isfinite(m.iae)))
+    res.status = ClosedLoopStatus::NonFiniteMetric;
   return res;
 }
 
