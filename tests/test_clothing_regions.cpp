@@ -494,6 +494,25 @@ TEST_CASE("player_region_mask bad inputs", "[clothing_regions]") {
   CHECK_FALSE(none.ok());
 }
 
+TEST_CASE("player_region_mask: rectangles at the int range's ends clip without overflow",
+          "[clothing_regions]") {
+  constexpr int kMax = std::numeric_limits<int>::max();
+  constexpr int kMin = std::numeric_limits<int>::min();
+  cv::Mat labels(20, 30, CV_8U, cv::Scalar(2));
+  const ImageView lv{labels.data, 30, 20, static_cast<std::ptrdiff_t>(labels.step),
+                     PixelFormat::Gray8};
+  std::vector<std::uint8_t> buf(30 * 20, 7);
+  const MutableImageView m = MutableImageView::packed(buf.data(), 30, 20, PixelFormat::Gray8);
+  CHECK(player_region_mask(lv, 2, Rect{2147483600, 0, 100, 4}, m).status ==
+        RegionMaskStatus::EmptyRegion);
+  CHECK(player_region_mask(lv, 2, Rect{kMin, kMin, kMax, kMax}, m).status ==
+        RegionMaskStatus::EmptyRegion);
+  const RegionMask all = player_region_mask(lv, 2, Rect{-100, -100, kMax, kMax}, m);
+  CHECK(all.status == RegionMaskStatus::Ok);
+  CHECK(all.region == Rect{0, 0, 30, 20});
+  CHECK(all.pixel_count == 600);
+}
+
 namespace {
 
 // A rendered frontal person (BGR) and its label image; colours are exact so histograms are clean.

@@ -561,6 +561,34 @@ TEST_CASE("segment_clut: bad inputs give documented statuses", "[clut]") {
   CHECK(std::string(pfollow::to_string(ClutSegmentStatus::InvalidMask)) == "InvalidMask");
 }
 
+TEST_CASE("segment_clut and learn_clut: windows at the int range's ends clip without overflow",
+          "[clut]") {
+  constexpr int kMax = std::numeric_limits<int>::max();
+  constexpr int kMin = std::numeric_limits<int>::min();
+  cv::Mat img(10, 12, CV_8UC3, cv::Scalar(200, 30, 20));
+  const ImageView view = view_of(img, PixelFormat::Rgb8);
+  Clut clut;
+  clut.r.fill(1);
+  clut.g.fill(1);
+  // x + width = 2147483700 overflowed int.
+  CHECK(pfollow::segment_clut(view, Rect{2147483600, 0, 100, 4}, clut).status ==
+        ClutSegmentStatus::EmptyWindow);
+  CHECK(pfollow::learn_clut(view, Rect{2147483600, 0, 100, 4}).status ==
+        ClutLearnStatus::WindowOutsideImage);
+  CHECK(pfollow::segment_clut(view, Rect{kMin, kMin, kMax, kMax}, clut).status ==
+        ClutSegmentStatus::EmptyWindow);
+  const auto all = pfollow::segment_clut(view, Rect{-100, -100, kMax, kMax}, clut);
+  REQUIRE(all.ok());
+  CHECK(all.window == Rect{0, 0, 12, 10});
+  CHECK(all.pixel_count == 120);
+  const auto edge = pfollow::segment_clut(view, Rect{-2147483600, 0, kMax, 4}, clut);
+  REQUIRE(edge.ok());
+  CHECK(edge.window == Rect{0, 0, 12, 4});
+  const auto learned = pfollow::learn_clut(view, Rect{-100, kMin + 5, kMax, kMax});
+  CHECK(learned.window == Rect{0, 0, 12, 4});  // bottom = INT_MIN + 5 + INT_MAX = 4
+  CHECK(learned.ok());
+}
+
 // ---- learning
 // ---------------------------------------------------------------------------------------
 

@@ -968,6 +968,33 @@ TEST_CASE("bad inputs give their documented statuses and a cleared histogram", "
   CHECK(epa.compute(img, Rect{-9, -9, 10, 10}).status == HsHistogramStatus::NoPixels);
 }
 
+TEST_CASE("compute_into: rectangles at the int range's ends clip without overflow",
+          "[hs_histogram]") {
+  constexpr int kMax = std::numeric_limits<int>::max();
+  constexpr int kMin = std::numeric_limits<int>::min();
+  cv::Mat bgr = solid(40, 30, cv::Scalar(10, 200, 30));
+  const ImageView img = view_of(bgr, PixelFormat::Bgr8);
+  for (const HsWeighting weighting : {HsWeighting::Uniform, HsWeighting::Epanechnikov}) {
+    HsHistogramConfig cfg;
+    cfg.weighting = weighting;
+    const auto hist = HsHistogrammer::create(cfg);
+    REQUIRE(hist);
+    HsHistogram out;
+    CHECK(hist->compute_into(img, Rect{2147483600, 0, 100, 4}, out) ==
+          HsHistogramStatus::EmptyRegion);
+    CHECK(hist->compute_into(img, Rect{kMin, kMin, kMax, kMax}, out) ==
+          HsHistogramStatus::EmptyRegion);
+    const HsHistogramStatus s = hist->compute_into(img, Rect{-2147483600, 0, kMax, 4}, out);
+    CHECK((s == HsHistogramStatus::Ok || s == HsHistogramStatus::NoPixels));
+    CHECK(out.region == Rect{0, 0, 40, 4});
+    if (weighting == HsWeighting::Uniform) {
+      REQUIRE(hist->compute_into(img, Rect{-100, -100, kMax, kMax}, out) == HsHistogramStatus::Ok);
+      CHECK(out.region == Rect{0, 0, 40, 30});
+      CHECK(out.pixel_count == 1200);
+    }
+  }
+}
+
 TEST_CASE("config validation and to_string", "[hs_histogram]") {
   HsHistogramConfig c;
   CHECK(c.validate() == HsConfigError::Ok);

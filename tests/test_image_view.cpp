@@ -106,3 +106,22 @@ TEST_CASE("Channel order offsets") {
   CHECK(pfollow::channels(PixelFormat::Gray8) == 1);
 }
 
+TEST_CASE("Rect: right() and bottom() saturate, intersect and clip are defined for every int") {
+  constexpr int kMax = std::numeric_limits<int>::max();
+  constexpr int kMin = std::numeric_limits<int>::min();
+  CHECK(Rect{2147483600, 0, 100, 4}.right() == kMax);  // 2147483700 does not fit an int
+  CHECK(Rect{0, kMax, 1, kMax}.bottom() == kMax);
+  CHECK(Rect{kMin, 0, -5, 1}.right() == kMin);
+  CHECK(Rect{kMin, 0, kMax, 1}.right() == -1);
+  CHECK(Rect{-2147483600, 0, kMax, 4}.right() == 47);
+  CHECK(pfollow::clip(Rect{2147483600, 0, 100, 4}, 640, 480).empty());
+  CHECK(pfollow::clip(Rect{-2147483600, 0, kMax, 4}, 640, 480) == Rect{0, 0, 47, 4});
+  CHECK(pfollow::clip(Rect{kMin, kMin, kMax, kMax}, 640, 480).empty());
+  CHECK(pfollow::clip(Rect{-100, -100, kMax, kMax}, 640, 480) == Rect{0, 0, 640, 480});
+  CHECK(pfollow::clip(Rect{kMax, kMax, kMax, kMax}, 640, 480).empty());
+  CHECK(pfollow::intersect(Rect{kMin, kMin, kMax, kMax}, Rect{-5, -5, kMax, kMax}) ==
+        Rect{-5, -5, kMax + kMin + 5, kMax + kMin + 5});
+  CHECK(Rect{0, 0, kMax, kMax}.contains(Rect{2147483600, 0, 100, 4}));  // cut at INT_MAX
+  CHECK_FALSE(Rect{2147483600, 0, 100, 4}.contains(kMax, 0));
+  CHECK(Rect{2147483600, 0, 100, 4}.contains(kMax - 1, 0));
+}

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <type_traits>
 
 #include "pfollow/detail/assert.hpp"
@@ -32,7 +33,10 @@ struct ChannelOffsets {
   return f == PixelFormat::Bgr8 ? ChannelOffsets{2, 1, 0} : ChannelOffsets{0, 1, 2};
 }
 
-/// Integer pixel rectangle [x, x + width) x [y, y + height). Empty when width or height <= 0.
+/// Integer pixel rectangle [x, x + width) x [y, y + height). Empty when width or height <= 0. Any
+/// int values are allowed: right() and bottom() saturate at the int range instead of overflowing,
+/// so a rectangle reaching beyond INT_MAX is cut there (no image is that wide), and intersect() /
+/// clip() are defined for every input.
 struct Rect {
   int x = 0;
   int y = 0;
@@ -44,8 +48,10 @@ struct Rect {
   [[nodiscard]] constexpr std::int64_t area() const noexcept {
     return empty() ? 0 : std::int64_t{width} * std::int64_t{height};
   }
-  [[nodiscard]] constexpr int right() const noexcept { return x + width; }    ///< one past the last column
-  [[nodiscard]] constexpr int bottom() const noexcept { return y + height; }  ///< one past the last row
+  /// One past the last column, x + width saturated to the int range.
+  [[nodiscard]] constexpr int right() const noexcept { return saturate(std::int64_t{x} + width); }
+  /// One past the last row, y + height saturated to the int range.
+  [[nodiscard]] constexpr int bottom() const noexcept { return saturate(std::int64_t{y} + height); }
   [[nodiscard]] constexpr bool contains(int u, int v) const noexcept {
     return u >= x && v >= y && u < right() && v < bottom();
   }
@@ -58,6 +64,14 @@ struct Rect {
   }
   friend constexpr bool operator!=(const Rect& a, const Rect& b) noexcept { return !(a == b); }
 
+ private:
+  static constexpr int saturate(std::int64_t v) noexcept {
+    return v > std::numeric_limits<int>::max()   ? std::numeric_limits<int>::max()
+           : v < std::numeric_limits<int>::min() ? std::numeric_limits<int>::min()
+                                                 : static_cast<int>(v);
+  }
+
+ public:
   /// Rectangle of size w x h whose centre ((x + (w - 1) / 2, y + (h - 1) / 2)) is nearest to
   /// (cx, cy), ties rounded up. Non-finite or huge centres and non-positive sizes give an empty rectangle.
   template <typename Scalar>
@@ -79,6 +93,7 @@ struct Rect {
   const int x1 = std::min(a.right(), b.right());
   const int y1 = std::min(a.bottom(), b.bottom());
   if (x1 <= x0 || y1 <= y0) return {};
+  // x1 - x0 <= the narrower width (x0 >= each x, x1 <= each right()): no overflow.
   return {x0, y0, x1 - x0, y1 - y0};
 }
 
