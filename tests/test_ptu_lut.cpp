@@ -1002,3 +1002,110 @@ TEST_CASE("PtuLutBuilder: an invalid grid is a programming error (PFOLLOW_ASSERT
   pfollow::set_assert_handler(previous);
 }
 #endif
+
+// ---------------------------------------------------------------------------------------------
+// Extreme values: the builder never leaves a non-finite node, an Ok query is finite
+
+namespace {
+template <typename S>
+bool data_finite(const PtuLutData<S>& d) {
+  for (std::size_t k = 0; k < d.delta_pan_rad.size(); ++k)
+    if (!std::isfinite(d.delta_pan_rad[k]) || !std::isfinite(d.delta_tilt_rad[k])) return false;
+  return true;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("PtuLutBuilder: a plane beyond the Scalar range is filled from the nearest node",
+                   "[ptu_lut]", float, double) {
+  using S = TestType;
+  // 5 x 4 nodes; columns 0-2 measured with pan = (i - 1) x 0.9 max: the plane extrapolates 1.8 max
+  // and 2.7 max to columns 3 and 4 (not finite in double, beyond float's range in float).
+  const LutGrid g{40, 30, 10};
+  const S big = std::numeric_limits<S>::max() / S(10) * S(9);
+  PtuLutBuilder<S> b(g);
+  for (int j = 0; j < g.nodes_v(); ++j)
+    for (int i = 0; i < 3; ++i)
+      REQUIRE(b.set_node(i, j, {static_cast<S>(i - 1) * big, (j % 2 ? S(-1) : S(1)) * big}));
+  LutError err = LutError::InvalidGridStep;
+  const auto lut = b.build_lut(&err);
+  REQUIRE(lut.has_value());  // it was nullopt with error Ok
+  CHECK(err == LutError::Ok);
+  CHECK(data_finite(lut->data()));
+  for (int j = 0; j < g.nodes_v(); ++j) {
+    CHECK(lut->node(3, j).pan_rad == big);  // the nearest measured node, (2, j)
+    CHECK(lut->node(4, j).pan_rad == big);
+  }
+  // Queries between +-0.9 max are finite; the cell between 0.9 max nodes too.
+  for (double u = 0; u <= 39; u += 0.5)
+    for (double v = 0; v <= 29; v += 0.5) {
+      const auto q = lut->lookup(static_cast<S>(u), static_cast<S>(v));
+      INFO(u << " " << v);
+      REQUIRE(q.ok());
+      CHECK(q.delta.finite());
+    }
+}
+
+TEMPLATE_TEST_CASE("PtuLut: randomised extreme nodes and queries, status Ok => finite", "[ptu_lut]",
+                   float, double) {
+  using S = TestType;
+  const unsigned seed = 3141;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  const S big = std::numeric_limits<S>::max();
+  const S specials[] = {S(0),
+                        S(1),
+                        -S(1),
+                        big,
+                        -big,
+                        big / S(2),
+                        std::numeric_limits<S>::denorm_min(),
+                        std::numeric_limits<S>::min(),
+                        std::numeric_limits<S>::quiet_NaN(),
+                        std::numeric_limits<S>::infinity(),
+                        -std::numeric_limits<S>::infinity(),
+                        S(1e30),
+                        S(3.5)};
+  const auto pick = [&]() -> S {
+    if (rng() % 3 == 0) return specials[rng() % (sizeof specials / sizeof specials[0])];
+    return static_cast<S>(std::uniform_real_distribution<double>(-2, 2)(rng));
+  };
+  int ok = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const LutGrid g{2 + static_cast<int>(rng() % 60), 2 + static_cast<int>(rng() % 40),
+                    1 + static_cast<int>(rng() % 12)};
+    REQUIRE(g.validate() == LutError::Ok);
+    PtuLutBuilder<S> b(g);
+    const int nodes = g.node_count();
+    for (int k = 0; k < nodes / 2 + 1; ++k)
+      (void)b.set_node(static_cast<int>(rng() % static_cast<unsigned>(g.nodes_u())),
+                       static_cast<int>(rng() % static_cast<unsigned>(g.nodes_v())),
+                       {pick(), pick()});
+    (void)b.set_reference({pick(), pick()});
+    LutError err = LutError::Ok;
+    const auto lut = b.build_lut(&err);
+    INFO("trial " << trial);
+    if (!lut) {
+      CHECK(err != LutError::Ok);
+      continue;
+    }
+    REQUIRE(data_finite(lut->data()));
+    for (int q = 0; q < 100; ++q) {
+      const S u = rng() % 4 ? static_cast<S>(rng() % static_cast<unsigned>(g.image_width)) +
+                                  static_cast<S>(std::uniform_real_distribution<double>(0, 1)(rng))
+                            : pick();
+      const S v =
+          rng() % 4 ? static_cast<S>(rng() % static_cast<unsigned>(g.image_height)) : pick();
+      const auto l = lut->lookup(u, v);
+      if (l.ok()) {
+        ++ok;
+        REQUIRE(l.delta.finite());
+      }
+      const auto c = lut->centring_move(u, v, {pick(), pick()});
+      if (c.ok()) REQUIRE(c.delta.finite());
+      const auto p = lut->predict_pixel(u, v, {pick(), pick()});
+      if (p.ok()) REQUIRE((std::isfinite(p.u) && std::isfinite(p.v)));
+    }
+  }
+  INFO("ok " << ok);
+  CHECK(ok > 100);
+}

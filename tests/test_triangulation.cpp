@@ -916,3 +916,104 @@ TEMPLATE_TEST_CASE("triangulate_planar_target: sigma 0, statuses, no allocation"
     CHECK(counter.allocations() == 0);
   }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Extreme values: an Ok result is finite and positive where documented
+
+namespace {
+template <typename T>
+bool result_finite(const pfollow::TriangulationResult<T>& r) {
+  return std::isfinite(r.left_range_m) && std::isfinite(r.right_range_m) &&
+         std::isfinite(r.height_m) && std::isfinite(r.distance_m) && std::isfinite(r.bearing_rad) &&
+         std::isfinite(r.x_m) && std::isfinite(r.y_m) && std::isfinite(r.interior_left_rad) &&
+         std::isfinite(r.interior_right_rad);
+}
+}  // namespace
+
+TEST_CASE("triangulate: a 1e-200 m baseline gives a positive distance (no underflow of x^2)",
+          "[triangulation]") {
+  pfollow::TriangulationConfigd cfg;
+  cfg.baseline_m = 1e-200;
+  // Symmetric rays 45 deg inward: the target is w/2 ahead, d = w/2 = 5e-201 (x^2 underflowed to 0).
+  const double q = 0.78539816339744830962;
+  const auto r = pfollow::triangulate(cfg, -q, q);
+  REQUIRE(r.ok());
+  CHECK(r.distance_m == Approx(5e-201).epsilon(1e-12));
+  CHECK(r.x_m == Approx(5e-201).epsilon(1e-12));
+  CHECK(r.left_range_m > 0);
+  CHECK(r.right_range_m > 0);
+  // The uncertainty's d^2 underflows: not Ok rather than an infinite sigma.
+  const auto u = pfollow::triangulation_uncertainty(cfg, -q, q, {1e-3, 1e-3, 0});
+  if (u.ok()) CHECK((std::isfinite(u.distance_sigma_m) && std::isfinite(u.bearing_sigma_rad)));
+  const auto p = pfollow::triangulate_planar_target(cfg, -q, q, 1e-3, 1e-3);
+  CHECK(p.ok());
+  CHECK(p.distance_m > 0);
+  // A baseline of one denormal: l and r underflow to 0.
+  cfg.baseline_m = std::numeric_limits<double>::denorm_min();
+  const auto tiny = pfollow::triangulate(cfg, -1.5, 1.5);
+  CHECK(tiny.status == TriangulationStatus::Underflow);
+  CHECK(tiny.distance_m == 0);
+  CHECK(std::string(pfollow::to_string(TriangulationStatus::Underflow)) == "Underflow");
+}
+
+TEMPLATE_TEST_CASE("triangulation: randomised extreme inputs, status Ok => finite",
+                   "[triangulation]", float, double) {
+  using T = TestType;
+  const unsigned seed = 2718;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  const T big = std::numeric_limits<T>::max();
+  const T specials[] = {T(0),
+                        T(1),
+                        -T(1),
+                        big,
+                        -big,
+                        std::numeric_limits<T>::denorm_min(),
+                        std::numeric_limits<T>::min(),
+                        std::numeric_limits<T>::quiet_NaN(),
+                        std::numeric_limits<T>::infinity(),
+                        -std::numeric_limits<T>::infinity(),
+                        T(1e-200 > double(std::numeric_limits<T>::min()) ? 1e-200 : 1e-30),
+                        T(1.5707963),
+                        T(-1.5707963),
+                        T(3.1415926)};
+  const auto pick = [&]() -> T {
+    if (rng() % 3 == 0) return specials[rng() % (sizeof specials / sizeof specials[0])];
+    return T(std::uniform_real_distribution<double>(-2, 2)(rng));
+  };
+  const auto pick_scale = [&]() -> T {
+    if (rng() % 3 == 0) return std::fabs(specials[rng() % (sizeof specials / sizeof specials[0])]);
+    const double e = std::uniform_real_distribution<double>(-40, 40)(rng);
+    return T(std::pow(10.0, e));
+  };
+  int ok = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    pfollow::TriangulationConfig<T> cfg;
+    cfg.baseline_m = pick_scale();
+    cfg.max_range_m = rng() % 3 ? std::numeric_limits<T>::infinity() : pick_scale();
+    const T bl = pick(), br = pick();
+    INFO("trial " << trial << " w " << cfg.baseline_m << " max " << cfg.max_range_m << " bl " << bl
+                  << " br " << br);
+    const auto r = pfollow::triangulate(cfg, bl, br);
+    if (r.ok()) {
+      ++ok;
+      REQUIRE(result_finite(r));
+      REQUIRE(r.distance_m > 0);
+      REQUIRE(r.left_range_m > 0);
+      REQUIRE(r.right_range_m > 0);
+      REQUIRE(r.distance_m <= cfg.max_range_m);
+    }
+    const auto u = pfollow::triangulation_uncertainty(
+        cfg, bl, br, pfollow::TriangulationNoise<T>{pick_scale(), pick_scale(), pick_scale()});
+    if (u.ok())
+      REQUIRE((std::isfinite(u.distance_sigma_m) && std::isfinite(u.bearing_sigma_rad) &&
+               std::isfinite(u.x_sigma_m) && std::isfinite(u.y_sigma_m) &&
+               std::isfinite(u.xy_covariance_m2)));
+    const auto p = pfollow::triangulate_planar_target(cfg, bl, br, pick_scale(), pick_scale());
+    if (p.ok()) REQUIRE(result_finite(p));
+    const auto b = pfollow::predict_bearings(cfg, pick() * pick_scale(), pick() * pick_scale());
+    if (b.ok()) REQUIRE((std::isfinite(b.left_rad) && std::isfinite(b.right_rad)));
+  }
+  INFO("ok " << ok);
+  CHECK(ok > 100);
+}

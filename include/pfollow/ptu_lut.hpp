@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -121,9 +122,12 @@ struct PtuLutData {
 /// Outcome of a LUT query.
 enum class LutStatus : std::uint8_t {
   Ok,
-  NonFinite,     ///< a query coordinate or move is NaN or infinite
-  OutsideGrid,   ///< the pixel (or, for predict_pixel, the predicted pixel) is outside [0, W-1] x [0, H-1]
-  NotConverged,  ///< predict_pixel found no pixel with that LUT value (the LUT is not invertible there)
+  NonFinite,     ///< a query coordinate or move is NaN or infinite, or the interpolated value
+                 ///< overflows (node values near the Scalar range)
+  OutsideGrid,   ///< the pixel (or, for predict_pixel, the predicted pixel) is outside [0, W-1] x
+                 ///< [0, H-1]
+  NotConverged,  ///< predict_pixel found no pixel with that LUT value (the LUT is not invertible
+                 ///< there)
 };
 [[nodiscard]] constexpr const char* to_string(LutStatus s) noexcept {
   switch (s) {
@@ -178,7 +182,9 @@ class PtuLut {
     Cell c;
     const LutStatus s = locate(u, v, c);
     if (s != LutStatus::Ok) return {s, {}};
-    return {LutStatus::Ok, interpolate(c)};
+    const PanTilt<Scalar> value = interpolate(c);
+    if (!value.finite()) return {LutStatus::NonFinite, {}};
+    return {LutStatus::Ok, value};
   }
 
   /// The move that centres pixel (u, v) when the head is at `current`, compensated for the pose.
@@ -207,8 +213,10 @@ class PtuLut {
     const Scalar xr = x * std::cos(a) + z * std::sin(a);
     const Scalar zr = -x * std::sin(a) + z * std::cos(a);
     const Scalar pan_move = std::atan2(y, xr);
-    const Scalar tilt_target = std::atan2(-zr, std::sqrt(xr * xr + y * y));
-    return {LutStatus::Ok, {pan_move, tilt_target - current.tilt_rad}};
+    const Scalar tilt_target = std::atan2(-zr, std::hypot(xr, y));
+    const PanTilt<Scalar> move{pan_move, tilt_target - current.tilt_rad};
+    if (!move.finite()) return {LutStatus::NonFinite, {}};  // a current tilt near the Scalar range
+    return {LutStatus::Ok, move};
   }
 
   /// Where pixel (u, v) lands after the camera moves by `move` (delta pan, delta tilt): the pixel p'
@@ -221,6 +229,7 @@ class PtuLut {
     const LutQuery<Scalar> here = lookup(u, v);
     if (!here.ok()) return {here.status, 0, 0};
     const PanTilt<Scalar> target = here.delta - move;
+    if (!target.finite()) return {LutStatus::NonFinite, 0, 0};
     const Scalar max_u = static_cast<Scalar>(grid().image_width - 1);
     const Scalar max_v = static_cast<Scalar>(grid().image_height - 1);
     Scalar pu = u;
@@ -303,11 +312,13 @@ class PtuLut {
 
 /// Collects node measurements and fills the nodes that could not be measured.
 ///
-/// Filling: each unmeasured node gets, per component, a plane a + b u + c v fitted by weighted least
-/// squares (weights 1 / distance^2) to the measured nodes in the smallest square neighbourhood that
-/// holds at least 6 of them, not all on one line; the neighbourhood grows up to the whole grid. With
-/// fewer than 3 non-collinear measured nodes the nearest measured value is copied. A plane, unlike
-/// averaging, extrapolates the LUT's slope to unreachable border nodes.
+/// Filling: each unmeasured node gets, per component, a plane a + b u + c v fitted by weighted
+/// least squares (weights 1 / distance^2) to the measured nodes in the smallest square
+/// neighbourhood that holds at least 6 of them, not all on one line; the neighbourhood grows up to
+/// the whole grid. With fewer than 3 non-collinear measured nodes the nearest measured value is
+/// copied. A plane, unlike averaging, extrapolates the LUT's slope to unreachable border nodes. A
+/// plane value that is not finite or beyond the Scalar range (measured values near the range's
+/// ends) is replaced by the nearest measured value too, so every filled node is finite.
 template <typename Scalar = double>
 class PtuLutBuilder {
  public:
@@ -347,8 +358,9 @@ class PtuLutBuilder {
     return static_cast<int>(std::count(measured_.begin(), measured_.end(), std::uint8_t{1}));
   }
 
-  /// The complete LUT data, unmeasured nodes filled (see the class comment).
-  /// nullopt with `error` = NoMeasuredNode when nothing was measured.
+  /// The complete LUT data, unmeasured nodes filled (see the class comment). nullopt with `error`
+  /// = NoMeasuredNode when nothing was measured, or the reason PtuLutData::validate() gives (never
+  /// nullopt with Ok).
   [[nodiscard]] std::optional<PtuLutData<Scalar>> build(LutError* error = nullptr) const {
     if (error) *error = LutError::Ok;
     if (measured_count() == 0) {
@@ -360,13 +372,20 @@ class PtuLutBuilder {
     for (int j = 0; j < nv; ++j)
       for (int i = 0; i < nu; ++i)
         if (!is_measured(i, j)) fill(i, j, out);
+    if (const LutError e = out.validate(); e != LutError::Ok) {  // defensive: fill() keeps finite
+      if (error) *error = e;
+      return std::nullopt;
+    }
     return out;
   }
 
-  /// build() and create() in one step.
+  /// build() and create() in one step (nullopt with the reason in `error`, never with Ok).
   [[nodiscard]] std::optional<PtuLut<Scalar>> build_lut(LutError* error = nullptr) const {
     auto d = build(error);
     if (!d) return std::nullopt;
+    const LutError e = d->validate();
+    if (error) *error = e;
+    if (e != LutError::Ok) return std::nullopt;
     return PtuLut<Scalar>::create(std::move(*d));
   }
 
@@ -415,9 +434,16 @@ class PtuLutBuilder {
         const double cuv = A(1, 2) / A(0, 0) - mu * mv;
         if (cuu * cvv - cuv * cuv > 1e-6) {
           const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
-          out.delta_pan_rad[k0] = static_cast<Scalar>(ldlt.solve(bp)(0));
-          out.delta_tilt_rad[k0] = static_cast<Scalar>(ldlt.solve(bt)(0));
-          return;
+          const double pan = ldlt.solve(bp)(0), tilt = ldlt.solve(bt)(0);
+          // Finite and representable (a double -> float conversion out of range is undefined);
+          // else the nearest measured value below.
+          constexpr double kMax = static_cast<double>(std::numeric_limits<Scalar>::max());
+          if (std::abs(pan) <= kMax && std::abs(tilt) <= kMax) {
+            out.delta_pan_rad[k0] = static_cast<Scalar>(pan);
+            out.delta_tilt_rad[k0] = static_cast<Scalar>(tilt);
+            return;
+          }
+          break;
         }
       }
       if (last) break;

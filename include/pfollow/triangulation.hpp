@@ -86,6 +86,9 @@ enum class TriangulationStatus {
   RaysDoNotMeet,    ///< L + R >= pi (beta_left >= beta_right): parallel or diverging rays
   BeyondMaxRange,   ///< d > config.max_range_m (or d not representable)
   InvalidSigma,     ///< uncertainty / planar target only: a sigma is negative or not finite
+  /// l, r or d underflows to 0 (a baseline of a few denormals): no positive distance is
+  /// representable. Checked after BeyondMaxRange.
+  Underflow,
 };
 
 [[nodiscard]] constexpr const char* to_string(TriangulationStatus s) noexcept {
@@ -106,6 +109,8 @@ enum class TriangulationStatus {
       return "BeyondMaxRange";
     case TriangulationStatus::InvalidSigma:
       return "InvalidSigma";
+    case TriangulationStatus::Underflow:
+      return "Underflow";
   }
   return "Unknown";
 }
@@ -250,9 +255,10 @@ template <typename Scalar>
   const Scalar r = q * t.sin_l;                              // Eq. (1)
   const Scalar x = q * (t.sin_l * t.sin_r);                  // h = l sin L = r sin R, Eq. (1)
   const Scalar y = (r * t.cos_r - l * t.cos_l) / Scalar(2);  // mean of Eq. (2)'s two forms
-  const Scalar d = std::sqrt(x * x + y * y);                 // Eq. (2)
+  const Scalar d = std::hypot(x, y);  // Eq. (2); x * x would underflow for a 1e-200 m baseline
   if (!(d <= config.max_range_m) || !(d <= std::numeric_limits<Scalar>::max()))
     return triangulation_failure<Scalar>(Status::BeyondMaxRange);
+  if (!(l > 0) || !(r > 0) || !(d > 0)) return triangulation_failure<Scalar>(Status::Underflow);
 
   TriangulationResult<Scalar> res;
   res.status = Status::Ok;
@@ -273,7 +279,7 @@ template <typename Scalar>
 /// Triangulates the target from the two cameras' bearings (rad, CCW from +x; any value, wrapped to
 /// [-pi, pi]). See Eq. (1)-(2) of paper 1 and the file comment for the frame and the angle mapping.
 /// Statuses, checked in this order: InvalidBaseline, InvalidMaxRange, NonFiniteInput,
-/// BehindBaseline, RaysDoNotMeet, BeyondMaxRange. noexcept, no allocation.
+/// BehindBaseline, RaysDoNotMeet, BeyondMaxRange, Underflow. noexcept, no allocation.
 template <typename Scalar>
 [[nodiscard]] inline TriangulationResult<Scalar> triangulate(
     const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
@@ -338,7 +344,7 @@ template <typename Scalar>
   const auto var = [&](Scalar gl, Scalar gr, Scalar gw) {
     return gl * gl * sl * sl + gr * gr * sr * sr + gw * gw * sw * sw;
   };
-  const Scalar d2 = d * d;
+  const Scalar d2 = d * d;  // may underflow: the variances are then not finite (BeyondMaxRange)
   const Scalar var_d = var((x * dx_dl + y * dy_dl) / d, (x * dx_dr + y * dy_dr) / d, d / w);
   const Scalar var_b = var((x * dy_dl - y * dx_dl) / d2, (x * dy_dr - y * dx_dr) / d2, Scalar(0));
   const Scalar var_x = var(dx_dl, dx_dr, dx_dw);
