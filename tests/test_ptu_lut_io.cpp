@@ -456,6 +456,54 @@ TEST_CASE("LUT YAML: unsupported version, grid mismatch") {
                 LutFileStatus::UnsupportedVersion, "version");
 }
 
+TEMPLATE_TEST_CASE("LUT YAML: the expected camera's name and image size catch swapped files",
+                   "[ptu_lut_io]", float, double) {
+  using S = TestType;
+  using pfollow::opencv::LutExpectation;
+  const auto lut = random_lut<S>(kSmall, 21u);
+  const std::string left = encode_lut_yaml(lut, "left");
+  const std::string unnamed = encode_lut_yaml(lut);
+  const auto decode = [](const std::string& text, const LutExpectation& e) {
+    pfollow::opencv::LutFileResult<S> r;
+    REQUIRE_NOTHROW(r = decode_lut_yaml<S>(text, e));
+    INFO("message: " << r.message);
+    CHECK(r.lut.has_value() == r.ok());
+    return r;
+  };
+  CHECK(decode(left, {"left", 40, 30}).ok());
+  CHECK(decode(left, {"left", 0, 0}).ok());  // size not checked
+  CHECK(decode(left, {"", 40, 30}).ok());    // name not checked
+  CHECK(decode(unnamed, {"", 40, 30}).ok());
+  const auto swapped = decode(left, {"right", 40, 30});
+  CHECK(swapped.status == LutFileStatus::CameraMismatch);
+  CHECK(contains(swapped.message, "'left', expected 'right'"));
+  CHECK(swapped.camera_name == "left");
+  const auto no_name = decode(unnamed, {"right", 40, 30});
+  CHECK(no_name.status == LutFileStatus::CameraMismatch);
+  CHECK(contains(no_name.message, "'', expected 'right'"));
+  const auto vga = decode(left, {"left", 640, 480});
+  CHECK(vga.status == LutFileStatus::ImageSizeMismatch);
+  CHECK(contains(vga.message, "40x30 px images, the camera's are 640x480 px"));
+  CHECK(decode(left, {"left", 40, 31}).status == LutFileStatus::ImageSizeMismatch);
+  CHECK(decode(left, {"left", 40, 0}).status == LutFileStatus::ImageSizeMismatch);
+  // The name is checked before the size; a bad file is still reported as such.
+  CHECK(decode(left, {"right", 640, 480}).status == LutFileStatus::CameraMismatch);
+  CHECK(decode(without_field(left, "measured"), {"left", 40, 30}).status ==
+        LutFileStatus::Malformed);
+  // The same from a file.
+  TempDir dir;
+  const std::string path = (dir.path / "left.yml").string();
+  REQUIRE(pfollow::opencv::save_lut_yaml(path, lut, "left") == LutFileStatus::Ok);
+  CHECK(load_lut_yaml<S>(path, LutExpectation{"left", 40, 30}).ok());
+  const auto r = load_lut_yaml<S>(path, LutExpectation{"right", 40, 30});
+  CHECK(r.status == LutFileStatus::CameraMismatch);
+  CHECK(contains(r.message, path));
+  CHECK(load_lut_yaml<S>(path, LutExpectation{"left", 320, 240}).status ==
+        LutFileStatus::ImageSizeMismatch);
+  CHECK(load_lut_yaml<S>((dir.path / "none.yml").string(), LutExpectation{"left", 40, 30}).status ==
+        LutFileStatus::CannotOpen);
+}
+
 TEST_CASE("LUT YAML: every prefix of a file and random byte corruption never crash or throw") {
   const std::string text = encode_lut_yaml(random_lut<double>(kSmall, 14u), "cam");
   const std::size_t complete = text.rfind(']') + 1;  // the end of the last matrix
@@ -497,7 +545,8 @@ TEST_CASE("LUT YAML: every prefix of a file and random byte corruption never cra
 TEST_CASE("LutFileStatus: every status has a description") {
   for (LutFileStatus s :
        {LutFileStatus::Ok, LutFileStatus::CannotOpen, LutFileStatus::Malformed,
-        LutFileStatus::UnsupportedVersion, LutFileStatus::GridMismatch, LutFileStatus::InvalidData})
+        LutFileStatus::UnsupportedVersion, LutFileStatus::GridMismatch, LutFileStatus::InvalidData,
+        LutFileStatus::CameraMismatch, LutFileStatus::ImageSizeMismatch})
     CHECK(std::string(pfollow::opencv::to_string(s)).size() > 1);
   CHECK(std::string(pfollow::opencv::to_string(LutFileStatus::Malformed)) !=
         pfollow::opencv::to_string(LutFileStatus::InvalidData));

@@ -58,6 +58,8 @@ enum class LutFileStatus : std::uint8_t {
   GridMismatch,  ///< the file's image size or grid step differ from the caller's expected grid
   InvalidData,  ///< well-formed but invalid: bad grid, matrix sizes, NaN/inf or out-of-range value,
                 ///< bad mask
+  CameraMismatch,     ///< the file's camera_name is not the expected camera's (a swapped file)
+  ImageSizeMismatch,  ///< the file's image size is not the expected camera's image size
 };
 [[nodiscard]] constexpr const char* to_string(LutFileStatus s) noexcept {
   switch (s) {
@@ -73,9 +75,22 @@ enum class LutFileStatus : std::uint8_t {
       return "LUT grid differs from the expected one";
     case LutFileStatus::InvalidData:
       return "invalid LUT data";
+    case LutFileStatus::CameraMismatch:
+      return "LUT file made for another camera";
+    case LutFileStatus::ImageSizeMismatch:
+      return "LUT file made for another image size";
   }
   return "unknown";
 }
+
+/// What the camera that loads a LUT expects of the file: a LUT measured for the other camera of a
+/// pair (swapped files) or for another resolution must not be used. Empty name / zero size: not
+/// checked.
+struct LutExpectation {
+  std::string camera_name;  ///< must equal the file's camera_name exactly; empty: any name
+  int image_width_px = 0;   ///< the camera's image width; 0 (with the height): any size
+  int image_height_px = 0;  ///< the camera's image height
+};
 
 /// Result of load_lut_yaml / decode_lut_yaml: `lut` is set exactly when ok(); `message` names the
 /// offending field (e.g. "field 'delta_pan_rad': ..."), "ok" on success.
@@ -211,7 +226,8 @@ LutFileStatus to_scalars(const std::vector<double>& in, const char* key, const L
 }
 
 template <typename Scalar>
-LutFileResult<Scalar> decode(const std::string& yaml, const std::optional<LutGrid>& expected_grid) {
+LutFileResult<Scalar> decode(const std::string& yaml, const std::optional<LutGrid>& expected_grid,
+                             const LutExpectation* expected_camera = nullptr) {
   LutFileResult<Scalar> r;
   const auto fail = [&r](LutFileStatus s, std::string message) {
     r.status = s;
@@ -251,6 +267,11 @@ LutFileResult<Scalar> decode(const std::string& yaml, const std::optional<LutGri
       return fail(LutFileStatus::Malformed, "field 'camera_name' is not a string");
     r.camera_name = name.string();
   }
+  if (expected_camera != nullptr && !expected_camera->camera_name.empty() &&
+      r.camera_name != expected_camera->camera_name)
+    return fail(LutFileStatus::CameraMismatch, "field 'camera_name' is '" + r.camera_name +
+                                                   "', expected '" + expected_camera->camera_name +
+                                                   "' (the LUT of another camera?)");
   LutGrid g;
   if (!read_int(root, "image_width", g.image_width, error) ||
       !read_int(root, "image_height", g.image_height, error) ||
@@ -260,6 +281,16 @@ LutFileResult<Scalar> decode(const std::string& yaml, const std::optional<LutGri
     return fail(LutFileStatus::InvalidData,
                 "fields 'image_width', 'image_height', 'grid_step_px' (" + describe(g) +
                     "): " + pfollow::to_string(e));
+  if (expected_camera != nullptr &&
+      (expected_camera->image_width_px != 0 || expected_camera->image_height_px != 0) &&
+      (g.image_width != expected_camera->image_width_px ||
+       g.image_height != expected_camera->image_height_px))
+    return fail(LutFileStatus::ImageSizeMismatch,
+                "fields 'image_width', 'image_height': the file's table is for " +
+                    std::to_string(g.image_width) + "x" + std::to_string(g.image_height) +
+                    " px images, the camera's are " +
+                    std::to_string(expected_camera->image_width_px) + "x" +
+                    std::to_string(expected_camera->image_height_px) + " px");
   if (expected_grid && !(*expected_grid == g))
     return fail(LutFileStatus::GridMismatch,
                 "fields 'image_width', 'image_height', 'grid_step_px': the file's grid is " +
@@ -363,15 +394,13 @@ template <typename Scalar>
   }
 }
 
-/// Parses a LUT from a YAML document in memory (as made by encode_lut_yaml). With `expected_grid`,
-/// a file made for another image size or grid step gives GridMismatch. Every failure is a status
-/// with a message naming the field; no exception escapes (cv::Exception and std::exception become
-/// Malformed) except std::bad_alloc while reporting one.
-template <typename Scalar = double>
-[[nodiscard]] LutFileResult<Scalar> decode_lut_yaml(
-    const std::string& yaml, const std::optional<LutGrid>& expected_grid = std::nullopt) {
+namespace detail {
+template <typename Scalar>
+LutFileResult<Scalar> decode_guarded(const std::string& yaml,
+                                     const std::optional<LutGrid>& expected_grid,
+                                     const LutExpectation* expected_camera) {
   try {
-    return detail::decode<Scalar>(yaml, expected_grid);
+    return decode<Scalar>(yaml, expected_grid, expected_camera);
   } catch (const cv::Exception& e) {
     LutFileResult<Scalar> r;
     r.message = "cv::FileStorage cannot parse the input: " + e.msg;
@@ -387,11 +416,9 @@ template <typename Scalar = double>
   }
 }
 
-/// Reads `path` and decodes it (see decode_lut_yaml). CannotOpen when the file is missing, a
-/// directory or unreadable.
-template <typename Scalar = double>
-[[nodiscard]] LutFileResult<Scalar> load_lut_yaml(
-    const std::string& path, const std::optional<LutGrid>& expected_grid = std::nullopt) {
+template <typename Scalar>
+LutFileResult<Scalar> load(const std::string& path, const std::optional<LutGrid>& expected_grid,
+                           const LutExpectation* expected_camera) {
   LutFileResult<Scalar> r;
   r.status = LutFileStatus::CannotOpen;
   try {
@@ -410,7 +437,7 @@ template <typename Scalar = double>
       r.message = "cannot read '" + path + "'";
       return r;
     }
-    r = decode_lut_yaml<Scalar>(text, expected_grid);
+    r = decode_guarded<Scalar>(text, expected_grid, expected_camera);
     if (!r.ok()) r.message = "'" + path + "': " + r.message;
     return r;
   } catch (const std::exception& e) {
@@ -418,6 +445,42 @@ template <typename Scalar = double>
     r.message = "cannot read '" + path + "': " + e.what();
     return r;
   }
+}
+}  // namespace detail
+
+/// Parses a LUT from a YAML document in memory (as made by encode_lut_yaml). With `expected_grid`,
+/// a file made for another image size or grid step gives GridMismatch. Every failure is a status
+/// with a message naming the field; no exception escapes (cv::Exception and std::exception become
+/// Malformed) except std::bad_alloc while reporting one.
+template <typename Scalar = double>
+[[nodiscard]] LutFileResult<Scalar> decode_lut_yaml(
+    const std::string& yaml, const std::optional<LutGrid>& expected_grid = std::nullopt) {
+  return detail::decode_guarded<Scalar>(yaml, expected_grid, nullptr);
+}
+
+/// decode_lut_yaml() for a given camera: CameraMismatch when the file's camera_name is not
+/// expected.camera_name (checked first, when that is not empty), ImageSizeMismatch when the file's
+/// image size is not expected's (when that is not 0 x 0); the message names both values.
+template <typename Scalar = double>
+[[nodiscard]] LutFileResult<Scalar> decode_lut_yaml(const std::string& yaml,
+                                                    const LutExpectation& expected) {
+  return detail::decode_guarded<Scalar>(yaml, std::nullopt, &expected);
+}
+
+/// Reads `path` and decodes it (see decode_lut_yaml). CannotOpen when the file is missing, a
+/// directory or unreadable.
+template <typename Scalar = double>
+[[nodiscard]] LutFileResult<Scalar> load_lut_yaml(
+    const std::string& path, const std::optional<LutGrid>& expected_grid = std::nullopt) {
+  return detail::load<Scalar>(path, expected_grid, nullptr);
+}
+
+/// load_lut_yaml() for a given camera: also CameraMismatch / ImageSizeMismatch as the
+/// decode_lut_yaml() overload with a LutExpectation (e.g. {"left", 640, 480} for the left camera).
+template <typename Scalar = double>
+[[nodiscard]] LutFileResult<Scalar> load_lut_yaml(const std::string& path,
+                                                  const LutExpectation& expected) {
+  return detail::load<Scalar>(path, std::nullopt, &expected);
 }
 
 }  // namespace pfollow::opencv
