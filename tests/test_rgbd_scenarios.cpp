@@ -7,8 +7,10 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,7 @@
 
 #include "drivers/recorded_rgbd.hpp"
 #include "scenarios/rgbd_scenarios.hpp"
+#include "support/alloc_counter.hpp"
 
 using pfollow::drivers::DeviceStatus;
 using pfollow::drivers::RecordingError;
@@ -279,11 +282,26 @@ TEST_CASE("recorded RGB-D session: a missing or corrupt recording gives its docu
   }
   SECTION("garbage in the skeletons") {
     const fs::path dir = record("skeletons");
-    std::ofstream(dir / "skeletons.csv", std::ios::app) << "0,0,7,3,2,nan,0,1,2,3\n";
+    std::ofstream(dir / "skeletons.csv", std::ios::app) << "1,0,7,3,2,abc,0,1,2,3\n";
     CHECK_FALSE(pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg));
     CHECK(err == RecordingError::Malformed);
     CHECK(msg.find("skeletons.csv:") != std::string::npos);
+    CHECK(msg.find("bad joint record") != std::string::npos);
     fs::remove_all(dir);
+  }
+  SECTION("a joint record out of frame order, repeated, or of a frame not in the index") {
+    for (const char* extra :
+         {"0,0,7,3,2,0,0,1,2,3\n", "1,0,7,3,2,0,0,1,2,3\n", "5,0,7,3,2,0,0,1,2,3\n"}) {
+      INFO(extra);
+      const fs::path dir = record("order");
+      if (frames[1].skeleton_count == 0) continue;
+      std::ofstream(dir / "skeletons.csv", std::ios::app) << extra;
+      CHECK_FALSE(pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg));
+      CHECK(err == RecordingError::Malformed);
+      INFO(msg);
+      CHECK(msg.find("skeletons.csv:") != std::string::npos);
+      fs::remove_all(dir);
+    }
   }
   SECTION("a corrupt or missing image: BadReply naming the file, the next frame still plays") {
     const fs::path dir = record("image");
@@ -302,6 +320,170 @@ TEST_CASE("recorded RGB-D session: a missing or corrupt recording gives its docu
     CHECK(again->last_error().find("colour") != std::string::npos);
     fs::remove_all(dir);
   }
+}
+
+namespace {
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
+bool same_value(double a, double b) {
+  return (std::isnan(a) && std::isnan(b)) || same_bits(a, b);
+}
+}  // namespace
+
+TEST_CASE("recorded RGB-D session: NaN and denormal joint values replay exactly",
+          "[rgbd][recording]") {
+  auto frames = sim_frames(51, 2);
+  REQUIRE(frames[0].skeleton_count > 0);
+  auto& joints = frames[0].skeletons[0].joints;
+  joints[7].image_px.x() = std::numeric_limits<double>::quiet_NaN();  // an untracked hand's pixel
+  joints[7].image_px.y() = std::numeric_limits<double>::quiet_NaN();
+  joints[7].position_m.x() = std::numeric_limits<double>::denorm_min();
+  joints[8].position_m.y() = -1e-310;
+  joints[9].position_m.z() = std::numeric_limits<double>::max();
+  joints[10].image_px.y() = -0.0;
+  const fs::path dir = temp_dir("nan_joints");
+  RecordingError err{};
+  std::string msg;
+  {
+    auto rec = pfollow::drivers::RgbdRecorder::create(dir.string(), frames[0].bgr.cols,
+                                                      frames[0].bgr.rows, err, msg);
+    REQUIRE(rec);
+    for (const auto& f : frames) REQUIRE(rec->write(f));
+  }
+  auto src = pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg);
+  INFO(msg);
+  REQUIRE(src);
+  for (const auto& f : frames) {
+    pfollow::drivers::RgbdFrame g;
+    REQUIRE(src->grab(g) == DeviceStatus::Ok);
+    REQUIRE(g.skeleton_count == f.skeleton_count);
+    for (int s = 0; s < f.skeleton_count; ++s)
+      for (std::size_t j = 0; j < pfollow::kJointCount; ++j) {
+        const auto& a = f.skeletons[static_cast<std::size_t>(s)].joints[j];
+        const auto& b = g.skeletons[static_cast<std::size_t>(s)].joints[j];
+        INFO("slot " << s << " joint " << j);
+        for (int k = 0; k < 3; ++k) CHECK(same_value(a.position_m[k], b.position_m[k]));
+        for (int k = 0; k < 2; ++k) CHECK(same_value(a.image_px[k], b.image_px[k]));
+      }
+  }
+  CHECK(std::isnan(frames[0].skeletons[0].joints[7].image_px.x()));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("recorded RGB-D session: the recorder refuses what the reader would refuse",
+          "[rgbd][recording]") {
+  const auto frames = sim_frames(61, 3);
+  RecordingError err{};
+  std::string msg;
+  const int w = frames[0].bgr.cols, h = frames[0].bgr.rows;
+  // Sizes beyond any sensor's.
+  CHECK_FALSE(
+      pfollow::drivers::RgbdRecorder::create(temp_dir("huge").string(), 100000, 100000, err, msg));
+  CHECK(err == RecordingError::CannotWrite);
+  CHECK(msg.find("1 to 4096") != std::string::npos);
+  CHECK_FALSE(pfollow::drivers::RgbdRecorder::create(temp_dir("zero").string(), 0, 480, err, msg));
+  // A folder that is not empty (an older recording) is refused; an empty one is fine.
+  const fs::path dir = temp_dir("refuse");
+  {
+    auto rec = pfollow::drivers::RgbdRecorder::create(dir.string(), w, h, err, msg);
+    REQUIRE(rec);
+    REQUIRE(rec->write(frames[0]));
+    REQUIRE(rec->write(frames[1]));
+    // A stamp going backwards, a NaN stamp, an infinite joint: refused, nothing written.
+    auto back = frames[2];
+    back.stamp_s = frames[0].stamp_s - 1;
+    CHECK_FALSE(rec->write(back));
+    CHECK(rec->last_error().find("before the previous") != std::string::npos);
+    back.stamp_s = std::numeric_limits<double>::quiet_NaN();
+    CHECK_FALSE(rec->write(back));
+    if (frames[2].skeleton_count > 0) {
+      auto inf = frames[2];
+      inf.skeletons[0].joints[3].position_m.z() = std::numeric_limits<double>::infinity();
+      CHECK_FALSE(rec->write(inf));
+      CHECK(rec->last_error().find("infinite") != std::string::npos);
+    }
+    CHECK(rec->frames() == 2);
+  }
+  auto src = pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg);
+  INFO(msg);
+  REQUIRE(src);
+  CHECK(src->frame_count() == 2);
+  CHECK_FALSE(pfollow::drivers::RgbdRecorder::create(dir.string(), w, h, err, msg));
+  CHECK(err == RecordingError::CannotWrite);
+  CHECK(msg.find("not an empty folder") != std::string::npos);
+  CHECK(fs::exists(dir / "colour" / "000001.png"));  // untouched
+  const fs::path empty = temp_dir("empty_ok");
+  fs::create_directories(empty);
+  CHECK(pfollow::drivers::RgbdRecorder::create(empty.string(), w, h, err, msg));
+  fs::remove_all(dir);
+  fs::remove_all(empty);
+}
+
+TEST_CASE("recorded RGB-D session: huge sizes, backward stamps and no frame are refused at open",
+          "[rgbd][recording]") {
+  RecordingError err{};
+  std::string msg;
+  const fs::path dir = temp_dir("header");
+  fs::create_directories(dir);
+  write_text(dir / "skeletons.csv", "frame,slot,tracking_id,joint,state,x_m,y_m,z_m,u_px,v_px\n");
+  const std::string head = "frame,stamp_s,skeleton_count\n";
+  write_text(dir / "index.csv", "pfollow-rgbd-recording,1,100000,100000\n" + head + "0,0.5,0\n");
+  CHECK_FALSE(pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg));
+  CHECK(err == RecordingError::Malformed);
+  CHECK(msg.find("index.csv:1: bad width or height") != std::string::npos);
+  write_text(dir / "index.csv", "pfollow-rgbd-recording,1,4097,480\n" + head + "0,0.5,0\n");
+  CHECK_FALSE(pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg));
+  write_text(dir / "index.csv",
+             "pfollow-rgbd-recording,1,4096,480\n" + head + "0,0.5,0\n1,0.6,0\n2,0.55,0\n");
+  CHECK_FALSE(pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg));
+  CHECK(err == RecordingError::Malformed);
+  CHECK(msg.find("index.csv:5: stamp 0.55 s goes back") != std::string::npos);
+  write_text(dir / "index.csv", "pfollow-rgbd-recording,1,160,120\n" + head + "0,0.5,0\n0,0.6,0\n");
+  CHECK_FALSE(pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg));
+  CHECK(msg.find("index.csv:4: expected frame 1") != std::string::npos);
+  write_text(dir / "index.csv", "pfollow-rgbd-recording,1,160,120\n" + head);
+  CHECK_FALSE(pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg));
+  CHECK(err == RecordingError::Malformed);
+  CHECK(msg.find("no frame") != std::string::npos);
+  // Equal stamps are fine (not backwards).
+  write_text(dir / "index.csv", "pfollow-rgbd-recording,1,160,120\n" + head + "0,0.5,0\n1,0.5,0\n");
+  auto src = pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg);
+  INFO(msg);
+  CHECK(src);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("recorded RGB-D session: open() streams the index (memory of one frame, not the file)",
+          "[rgbd][recording]") {
+  RecordingError err{};
+  std::string msg;
+  const fs::path dir = temp_dir("long_index");
+  fs::create_directories(dir);
+  write_text(dir / "skeletons.csv", "frame,slot,tracking_id,joint,state,x_m,y_m,z_m,u_px,v_px\n");
+  constexpr int kFrames = 20000;
+  {
+    std::ofstream index(dir / "index.csv");
+    index << "pfollow-rgbd-recording,1,160,120\nframe,stamp_s,skeleton_count\n";
+    for (int f = 0; f < kFrames; ++f) index << f << ',' << 0.033 * f << ",0\n";
+  }
+  pfollow::test::AllocationCounter counter;
+  auto src = pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg);
+  const std::int64_t bytes = counter.bytes();
+  INFO(msg);
+  REQUIRE(src);
+  CHECK(src->frame_count() == kFrames);
+  // One frame's skeletons alone are ~6 KB: holding every line would request > 100 MB.
+  WARN("open() of a " << kFrames << "-frame index requested " << bytes << " bytes in all");
+  CHECK(bytes < std::int64_t{kFrames} * 1000);
+  // A bad record far down is reported with its line.
+  {
+    std::ofstream index(dir / "index.csv", std::ios::app);
+    index << kFrames << ",x,0\n";
+  }
+  CHECK_FALSE(pfollow::drivers::RecordedRgbdSource::open(dir.string(), err, msg));
+  CHECK(msg.find("index.csv:" + std::to_string(kFrames + 3) + ":") != std::string::npos);
+  fs::remove_all(dir);
 }
 
 TEST_CASE("wheel speed loop: pfollow::Pid holds the command's setpoints on SimRobotBase",
