@@ -813,3 +813,83 @@ TEST_CASE("Serial parser: resynchronises on 'H' after partial frames", "[steerin
     CHECK(got == r.expected);
   }
 }
+
+TEMPLATE_TEST_CASE("steering: randomised extreme configs and inputs keep the documented invariants",
+                   "[steering]", float, double) {
+  using T = TestType;
+  const unsigned seed = 1618;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  const T big = std::numeric_limits<T>::max();
+  const T specials[] = {T(0),
+                        T(1),
+                        -T(1),
+                        big,
+                        -big,
+                        std::numeric_limits<T>::denorm_min(),
+                        std::numeric_limits<T>::min(),
+                        std::numeric_limits<T>::quiet_NaN(),
+                        std::numeric_limits<T>::infinity(),
+                        -std::numeric_limits<T>::infinity(),
+                        T(0.5),
+                        T(1.3),
+                        T(1e30)};
+  const auto pick = [&]() -> T {
+    if (rng() % 3 == 0) return specials[rng() % (sizeof specials / sizeof specials[0])];
+    return T(std::uniform_real_distribution<double>(-1, 5)(rng));
+  };
+  const int widths[] = {1, 2, 3, 640, 4096, std::numeric_limits<int>::max(), 0, -5};
+  int decided = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    pfollow::SteeringConfig<T> c;
+    if (rng() % 2) {
+      c.left_fraction = rng() % 2 ? pick() : T(0.3);
+      c.right_fraction = rng() % 2 ? pick() : T(0.7);
+      c.third_hysteresis_fraction = rng() % 2 ? pick() : T(0);
+      c.stop_distance_m = rng() % 2 ? pick() : T(1);
+      c.hold_min_m = rng() % 2 ? pick() : T(1.2);
+      c.hold_max_m = rng() % 2 ? pick() : T(1.4);
+      c.distance_hysteresis_m = rng() % 2 ? pick() : T(0);
+      c.obstacle_margin_m = rng() % 2 ? pick() : T(0.1);
+    }
+    pfollow::SteeringInput<T> in;
+    in.image_width_px = widths[rng() % (sizeof widths / sizeof widths[0])];
+    in.target_u_px = rng() % 2 ? pick()
+                               : T(std::uniform_real_distribution<double>(0, 1)(rng)) *
+                                     static_cast<T>(std::max(in.image_width_px, 1));
+    in.target_distance_m = pick();
+    in.obstacle_depth_m = pick();
+    in.left_clearance_m = pick();
+    in.right_clearance_m = pick();
+    const pfollow::SteeringMemory memory{static_cast<ImageThird>(rng() % 4),
+                                         static_cast<DistanceBand>(rng() % 5)};
+    INFO("trial " << trial);
+    const auto d = pfollow::steer(c, in, memory);
+    const bool valid = c.validate() == SteeringError::Ok;
+    CHECK(static_cast<unsigned>(d.command) <= static_cast<unsigned>(SteeringCommand::Stop));
+    if (!valid) {
+      REQUIRE(d.reason == SteeringReason::InvalidConfig);
+      continue;
+    }
+    if (d.has_target()) {
+      ++decided;
+      REQUIRE(d.third != ImageThird::None);
+      REQUIRE(d.band != DistanceBand::None);
+      REQUIRE(std::isfinite(in.target_distance_m));
+      if (in.target_distance_m <= c.stop_distance_m) REQUIRE(d.command == SteeringCommand::Stop);
+    }
+    if (in.image_width_px > 0) {  // the thirds' columns partition the image
+      const auto l = pfollow::third_columns(c, in.image_width_px, ImageThird::Left);
+      const auto m = pfollow::third_columns(c, in.image_width_px, ImageThird::Middle);
+      const auto r = pfollow::third_columns(c, in.image_width_px, ImageThird::Right);
+      REQUIRE(l.begin == 0);
+      REQUIRE(l.end == m.begin);
+      REQUIRE(m.end == r.begin);
+      REQUIRE(r.end == in.image_width_px);
+      REQUIRE(l.end >= 0);
+      REQUIRE(m.end >= m.begin);
+    }
+  }
+  INFO("decided " << decided);
+  CHECK(decided > 50);
+}
