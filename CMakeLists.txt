@@ -6,6 +6,7 @@ option(PFOLLOW_BUILD_TESTS "Build pfollow's tests" ${PROJECT_IS_TOP_LEVEL})
 option(PFOLLOW_BUILD_EXAMPLES "Build pfollow's example executables" ${PROJECT_IS_TOP_LEVEL})
 option(PFOLLOW_BUILD_BENCHMARKS "Build pfollow's benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(PFOLLOW_WITH_OPENCV "Provide the pfollow::opencv adapter target" ON)
+option(PFOLLOW_BUILD_FUZZERS "Also build the libFuzzer targets of tests/fuzz (clang; see scripts/fuzz.sh)" OFF)
 option(PFOLLOW_FORCE_SCALAR "Use only pfollow's portable scalar kernels (no SSE2 / AVX2 / AVX-512)" OFF)
 
 include(GNUInstallDirs)

@@ -18,6 +18,9 @@ foreach(src IN LISTS pfollow_test_sources)
   catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_MODE PRE_TEST)
 endforeach()
 
+# Fuzz targets: replayed on their seed corpus here; libFuzzer builds with PFOLLOW_BUILD_FUZZERS.
+add_subdirectory(fuzz)
+
 # Packaging: the installed package and add_subdirectory both work for a consumer.
 add_test(NAME package:find_package
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_find

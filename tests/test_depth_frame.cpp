@@ -778,6 +778,15 @@ TEST_CASE("Bad inputs give their documented statuses and write nothing", "[depth
   CHECK(pfollow::closest_depth_packed(pv, ClosestDepthQuery::rect(Rect{3, 3, 2, 2}), c).window ==
         Rect{3, 3, 2, 2});
   CHECK(pfollow::closest_depth_packed(pv, ClosestDepthQuery::columns(5, 5), c).window.empty());
+  // Rectangles at the int range's ends: no overflow in rect() (x + width = 2147483700).
+  CHECK(pfollow::closest_depth_packed(pv, ClosestDepthQuery::rect(Rect{2147483600, 0, 100, 4}), c)
+            .status == ClosestDepthStatus::EmptyRange);
+  CHECK(pfollow::closest_depth_packed(
+            pv, ClosestDepthQuery::rect(Rect{-2147483600, 0, std::numeric_limits<int>::max(), 4}), c)
+            .window == Rect{0, 0, 47, 4});
+  CHECK(pfollow::closest_depth_packed(
+            pv, ClosestDepthQuery::rect(Rect{std::numeric_limits<int>::min(), 0, -1, 4}), c)
+            .status == ClosestDepthStatus::EmptyRange);
   // Separate form: a body index is needed only to exclude a player.
   const DepthView dv = f.depth_view();
   CHECK(pfollow::closest_depth(dv, ClosestDepthQuery::columns(10, 21, 1), c).status ==

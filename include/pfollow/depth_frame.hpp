@@ -840,9 +840,9 @@ struct ClosestDepthQuery {
                                                            int exclude = 0) noexcept {
     return {col0, col1, 0, std::numeric_limits<int>::max(), exclude};
   }
-  /// The pixels of rectangle r.
+  /// The pixels of rectangle r (any ints: right() / bottom() saturate, never overflow).
   [[nodiscard]] static constexpr ClosestDepthQuery rect(const Rect& r, int exclude = 0) noexcept {
-    return {r.x, r.x + std::max(r.width, 0), r.y, r.y + std::max(r.height, 0), exclude};
+    return {r.x, r.width > 0 ? r.right() : r.x, r.y, r.height > 0 ? r.bottom() : r.y, exclude};
   }
 };
 

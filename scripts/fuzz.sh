@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets of tests/fuzz with clang++ (ASan + UBSan) in build/fuzz and runs each
+# for a fixed budget from its committed seed corpus; fails on the first finding (crash, sanitizer
+# report, invariant violation, leak, timeout or out-of-memory).
+# Usage: bash scripts/fuzz.sh [seconds per target (default 20)] [target ...]
+# Findings are written to build/fuzz/findings/<target>/ (crash-*, leak-*, timeout-*); new inputs
+# found go to build/fuzz/corpus/<target>/ (the committed corpus is only read).
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+budget="${1:-20}"
+shift || true
+all_targets=(steering_serial lut_yaml recorded_session csv_log lut triangulation clut depth hs pid
+             identification steering)
+targets=("$@")
+[ ${#targets[@]} -eq 0 ] && targets=("${all_targets[@]}")
+
+command -v clang++ >/dev/null 2>&1 || { echo "fuzz: clang++ not found (apt-get install clang libclang-rt-14-dev)" >&2; exit 1; }
+jobs="$(nproc 2>/dev/null || echo 2)"
+start=$(date +%s)
+cmake -S . -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DPFOLLOW_BUILD_FUZZERS=ON -DPFOLLOW_BUILD_TESTS=ON -DPFOLLOW_BUILD_EXAMPLES=OFF \
+  -DPFOLLOW_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build/fuzz -j "$jobs" --target $(printf 'fuzz_%s ' "${targets[@]}")
+
+export ASAN_OPTIONS=halt_on_error=1:abort_on_error=1:detect_leaks=1:allocator_may_return_null=1
+export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+failed=()
+for t in "${targets[@]}"; do
+  corpus=build/fuzz/corpus/$t findings=build/fuzz/findings/$t
+  mkdir -p "$corpus" "$findings"
+  echo "== fuzz_$t: ${budget} s"
+  if ! build/fuzz/tests/fuzz/fuzz_"$t" -max_total_time="$budget" -timeout=10 -rss_limit_mb=2048 \
+      -max_len=4096 -print_final_stats=1 -artifact_prefix="$findings/" \
+      "$corpus" tests/fuzz/corpus/"$t" >"build/fuzz/fuzz_$t.log" 2>&1; then
+    echo "fuzz_$t: FINDING (log: build/fuzz/fuzz_$t.log, input: $findings/)" >&2
+    grep -E "ERROR|runtime error|invariant|SUMMARY|Test unit written" "build/fuzz/fuzz_$t.log" | head -20 >&2 || true
+    failed+=("$t")
+  else
+    grep -E "^stat::number_of_executed_units|^stat::peak_rss_mb" "build/fuzz/fuzz_$t.log" | tr '\n' ' '
+    echo
+  fi
+done
+echo "== fuzz done in $(( $(date +%s) - start )) s"
+if [ ${#failed[@]} -ne 0 ]; then
+  echo "fuzz: findings in: ${failed[*]}" >&2
+  exit 1
+fi

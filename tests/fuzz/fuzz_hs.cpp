@@ -1,0 +1,51 @@
+// Fuzz target: HS histograms (pfollow/hs_histogram.hpp) of small images with rectangles anywhere
+// in the int range, optional masks, and their intersection. Invariants: an Ok histogram's region
+// lies inside the image, its weight is finite and > 0, its bins finite and >= 0; an Ok
+// intersection is in [0, 1].
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "fuzz/fuzz_image.hpp"
+#include "pfollow/hs_histogram.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace pfollow;
+  using fuzz::require;
+  fuzz::FuzzInput in(data, size);
+  HsHistogramConfig cfg;
+  cfg.h_bins = in.int_in(0, 200);
+  cfg.s_bins = in.int_in(0, 300);
+  cfg.weighting = static_cast<HsWeighting>(in.byte() % 3);
+  cfg.s_min = in.int_in(-2, 260);
+  cfg.v_min = in.int_in(-2, 260);
+  const auto hg = HsHistogrammer::create(cfg);
+  if (!hg) return 0;
+  const PixelFormat format = static_cast<PixelFormat>(in.byte() % 3);
+  fuzz::FuzzImage img = fuzz::make_image(in, format);
+  static HsHistogram a, b;
+  HsHistogram* outs[2] = {&a, &b};
+  for (HsHistogram* out : outs) {
+    const Rect r = fuzz::make_rect(in, img.view.width, img.view.height);
+    std::vector<std::uint8_t> mask_bytes;
+    ImageView mask{};
+    if (in.byte() % 2) {
+      const Rect c = clip(r, img.view.width, img.view.height);
+      const bool full = in.byte() % 2 != 0;
+      const int mw = full || c.empty() ? img.view.width : c.width, mh = full || c.empty() ? img.view.height : c.height;
+      mask_bytes.resize(static_cast<std::size_t>(mw) * static_cast<std::size_t>(mh));
+      for (auto& m : mask_bytes) m = static_cast<std::uint8_t>(in.byte() % 2 ? 255 : 0);
+      mask = ImageView{mask_bytes.data(), mw, mh, mw, PixelFormat::Gray8};
+    }
+    const HsHistogramStatus s = hg->compute_into(img.view, r, *out, mask);
+    if (s != HsHistogramStatus::Ok) continue;
+    require(fuzz::inside(out->region, img.view.width, img.view.height), "region inside");
+    require(std::isfinite(out->total_weight) && out->total_weight > 0, "weight finite > 0");
+    require(out->pixel_count <= out->region.area(), "pixels <= area");
+    for (const float v : out->bins) require(std::isfinite(v) && v >= 0, "bins finite >= 0");
+  }
+  const HsIntersection x = histogram_intersection(a, b);
+  if (x.ok()) require(x.value >= 0 && x.value <= 1, "intersection in [0, 1]");
+  return 0;
+}
