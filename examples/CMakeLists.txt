@@ -79,7 +79,7 @@ if(PFOLLOW_BUILD_TESTS AND TARGET stereo_follower)
             -P ${PROJECT_SOURCE_DIR}/tests/cli/swap_luts.cmake)
   set_tests_properties(cli:stereo_follower_swap_luts_setup PROPERTIES LABELS cli
                        DEPENDS cli:stereo_follower_calibrate_coarse)
-  pfollow_cli_test(stereo_follower_swapped_luts 1 "the LUT of 'right camera', not of the left camera"
+  pfollow_cli_test(stereo_follower_swapped_luts 1 "camera_name' is 'right camera', expected 'left camera'"
                    ${sf} follow --lut-dir ${pfollow_cli_out}/stereo_swapped --out ${pfollow_cli_out}/stereo_swapped)
   set_tests_properties(cli:stereo_follower_swapped_luts PROPERTIES DEPENDS cli:stereo_follower_swap_luts_setup)
   pfollow_cli_test(stereo_follower_calibrate_coarse 0 "" ${sf} calibrate --grid-step 80 --out ${pfollow_cli_out}/stereo_cal)

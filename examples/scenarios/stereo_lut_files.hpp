@@ -23,26 +23,15 @@ inline std::optional<StereoLuts> load_stereo_luts(const std::string& dir, const 
   const auto specs = sim::stereo_camera_specs(rig);
   for (std::size_t i = 0; i < 2; ++i) {
     const std::string path = dir + "/" + kStereoLutFile[i];
-    const char* side = i == 0 ? "left" : "right";
-    auto f = pfollow::opencv::load_lut_yaml<double>(path);
+    const opencv::LutExpectation expect{specs[i].name, specs[i].model.width, specs[i].model.height};
+    auto f = opencv::load_lut_yaml<double>(path, expect);
     if (!f.ok()) {
-      std::fprintf(stderr,
-                   "%s: cannot load the %s camera's LUT: %s: %s (run '%s calibrate --out %s' "
-                   "first)\n",
-                   program, side, pfollow::opencv::to_string(f.status), f.message.c_str(), program,
-                   dir.c_str());
-      return std::nullopt;
-    }
-    const std::string& expected = specs[i].name;
-    if (!f.camera_name.empty() && f.camera_name != expected) {
-      std::fprintf(stderr, "%s: %s: the LUT of '%s', not of the %s (files swapped?)\n", program,
-                   path.c_str(), f.camera_name.c_str(), expected.c_str());
-      return std::nullopt;
-    }
-    const int w = specs[i].model.width, h = specs[i].model.height;
-    if (f.lut->grid().image_width != w || f.lut->grid().image_height != h) {
-      std::fprintf(stderr, "%s: %s: LUT is for %dx%d images, the camera gives %dx%d\n", program,
-                   path.c_str(), f.lut->grid().image_width, f.lut->grid().image_height, w, h);
+      const bool absent = f.status == opencv::LutFileStatus::CannotOpen;
+      const std::string hint =
+          absent ? " (run '" + std::string(program) + " calibrate --out " + dir + "' first)" : "";
+      std::fprintf(stderr, "%s: cannot load the %s's LUT: %s: %s%s\n", program,
+                   specs[i].name.c_str(), opencv::to_string(f.status), f.message.c_str(),
+                   hint.c_str());
       return std::nullopt;
     }
     lut[i] = *f.lut;
