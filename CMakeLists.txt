@@ -5,6 +5,8 @@ project(pfollow VERSION 0.1.0 LANGUAGES CXX
 option(PFOLLOW_BUILD_TESTS "Build pfollow's tests" ${PROJECT_IS_TOP_LEVEL})
 option(PFOLLOW_BUILD_EXAMPLES "Build pfollow's example executables" ${PROJECT_IS_TOP_LEVEL})
 option(PFOLLOW_BUILD_BENCHMARKS "Build pfollow's benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(PFOLLOW_INSTALL_EXAMPLES "Install the example binaries (and their sample data) with cmake --install"
+       ${PFOLLOW_BUILD_EXAMPLES})
 option(PFOLLOW_WITH_OPENCV "Provide the pfollow::opencv adapter target" ON)
 option(PFOLLOW_FORCE_SCALAR "Use only pfollow's portable scalar kernels (no SSE2 / AVX2 / AVX-512)" OFF)
 
@@ -27,7 +29,6 @@ if(PFOLLOW_FORCE_SCALAR)
   target_compile_definitions(pfollow INTERFACE PFOLLOW_FORCE_SCALAR)
 endif()
 
-set(pfollow_export_targets pfollow)
 if(PFOLLOW_WITH_OPENCV)
   find_package(OpenCV 4 QUIET COMPONENTS core imgproc)
   if(OpenCV_FOUND)
@@ -36,7 +37,6 @@ if(PFOLLOW_WITH_OPENCV)
     add_library(pfollow::opencv ALIAS pfollow_opencv)
     set_target_properties(pfollow_opencv PROPERTIES EXPORT_NAME opencv)
     target_link_libraries(pfollow_opencv INTERFACE pfollow opencv_core opencv_imgproc)
-    list(APPEND pfollow_export_targets pfollow_opencv)
   else()
     message(STATUS "pfollow: OpenCV not found, pfollow::opencv not provided")
   endif()
@@ -44,9 +44,16 @@ endif()
 
 # Install + export.
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS ${pfollow_export_targets} EXPORT pfollowTargets)
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})
 set(pfollow_cmake_dir ${CMAKE_INSTALL_DATADIR}/cmake/pfollow)
+install(TARGETS pfollow EXPORT pfollowTargets)
 install(EXPORT pfollowTargets NAMESPACE pfollow:: DESTINATION ${pfollow_cmake_dir})
+# pfollow::opencv in its own file: the package config loads it only when OpenCV is found, so a
+# core-only consumer does not need OpenCV.
+if(TARGET pfollow_opencv)
+  install(TARGETS pfollow_opencv EXPORT pfollowOpenCVTargets)
+  install(EXPORT pfollowOpenCVTargets NAMESPACE pfollow:: DESTINATION ${pfollow_cmake_dir})
+endif()
 configure_package_config_file(cmake/pfollowConfig.cmake.in
   ${PROJECT_BINARY_DIR}/pfollowConfig.cmake INSTALL_DESTINATION ${pfollow_cmake_dir})
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/pfollowConfigVersion.cmake

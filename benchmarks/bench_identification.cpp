@@ -7,7 +7,8 @@
 //   FOPDT: pfollow::identify_fopdt (integer-delay equation-error search over 0 .. 5 s, then
 //     Levenberg-Marquardt on (K, T, θ, offset)), the same with the integer-delay search only, and
 //     the OpenCV way of the integer-delay search: per delay cv::solve(DECOMP_QR) on the 199 x 3
-//     regression, then the simulated SSE.
+//     regression, then the simulated SSE; and identify_fopdt on long logs (2,000 to 200,000
+//     samples: the cost per sample stays nearly flat).
 // Before timing, main() checks that the OpenCV solutions equal pfollow's (ARX to 1e-9, the chosen
 // integer delay and its K, T to 1e-6). Counters: speedup_vs_* = OpenCV thread-CPU time / ours,
 // measured in this run (the OpenCV benchmarks run first).
@@ -145,6 +146,31 @@ void BM_Pfollow_Fopdt(benchmark::State& state) {
   const auto view = sample_log().view();
   timed_loop(state, "fopdt", [&] { return pfollow::identify_fopdt(view).model.gain; });
 }
+// Long logs: the same motor with a step every 500 samples, N = state.range(0) samples. The
+// integer-delay search is O(N log N) (prefix sums and one FFT cross-correlation), so the time per
+// sample grows only slowly with N (an exhaustive search over N / 2 delays costs O(N^2)).
+Log long_log(std::size_t n) {
+  Log l;
+  for (std::size_t k = 0; k < n; ++k) {
+    l.t_s.push_back(0.05 * static_cast<double>(k));
+    l.u.push_back((k / 500) % 2 == 0 ? 0.1 : 0.6);
+  }
+  l.y.resize(n);
+  pfollow::simulate_zoh(pfollow::FopdtModeld{0.85, 0.6, 0.2}, 0.05, l.u.data(), n, l.y.data(),
+                        -0.03);
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  for (double& y : l.y) y += noise(rng);
+  return l;
+}
+void BM_Pfollow_FopdtLongLog(benchmark::State& state) {
+  const Log log = long_log(static_cast<std::size_t>(state.range(0)));
+  const auto view = log.view();
+  const double ns = timed_loop(state, "fopdt_long_" + std::to_string(state.range(0)),
+                               [&] { return pfollow::identify_fopdt(view).model.gain; });
+  state.counters["ns_per_sample"] = ns / static_cast<double>(state.range(0));
+}
+
 void BM_Pfollow_FopdtMaxDelay1s(benchmark::State& state) {
   const auto view = sample_log().view();
   pfollow::IdentificationConfigd cfg;
@@ -159,6 +185,11 @@ BENCHMARK(BM_OpenCV_FopdtIntegerDelayGrid)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_FopdtIntegerDelayOnly)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_Fopdt)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_FopdtMaxDelay1s)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Pfollow_FopdtLongLog)
+    ->Arg(2000)
+    ->Arg(20000)
+    ->Arg(200000)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

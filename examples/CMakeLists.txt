@@ -7,7 +7,22 @@ foreach(src IN LISTS pfollow_example_sources)
   target_link_libraries(${name} PRIVATE pfollow::opencv opencv_imgcodecs opencv_videoio)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   pfollow_project_warnings(${name})
+  list(APPEND pfollow_example_targets ${name})
 endforeach()
+
+# Sample data: next to the binaries in the build tree (data/) and in <prefix>/share/pfollow when
+# installed; the binaries find it relative to their own location (PFOLLOW_EXAMPLE_DATA_REL).
+configure_file(data/wheel_motor_log.csv ${CMAKE_CURRENT_BINARY_DIR}/data/wheel_motor_log.csv COPYONLY)
+set(pfollow_example_data_dir ${CMAKE_INSTALL_DATADIR}/pfollow)
+file(RELATIVE_PATH pfollow_example_data_rel ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
+     ${CMAKE_INSTALL_PREFIX}/${pfollow_example_data_dir})
+target_compile_definitions(tune_wheel_pid PRIVATE
+                           PFOLLOW_EXAMPLE_DATA_REL="${pfollow_example_data_rel}")
+if(PFOLLOW_INSTALL_EXAMPLES)
+  install(TARGETS ${pfollow_example_targets} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+          COMPONENT examples)
+  install(FILES data/wheel_motor_log.csv DESTINATION ${pfollow_example_data_dir} COMPONENT examples)
+endif()
 
 # Command-line behaviour of the follower binaries: exit codes and messages (tests/cli/expect.cmake).
 if(PFOLLOW_BUILD_TESTS)
@@ -58,4 +73,14 @@ if(PFOLLOW_BUILD_TESTS AND TARGET stereo_follower)
   pfollow_cli_test(stereo_follower_base_failure 3 "base stopped: device failure: sim base"
                    ${sf} follow --out ${pfollow_cli_out}/stereo_cal --duration-s 3 --sim-fail base@3)
   set_tests_properties(cli:stereo_follower_base_failure PROPERTIES DEPENDS cli:stereo_follower_calibrate_coarse)
+endif()
+
+# Packaging: the installed example binaries exist, run --help and find their sample data.
+if(PFOLLOW_BUILD_TESTS AND PFOLLOW_INSTALL_EXAMPLES)
+  add_test(NAME package:examples
+    COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_examples -DMODE=examples
+            "-DEXAMPLES=${pfollow_example_targets}"
+            -P ${PROJECT_SOURCE_DIR}/tests/package/run_consumer.cmake)
+  set_tests_properties(package:examples PROPERTIES LABELS package)
 endif()

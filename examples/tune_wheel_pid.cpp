@@ -62,12 +62,23 @@ struct Options {
   std::uint64_t seed = 1;
 };
 
-// The shipped sample: examples/data/ relative to the working directory (the repository root), else
-// next to this source file.
-std::string default_log() {
-  const std::string rel = "examples/data/wheel_motor_log.csv";
-  if (fs::exists(rel)) return rel;
-  return (fs::path(__FILE__).parent_path() / "data" / "wheel_motor_log.csv").string();
+#ifndef PFOLLOW_EXAMPLE_DATA_REL
+#define PFOLLOW_EXAMPLE_DATA_REL "../share/pfollow"
+#endif
+
+// The shipped sample, found relative to this executable: data/ beside it (the build tree), else
+// PFOLLOW_EXAMPLE_DATA_REL from it (installed: <prefix>/bin -> <prefix>/share/pfollow). Empty if
+// neither exists.
+std::string default_log(const char* argv0) {
+  std::error_code ec;
+  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) exe = fs::absolute(argv0, ec);
+  const fs::path dir = exe.parent_path();
+  for (const fs::path& p : {dir / "data" / "wheel_motor_log.csv",
+                            dir / PFOLLOW_EXAMPLE_DATA_REL / "wheel_motor_log.csv"}) {
+    if (fs::is_regular_file(p, ec)) return p.lexically_normal().string();
+  }
+  return {};
 }
 
 void usage() {
@@ -163,7 +174,11 @@ Options parse(int argc, char** argv) {
   if (!pfollow::ArxOrder{o.na, o.nb, std::max(o.nk, 0)}.valid()) {
     die("ARX orders need 0 <= na <= 16, 1 <= nb <= 16, 0 <= nk <= 10000");
   }
-  if (o.log_path.empty()) o.log_path = default_log();
+  if (o.log_path.empty() && o.make_sample.empty()) {
+    o.log_path = default_log(argv[0]);
+    if (o.log_path.empty())
+      die("the shipped sample log wheel_motor_log.csv is not beside this binary; pass --log FILE");
+  }
   return o;
 }
 

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "pfollow/motor_identification.hpp"
@@ -408,6 +409,161 @@ TEST_CASE("FOPDT: max_delay_s bounds the delay search", "[motor_identification]"
   CHECK(fit.model.delay_s <= 0.2 + 1e-12);
   CHECK(fit.initial_delay_samples <= 10);
   CHECK(fit.fit_percent < 99.9);  // the true delay is outside the search
+}
+
+namespace {
+
+/// Brute-force reference of the integer-delay search: for every d = 0 .. max_d the 3 x 3 normal
+/// equations of y_k = a y_(k-1) + b u_(k-1-d) + c (rows k = 1..N-1, u before t_0 held at u_0)
+/// solved by Cramer's rule, the discrete ZOH recursion simulated from rest, the best simulated SSE
+/// kept (first d on ties). O(N^2): the search identify_fopdt() replaces.
+struct ExhaustiveDelay {
+  std::size_t delay = 0;
+  double gain = kNaN, time_constant_s = kNaN, sse = kNaN;
+};
+ExhaustiveDelay exhaustive_delay_search(const Log& log, std::size_t max_d) {
+  const std::size_t n = log.y.size();
+  const double ts = (log.t_s.back() - log.t_s.front()) / static_cast<double>(n - 1);
+  ExhaustiveDelay best;
+  double best_sse = std::numeric_limits<double>::infinity();
+  for (std::size_t d = 0; d <= max_d; ++d) {
+    const auto u_lag = [&](std::size_t k) { return k >= d + 1 ? log.u[k - d - 1] : log.u[0]; };
+    double m[3][3] = {}, r[3] = {};
+    for (std::size_t k = 1; k < n; ++k) {
+      const double x[3] = {log.y[k - 1], u_lag(k), 1.0};
+      for (int i = 0; i < 3; ++i) {
+        r[i] += x[i] * log.y[k];
+        for (int j = 0; j < 3; ++j) m[i][j] += x[i] * x[j];
+      }
+    }
+    const auto det3 = [](const double(&a)[3][3]) {
+      return a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+             a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+             a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    };
+    const double det = det3(m);
+    if (!(std::abs(det) > 0)) continue;
+    double theta[3];
+    for (int c = 0; c < 3; ++c) {
+      double mc[3][3];
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) mc[i][j] = j == c ? r[i] : m[i][j];
+      theta[c] = det3(mc) / det;
+    }
+    const double a = theta[0], b = theta[1], c = theta[2];
+    if (!(a > 0 && a < 1) || b == 0) continue;
+    const double gain = b / (1 - a), offset = c / (1 - a);
+    double x = gain * log.u[0], sse = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (k > 0) x = a * x + b * u_lag(k);
+      sse += (log.y[k] - x - offset) * (log.y[k] - x - offset);
+    }
+    if (sse < best_sse) {
+      best_sse = sse;
+      best = {d, gain, -ts / std::log(a), sse};
+    }
+  }
+  return best;
+}
+
+/// A chirp-like smooth input: the equation-error residual is flat over many delays.
+std::vector<double> chirp_input(std::size_t n) {
+  std::vector<double> u(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double kk = static_cast<double>(k);
+    u[k] = 0.4 + 0.3 * std::sin(0.02 * kk * (1 + kk * 0.002));
+  }
+  return u;
+}
+
+/// Integer-delay FOPDT data from the exact ZOH recursion (d samples of delay, at rest at u_0):
+/// cheap for long logs.
+Log discrete_fopdt(const Plant& p, double ts, const std::vector<double>& u, std::size_t d) {
+  Log log;
+  log.u = u;
+  const double a = std::exp(-ts / p.time_constant_s);
+  double x = p.gain * u[0];
+  for (std::size_t k = 0; k < u.size(); ++k) {
+    if (k > 0) x = a * x + p.gain * (1 - a) * (k >= d + 1 ? u[k - d - 1] : u[0]);
+    log.t_s.push_back(ts * static_cast<double>(k));
+    log.y.push_back(x + p.offset);
+  }
+  return log;
+}
+
+}  // namespace
+
+TEST_CASE("FOPDT: the integer-delay search equals the exhaustive search over all delays",
+          "[motor_identification]") {
+  std::vector<std::pair<const char*, Log>> cases;
+  Log step = step_log();
+  add_noise(step, 0.03, 11);
+  cases.emplace_back("noisy step", step);
+  for (std::uint32_t seed = 1; seed <= 3; ++seed) {
+    Log prbs = prbs_log(seed);
+    add_noise(prbs, 0.05 * output_range(prbs), 200 + seed);
+    cases.emplace_back("noisy PRBS", prbs);
+  }
+  for (std::uint32_t seed = 1; seed <= 3; ++seed) {  // smooth inputs, long logs, both signs
+    Log chirp = discrete_fopdt({seed == 2 ? -1.8 : 0.9, 1.2, 0.0, 0.1}, 0.05, chirp_input(1200),
+                               10 + 5 * seed);
+    add_noise(chirp, 0.02, 300 + seed);
+    cases.emplace_back("noisy chirp", chirp);
+  }
+  pfollow::IdentificationConfigd integer_only;
+  integer_only.max_iterations = 0;
+  for (const auto& [name, data] : cases) {
+    INFO(name << ", " << data.y.size() << " samples (seeds printed above the case)");
+    const TypedLog<double> log(data);
+    const auto fit = pfollow::identify_fopdt(log.view(), integer_only);
+    REQUIRE(fit.ok());
+    INFO("integer delay " << fit.initial_delay_samples);
+    const ExhaustiveDelay ref = exhaustive_delay_search(data, (data.y.size() - 1) / 2);
+    CHECK(fit.initial_delay_samples == ref.delay);
+    CHECK(rel_err(fit.model.gain, ref.gain) < 1e-6);
+    CHECK(rel_err(fit.model.time_constant_s, ref.time_constant_s) < 1e-6);
+    CHECK(fit.rms_error == Approx(std::sqrt(ref.sse / static_cast<double>(data.y.size()))));
+  }
+}
+
+TEST_CASE("FOPDT: the cost grows as N log N, not N x delays (counted work)",
+          "[motor_identification]") {
+  // The same test at three lengths (the FFT size stays 2.048 N): a step every 500 samples, noise
+  // sd 0.01 (seed 5), K 0.85, T 0.6 s, θ 0.2 s (4 samples of 0.05 s).
+  struct Work {
+    double search, refine_per_iteration;  // per sample
+  };
+  const auto work = [](std::size_t n) {
+    std::vector<double> u(n);
+    for (std::size_t k = 0; k < n; ++k) u[k] = (k / 500) % 2 == 0 ? 0.1 : 0.6;
+    Log data = discrete_fopdt({0.85, 0.6, 0.0, -0.03}, 0.05, u, 4);
+    add_noise(data, 0.01, 5);
+    const TypedLog<double> log(data);
+    pfollow::IdentificationConfigd integer_only;
+    integer_only.max_iterations = 0;
+    const auto coarse = pfollow::identify_fopdt(log.view(), integer_only);
+    const auto fit = pfollow::identify_fopdt(log.view());
+    REQUIRE(coarse.ok());
+    REQUIRE(fit.ok());
+    CHECK(std::abs(fit.model.delay_s - 0.2) < 0.01);
+    CHECK(std::abs(fit.model.gain - 0.85) < 0.01);
+    const double nd = static_cast<double>(n);
+    return Work{static_cast<double>(coarse.work) / nd,
+                static_cast<double>(fit.work - coarse.work) / nd / std::max(fit.iterations, 1)};
+  };
+  const Work w1 = work(1000), w4 = work(4000), w16 = work(16000);
+  INFO("search work per sample: " << w1.search << " (N 1000), " << w4.search << " (4000), "
+                                  << w16.search << " (16000)");
+  INFO("refinement work per sample and iteration: " << w1.refine_per_iteration << ", "
+                                                    << w4.refine_per_iteration << ", "
+                                                    << w16.refine_per_iteration);
+  CHECK(w1.search >= 1);
+  // log2 of the FFT size grows from 11 to 15; a search over all N / 2 delays would multiply the
+  // work per sample by 4 and 16.
+  CHECK(w4.search < 1.2 * w1.search);
+  CHECK(w16.search < 1.4 * w1.search);
+  // Levenberg-Marquardt: a few model responses of N samples per iteration, whatever N.
+  for (const Work& w : {w1, w4, w16}) CHECK(w.refine_per_iteration < 30);
 }
 
 // ---------------------------------------------------------------------------------------------

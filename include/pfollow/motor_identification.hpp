@@ -28,6 +28,13 @@
 /// response with a fractional delay (pfollow::simulate_zoh, analytic sensitivities). The
 /// output-error step removes the bias that measurement noise puts on equation-error estimates (T
 /// comes out short) and resolves the delay below one sample.
+/// Cost O(N log N), not O(N x delays): the sums of all delays' fits come from prefix sums and one
+/// FFT cross-correlation of y with u; only the 16 delays with the smallest equation-error residual
+/// are simulated, then a descent over neighbouring delays on the simulated fit (at most 64 moves:
+/// a smooth input leaves the residual flat over many delays). Decided: this equals the exhaustive
+/// search on every log tested (steps, PRBS, chirps; tests against the brute-force search), but is
+/// not a proof for every log; the output-error refinement makes the final model insensitive to
+/// the starting delay within its basin.
 ///
 /// ARX convention (MATLAB's): A(q) y_k = B(q) u_(k-nk) + offset + e_k with
 /// A(q) = 1 + a_1 q^-1 + ... + a_na q^-na and B(q) = b_1 + b_2 q^-1 + ... + b_nb q^-(nb-1), i.e.
@@ -44,9 +51,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "pfollow/detail/assert.hpp"
@@ -194,6 +203,9 @@ struct FopdtFit {
   Scalar rms_error = std::numeric_limits<Scalar>::quiet_NaN();    ///< RMS of y - ŷ (output units)
   std::size_t initial_delay_samples = 0;  ///< integer delay chosen by the equation-error search
   int iterations = 0;                     ///< Levenberg-Marquardt iterations taken
+  /// Cost of the fit in sample operations (sums over the log, FFT butterflies, model-response
+  /// samples simulated): O(N log N) plus O(N) per Levenberg-Marquardt evaluation.
+  std::size_t work = 0;
   [[nodiscard]] bool ok() const noexcept { return status == IdentificationStatus::Ok; }
 };
 
@@ -363,7 +375,8 @@ inline double sum_squared_error(const double* y, const double* y_hat, std::size_
 /// 0 <= θ <= max_delay_s. Returns the iterations taken; p and sse are updated.
 inline int refine_fopdt(FopdtParams& p, double& sse, double ts, double max_delay_s, const double* u,
                         const double* y, std::size_t n, int max_iterations,
-                        std::vector<double>& y_hat) {
+                        std::vector<double>& y_hat, std::size_t* work = nullptr) {
+  std::size_t evaluations = 0;  // model responses computed
   std::vector<double> jac(4 * n);
   std::vector<double> trial(n);
   double lambda = 1e-3;
@@ -372,6 +385,7 @@ inline int refine_fopdt(FopdtParams& p, double& sse, double ts, double max_delay
   int it = 0;
   for (; it < max_iterations; ++it) {
     fopdt_response(p, ts, u, n, y_hat.data(), jac.data());
+    ++evaluations;
     // Normal equations J^T J and J^T r, accumulated by hand (small, and it avoids a GCC 12
     // false -Wmaybe-uninitialized in Eigen's AVX-512 reductions).
     Eigen::Vector4d grad = Eigen::Vector4d::Zero();
@@ -403,6 +417,7 @@ inline int refine_fopdt(FopdtParams& p, double& sse, double ts, double max_delay
         continue;
       }
       fopdt_response(q, ts, u, n, trial.data(), nullptr);
+      ++evaluations;
       const double trial_sse = sum_squared_error(y, trial.data(), n);
       if (trial_sse < sse) {
         rel_step = std::max({std::abs(q.gain - p.gain) / (std::abs(p.gain) + 1e-300),
@@ -425,6 +440,7 @@ inline int refine_fopdt(FopdtParams& p, double& sse, double ts, double max_delay
   }
   fopdt_response(p, ts, u, n, y_hat.data(), nullptr);
   sse = sum_squared_error(y, y_hat.data(), n);
+  if (work != nullptr) *work += (evaluations + 1) * n;
   return it;
 }
 
@@ -529,10 +545,258 @@ void to_double(const MotorLogView<Scalar>& log, std::vector<double>& u, std::vec
   }
 }
 
+/// Twiddles of a radix-2 FFT of size len (a power of two), laid out by stage: roots[h + j] =
+/// e^(-i pi j / h) for h = 1, 2, 4, .. len / 2 and j < h, from std::cos / std::sin of the largest
+/// stage (no recurrence: error O(eps)).
+inline std::vector<std::complex<double>> fft_roots(std::size_t len) {
+  std::vector<std::complex<double>> roots(std::max<std::size_t>(len, 2));
+  const std::size_t top = len / 2;
+  for (std::size_t j = 0; j < top; ++j) {
+    const double phi = 3.14159265358979323846 * static_cast<double>(j) / static_cast<double>(top);
+    roots[top + j] = {std::cos(phi), -std::sin(phi)};
+  }
+  for (std::size_t h = top / 2; h >= 1; h /= 2) {
+    for (std::size_t j = 0; j < h; ++j) roots[h + j] = roots[2 * h + 2 * j];
+  }
+  return roots;
+}
+
+/// In-place radix-2 FFT of x (size a power of two, roots from fft_roots()), forward
+/// (e^(-2 pi i jk / L)) or, unscaled, inverse. Returns the butterflies done.
+inline std::size_t fft_radix2(std::vector<std::complex<double>>& x,
+                              const std::vector<std::complex<double>>& roots, bool inverse) {
+  const std::size_t len = x.size();
+  for (std::size_t i = 1, j = 0; i < len; ++i) {
+    std::size_t bit = len >> 1;
+    for (; (j & bit) != 0; bit >>= 1) j ^= bit;
+    j ^= bit;
+    if (i < j) std::swap(x[i], x[j]);
+  }
+  const double sign = inverse ? -1.0 : 1.0;
+  std::size_t butterflies = 0;
+  for (std::size_t half = 1; half < len; half *= 2) {
+    const std::complex<double>* w = roots.data() + half;
+    for (std::size_t i = 0; i < len; i += 2 * half) {
+      std::complex<double>* lo = x.data() + i;
+      std::complex<double>* hi = lo + half;
+      for (std::size_t j = 0; j < half; ++j) {
+        const double wr = w[j].real(), wi = sign * w[j].imag();
+        const double br = hi[j].real(), bi = hi[j].imag();
+        const std::complex<double> t(br * wr - bi * wi, br * wi + bi * wr);
+        hi[j] = lo[j] - t;
+        lo[j] += t;
+      }
+    }
+    butterflies += len / 2;
+  }
+  return butterflies;
+}
+
+/// Cross-correlation c[l] = sum_(j = 0 .. n-1-l) z[j + l] v[j] for l = 0 .. max_lag (0 for l >= n)
+/// of two real sequences of length n, by one complex FFT of z + i v zero-padded to L >= 2n and one
+/// inverse: O(n log n) instead of O(n max_lag). Returns the work done (samples + butterflies).
+inline std::size_t cross_correlation(const std::vector<double>& z, const std::vector<double>& v,
+                                     std::size_t max_lag, std::vector<double>& c) {
+  const std::size_t n = z.size();
+  std::size_t len = 1;
+  while (len < 2 * n) len *= 2;
+  std::vector<std::complex<double>> x(len);
+  for (std::size_t k = 0; k < n; ++k) x[k] = {z[k], v[k]};
+  const std::vector<std::complex<double>> roots = fft_roots(len);
+  std::size_t work = 2 * len + fft_radix2(x, roots, false);
+  // Z_k = (X_k + conj X_-k) / 2, V_k = (X_k - conj X_-k) / 2i; the product Z_k conj(V_k) in
+  // place, k and -k together.
+  const auto product = [](std::complex<double> a, std::complex<double> b_conj) {
+    const std::complex<double> zk = 0.5 * (a + b_conj),
+                               vk = std::complex<double>(0, -0.5) * (a - b_conj);
+    return std::complex<double>(zk.real() * vk.real() + zk.imag() * vk.imag(),
+                                zk.imag() * vk.real() - zk.real() * vk.imag());
+  };
+  for (std::size_t k = 0; k <= len / 2; ++k) {
+    const std::size_t mk = (len - k) % len;
+    const std::complex<double> a = x[k], b = x[mk];
+    x[k] = product(a, std::conj(b));
+    x[mk] = product(b, std::conj(a));
+  }
+  work += len + fft_radix2(x, roots, true);
+  c.assign(max_lag + 1, 0.0);
+  for (std::size_t l = 0; l <= max_lag && l < n; ++l) {
+    c[l] = x[l].real() / static_cast<double>(len);
+  }
+  return work + max_lag + 1;
+}
+
+/// The d-independent sums of the FOPDT equation-error fits y_k = a y_(k-1) + b u_(k-1-d) + c on
+/// rows k = 1 .. N-1 (centred).
+struct EquationErrorBase {
+  double m = 0, mean_y0 = 0, mean_y1 = 0, syy = 0, s01 = 0, s00 = 0;
+};
+
+inline EquationErrorBase equation_error_base(const double* y, std::size_t n) noexcept {
+  EquationErrorBase e;
+  e.m = static_cast<double>(n - 1);
+  for (std::size_t k = 1; k < n; ++k) {
+    e.mean_y0 += y[k];
+    e.mean_y1 += y[k - 1];
+  }
+  e.mean_y0 /= e.m;
+  e.mean_y1 /= e.m;
+  for (std::size_t k = 1; k < n; ++k) {
+    e.syy += (y[k - 1] - e.mean_y1) * (y[k - 1] - e.mean_y1);
+    e.s01 += (y[k] - e.mean_y0) * (y[k - 1] - e.mean_y1);
+    e.s00 += (y[k] - e.mean_y0) * (y[k] - e.mean_y0);
+  }
+  return e;
+}
+
+/// One integer delay's equation-error fit from its sums (mean of the lagged input, its centred
+/// square sum and cross sums with y_(k-1) and y_k).
+struct DelayFit {
+  bool well_posed = false;  ///< lagged input not constant, y not constant, rcond >= rcond_min
+  bool stable = false;      ///< well posed, 0 < a < 1, b finite and != 0
+  double a = 0, b = 0, c = 0;
+  double residual = 0;  ///< equation-error sum of squares
+};
+
+inline DelayFit delay_fit(const EquationErrorBase& e, double mean_u, double suu, double syu,
+                          double s0u, double rcond_min) noexcept {
+  DelayFit f;
+  if (!(suu > 0) || !(e.syy > 0)) return f;
+  // Reciprocal condition of the two scaled, centred regressors: sqrt((1 - |r|) / (1 + |r|)).
+  const double corr = syu / std::sqrt(e.syy * suu);
+  const double rcond = std::sqrt(std::max(0.0, (1 - std::abs(corr)) / (1 + std::abs(corr))));
+  if (!(rcond >= rcond_min)) return f;
+  f.well_posed = true;
+  const double det = e.syy * suu - syu * syu;
+  f.a = (e.s01 * suu - s0u * syu) / det;
+  f.b = (s0u * e.syy - e.s01 * syu) / det;
+  f.c = e.mean_y0 - f.a * e.mean_y1 - f.b * mean_u;
+  f.residual = e.s00 - f.a * e.s01 - f.b * s0u;
+  f.stable = f.a > 0 && f.a < 1 && f.b != 0 && std::isfinite(f.b) && std::isfinite(f.residual);
+  return f;
+}
+
+/// Delay d's fit with its sums taken directly over the N - 1 rows (u before t_0 held at u_0).
+inline DelayFit delay_fit_direct(const EquationErrorBase& e, const double* u, const double* y,
+                                 std::size_t n, std::size_t d, double rcond_min) noexcept {
+  const auto u_lag = [&](std::size_t k) { return k >= d + 1 ? u[k - d - 1] : u[0]; };
+  double mean_u = 0;
+  for (std::size_t k = 1; k < n; ++k) mean_u += u_lag(k);
+  mean_u /= e.m;
+  double suu = 0, syu = 0, s0u = 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    const double du = u_lag(k) - mean_u;
+    suu += du * du;
+    syu += (y[k - 1] - e.mean_y1) * du;
+    s0u += (y[k] - e.mean_y0) * du;
+  }
+  return delay_fit(e, mean_u, suu, syu, s0u, rcond_min);
+}
+
+/// Integer delays whose simulated response is evaluated: the best by equation-error residual.
+inline constexpr std::size_t kFopdtDelayCandidates = 16;
+/// Most single-sample moves of the descent from the best candidate.
+inline constexpr std::size_t kFopdtDelayDescentSteps = 64;
+
+/// Outcome of fopdt_delay_search().
+struct DelaySearch {
+  bool any_well_posed = false;  ///< some delay has a well-posed equation-error fit
+  bool any_candidate = false;   ///< ... and a stable one (best is set)
+  FopdtParams best{};
+  double best_sse = std::numeric_limits<double>::infinity();  ///< simulated SSE of best
+  std::size_t best_delay = 0;                                 ///< samples
+  std::size_t work = 0;                                       ///< see FopdtFit::work
+};
+
+/// The integer-delay search of identify_fopdt() over d = 0 .. max_d in O(N log N): the equation-
+/// error sums of every d from prefix sums and one FFT cross-correlation of y with u, the
+/// kFopdtDelayCandidates delays with the smallest equation-error residual refitted with direct
+/// sums, and of those the one whose simulated response fits best (ties: the smaller d). y_hat:
+/// scratch of n.
+inline DelaySearch fopdt_delay_search(const double* u, const double* y, std::size_t n, double ts,
+                                      std::size_t max_d, double rcond_min,
+                                      std::vector<double>& y_hat) {
+  DelaySearch s;
+  const EquationErrorBase e = equation_error_base(y, n);
+  // Sums per d (rows k = 1..N-1; u_lag(k) = u[k-d-1], or u_0 for k <= d) in centred variables
+  // z = y - mean(y), v = u - mean(u): with Pv, Pvv, Pz prefix sums and C the cross-correlation,
+  //   sum u_lag = d v_0 + Pv[n-1-d],  sum u_lag^2 = d v_0^2 + Pvv[n-1-d],
+  //   sum z_(k-1) u_lag = v_0 Pz[d] + C(d) - z_(n-1) v_(n-1-d),
+  //   sum z_k u_lag = v_0 (Pz[d+1] - z_0) + C(d+1).
+  double mean_u = 0, mean_y = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    mean_u += u[k];
+    mean_y += y[k];
+  }
+  mean_u /= static_cast<double>(n);
+  mean_y /= static_cast<double>(n);
+  std::vector<double> z(n), v(n), pz(n + 1, 0.0), pv(n + 1, 0.0), pvv(n + 1, 0.0), corr;
+  std::size_t first_change = n;  // first k with u_k != u_0
+  for (std::size_t k = 0; k < n; ++k) {
+    z[k] = y[k] - mean_y;
+    v[k] = u[k] - mean_u;
+    pz[k + 1] = pz[k] + z[k];
+    pv[k + 1] = pv[k] + v[k];
+    pvv[k + 1] = pvv[k] + v[k] * v[k];
+    if (first_change == n && u[k] != u[0]) first_change = k;
+  }
+  s.work = 4 * n + cross_correlation(z, v, max_d + 1, corr);
+  const double c1 = e.mean_y1 - mean_y, c0 = e.mean_y0 - mean_y, v0 = v[0];
+  std::vector<std::pair<double, std::size_t>> ranked;  // (residual, d) of the stable fits
+  for (std::size_t d = 0; d <= max_d; ++d) {
+    if (d + 1 >= n || first_change > n - 2 - d) continue;  // lagged input constant
+    const double dd = static_cast<double>(d);
+    const double sv = dd * v0 + pv[n - 1 - d], svv = dd * v0 * v0 + pvv[n - 1 - d];
+    const double mean_v = sv / e.m;
+    const double suu = svv - sv * mean_v;
+    const double syu = v0 * pz[d] + corr[d] - z[n - 1] * v[n - 1 - d] - c1 * sv;
+    const double s0u = v0 * (pz[d + 1] - z[0]) + corr[d + 1] - c0 * sv;
+    const DelayFit f = delay_fit(e, mean_v + mean_u, suu, syu, s0u, rcond_min);
+    s.any_well_posed = s.any_well_posed || f.well_posed;
+    if (f.stable) ranked.emplace_back(f.residual, d);
+  }
+  s.work += max_d + 1;
+  const std::size_t keep = std::min(ranked.size(), kFopdtDelayCandidates);
+  std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(keep),
+                    ranked.end());
+  ranked.resize(keep);
+  std::sort(ranked.begin(), ranked.end(),
+            [](const auto& p, const auto& q) { return p.second < q.second; });
+  std::vector<bool> tried(max_d + 1, false);
+  const auto try_delay = [&](std::size_t d) {
+    tried[d] = true;
+    const DelayFit f = delay_fit_direct(e, u, y, n, d, rcond_min);
+    s.work += 2 * n;
+    if (!f.stable) return false;
+    const FopdtParams p{f.b / (1 - f.a), -ts / std::log(f.a), static_cast<double>(d) * ts,
+                        f.c / (1 - f.a)};
+    fopdt_response(p, ts, u, n, y_hat.data(), nullptr);
+    const double sse = sum_squared_error(y, y_hat.data(), n);
+    if (!(sse < s.best_sse)) return false;
+    s.best_sse = sse;
+    s.best = p;
+    s.best_delay = d;
+    s.any_candidate = true;
+    return true;
+  };
+  for (const auto& candidate : ranked) (void)try_delay(candidate.second);
+  // Descent on the simulated fit over neighbouring delays (a smooth input leaves the equation-
+  // error residual flat over many delays), at most kFopdtDelayDescentSteps moves.
+  for (std::size_t step = 0; s.any_candidate && step < kFopdtDelayDescentSteps; ++step) {
+    const std::size_t d = s.best_delay;
+    bool moved = false;
+    if (d > 0 && !tried[d - 1]) moved = try_delay(d - 1);
+    if (!moved && d < max_d && !tried[d + 1]) moved = try_delay(d + 1);
+    if (!moved) break;
+  }
+  return s;
+}
+
 }  // namespace detail
 
 /// Fits an FOPDT model with an output offset to a step or PRBS test (see the file comment for the
-/// algorithm and conventions). Not for per-frame use: allocates O(N) and costs O(N x delays).
+/// algorithm and conventions). Not for per-frame use: allocates O(N) and costs O(N log N)
+/// (FopdtFit::work counts it).
 template <typename Scalar>
 [[nodiscard]] FopdtFit<Scalar> identify_fopdt(const MotorLogView<Scalar>& log,
                                               const IdentificationConfig<Scalar>& config = {}) {
@@ -553,59 +817,15 @@ template <typename Scalar>
                                  : std::min(static_cast<double>(config.max_delay_s), duration);
   const std::size_t max_d = static_cast<std::size_t>(std::floor(max_delay_s / ts + 1e-9));
 
-  // Equation error, one integer delay at a time: centred 2 x 2 normal equations on rows k = 1..N-1.
-  const double m = static_cast<double>(n - 1);
-  double mean_y0 = 0, mean_y1 = 0;
-  for (std::size_t k = 1; k < n; ++k) {
-    mean_y0 += y[k];
-    mean_y1 += y[k - 1];
-  }
-  mean_y0 /= m;
-  mean_y1 /= m;
-  double syy = 0, s01 = 0;
-  for (std::size_t k = 1; k < n; ++k) {
-    syy += (y[k - 1] - mean_y1) * (y[k - 1] - mean_y1);
-    s01 += (y[k] - mean_y0) * (y[k - 1] - mean_y1);
-  }
-  const double rcond_min = static_cast<double>(config.rcond_min);
+  // Integer-delay search (equation error), then the output-error refinement.
   std::vector<double> y_hat(n);
-  bool any_candidate = false, any_well_posed = false;
-  double best_sse = std::numeric_limits<double>::infinity();
-  detail::FopdtParams best{};
-  for (std::size_t d = 0; d <= max_d; ++d) {
-    const auto u_lag = [&](std::size_t k) { return k >= d + 1 ? u[k - d - 1] : u[0]; };
-    double mean_u = 0;
-    for (std::size_t k = 1; k < n; ++k) mean_u += u_lag(k);
-    mean_u /= m;
-    double suu = 0, syu = 0, s0u = 0;
-    for (std::size_t k = 1; k < n; ++k) {
-      const double du = u_lag(k) - mean_u;
-      suu += du * du;
-      syu += (y[k - 1] - mean_y1) * du;
-      s0u += (y[k] - mean_y0) * du;
-    }
-    if (!(suu > 0) || !(syy > 0)) continue;
-    // Reciprocal condition of the two scaled, centred regressors: sqrt((1 - |r|) / (1 + |r|)).
-    const double corr = syu / std::sqrt(syy * suu);
-    const double rcond = std::sqrt(std::max(0.0, (1 - std::abs(corr)) / (1 + std::abs(corr))));
-    if (!(rcond >= rcond_min)) continue;
-    any_well_posed = true;
-    const double det = syy * suu - syu * syu;
-    const double a = (s01 * suu - s0u * syu) / det;
-    const double b = (s0u * syy - s01 * syu) / det;
-    if (!(a > 0 && a < 1) || b == 0 || !std::isfinite(b)) continue;
-    const double c = mean_y0 - a * mean_y1 - b * mean_u;
-    const detail::FopdtParams p{b / (1 - a), -ts / std::log(a), static_cast<double>(d) * ts,
-                                c / (1 - a)};
-    detail::fopdt_response(p, ts, u.data(), n, y_hat.data(), nullptr);
-    const double sse = detail::sum_squared_error(y.data(), y_hat.data(), n);
-    if (sse < best_sse) {
-      best_sse = sse;
-      best = p;
-      r.initial_delay_samples = d;
-      any_candidate = true;
-    }
-  }
+  const detail::DelaySearch search = detail::fopdt_delay_search(
+      u.data(), y.data(), n, ts, max_d, static_cast<double>(config.rcond_min), y_hat);
+  const bool any_well_posed = search.any_well_posed, any_candidate = search.any_candidate;
+  detail::FopdtParams best = search.best;
+  double best_sse = search.best_sse;
+  r.initial_delay_samples = search.best_delay;
+  r.work = search.work;
   if (!any_well_posed) {
     r.status = IdentificationStatus::IllConditioned;
     return r;
@@ -615,7 +835,7 @@ template <typename Scalar>
     return r;
   }
   r.iterations = detail::refine_fopdt(best, best_sse, ts, max_delay_s, u.data(), y.data(), n,
-                                      config.max_iterations, y_hat);
+                                      config.max_iterations, y_hat, &r.work);
   const FopdtModel<Scalar> model{static_cast<Scalar>(best.gain),
                                  static_cast<Scalar>(best.time_constant_s),
                                  static_cast<Scalar>(best.delay_s)};
