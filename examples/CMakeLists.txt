@@ -51,6 +51,25 @@ if(PFOLLOW_BUILD_TESTS)
   endif()
 endif()
 
+if(PFOLLOW_BUILD_TESTS AND TARGET tune_wheel_pid)
+  set(tw $<TARGET_FILE:tune_wheel_pid>)
+  set(twd ${PROJECT_SOURCE_DIR}/tests/cli/data)
+  pfollow_cli_test(tune_wheel_pid_help 0 "usage: tune_wheel_pid" ${tw} --help)
+  pfollow_cli_test(tune_wheel_pid_default_log 0 "wheel_motor_log.csv, 200 samples.*fit 93.1 %.*SimcPi"
+                   ${tw} --out ${pfollow_cli_out}/tune_default)
+  pfollow_cli_test(tune_wheel_pid_equals_form 0 "tau_c 0.500 s" ${tw} --tau-c=0.5 --out=${pfollow_cli_out}/tune_eq)
+  pfollow_cli_test(tune_wheel_pid_seed_alone 2 "--seed applies only to --make-sample" ${tw} --seed 3)
+  pfollow_cli_test(tune_wheel_pid_out_with_sample 2 "--out does not apply to --make-sample"
+                   ${tw} --make-sample ${pfollow_cli_out}/tune_sample.csv --out x)
+  pfollow_cli_test(tune_wheel_pid_bad_number 2 "--na needs a number in \\[0, 16\\], got '20'" ${tw} --na 20)
+  pfollow_cli_test(tune_wheel_pid_unknown 2 "unknown option '--bogus'" ${tw} --bogus)
+  pfollow_cli_test(tune_wheel_pid_missing_log 2 "cannot open" ${tw} --log /nonexistent/pfollow.csv)
+  pfollow_cli_test(tune_wheel_pid_poor_fit 3 "FOPDT fit 1.3.* % is below --min-fit 50 %"
+                   ${tw} --log ${twd}/noise_log.csv --out ${pfollow_cli_out}/tune_noise)
+  pfollow_cli_test(tune_wheel_pid_reverse 0 "reverse action: K < 0.*PidAction::Reverse.*SimcPi +1.785"
+                   ${tw} --log ${twd}/reverse_log.csv --out ${pfollow_cli_out}/tune_reverse)
+endif()
+
 if(PFOLLOW_BUILD_TESTS AND TARGET stereo_follower)
   set(sf $<TARGET_FILE:stereo_follower>)
   pfollow_cli_test(stereo_follower_help 0 "usage: stereo_follower" ${sf} --help)

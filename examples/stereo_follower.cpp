@@ -214,26 +214,19 @@ std::FILE* open_csv(const Options& o, const std::string& name, const char* heade
   return f;
 }
 
-/// Writes the pointing-residual picture of one camera: three maps, 0 (dark) to 10+ px (bright).
-void write_residual_png(const ex::CameraLutReport& rep, const std::string& path) {
-  std::vector<cv::Mat> panels;
-  const std::pair<const cv::Mat*, const char*> maps[] = {{&rep.map_centring, "LUT centring_move"},
-                                                         {&rep.map_lookup, "LUT lookup (paper)"},
-                                                         {&rep.map_gain, "single gain"}};
-  for (const auto& [m, label] : maps) {
-    cv::Mat scaled, coloured, big;
-    m->convertTo(scaled, CV_8U, 255.0 / 10.0);
-    cv::applyColorMap(scaled, coloured, cv::COLORMAP_INFERNO);
-    cv::resize(coloured, big, cv::Size(320, 240), 0, 0, cv::INTER_NEAREST);
-    cv::putText(big, label, cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                cv::Scalar(255, 255, 255), 2);
-    panels.push_back(big);
-  }
-  cv::Mat strip;
-  cv::hconcat(panels, strip);
-  cv::putText(strip, rep.name + ": pointing residual after one move from a level pose, 0 .. 10+ px",
-              cv::Point(8, 232), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1);
-  cv::imwrite(path, strip);
+/// Writes the pointing-residual picture of one camera: three maps over the image, 0 .. 10+ px.
+void write_residual_png(const ex::CameraLutReport& rep, int cell_px, const std::string& path) {
+  ex::HeatMaps h;
+  h.title = rep.name + ": pointing residual after one move from a level pose";
+  h.x_label = "u (px)";
+  h.y_label = "v (px)";
+  h.value_label = "residual (px)";
+  h.maps = {{"LUT centring_move", rep.map_centring},
+            {"LUT lookup (paper)", rep.map_lookup},
+            {"single gain", rep.map_gain}};
+  h.x_extent = rep.map_centring.cols * cell_px, h.y_extent = rep.map_centring.rows * cell_px;
+  h.v_min = 0, h.v_max = 10;
+  (void)ex::write_png(h, path);
 }
 
 const char* kLutFile[2] = {"lut_left.yaml", "lut_right.yaml"};
@@ -298,7 +291,7 @@ int run_lut(const Options& o, ex::SimStereoRig& rig, sim::ManualClock& clock,
                      static_cast<long long>(rep.calibration.frames),
                      rep.calibration.reference.pan_rad / ex::kDeg,
                      rep.calibration.reference.tilt_rad / ex::kDeg);
-    write_residual_png(rep,
+    write_residual_png(rep, cfg.residual_cell_px,
                        o.out_dir + "/pointing_residual_" + (i == 0 ? "left" : "right") + ".png");
   }
   if (csv) std::fclose(csv);

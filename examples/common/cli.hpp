@@ -1,8 +1,9 @@
 /// @file
 /// Command-line scanning shared by the follower binaries: positional arguments, "--" options with
-/// an optional value, and --help / -h.
+/// an optional value ("--opt value" or "--opt=value"), and --help / -h.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,8 +16,10 @@ class ArgScanner {
  public:
   ArgScanner(int argc, char** argv) : argc_(argc), argv_(argv) {}
 
-  /// The next "--" option into `option`; false at the end of argv or at --help / -h.
+  /// The next "--" option into `option` (the part before '=' of "--opt=value"); false at the end
+  /// of argv or at --help / -h.
   [[nodiscard]] bool next_option(std::string& option) {
+    inline_value_.reset();
     while (!help_ && index_ + 1 < argc_) {
       std::string a = argv_[++index_];
       if (a == "--help" || a == "-h") {
@@ -27,20 +30,32 @@ class ArgScanner {
         positional_.push_back(std::move(a));
         continue;
       }
+      if (const auto eq = a.find('='); eq != std::string::npos) {
+        inline_value_ = a.substr(eq + 1);
+        a.resize(eq);
+      }
       option = std::move(a);
       return true;
     }
     return false;
   }
 
-  /// Consumes the argument after the current option into `value` (whatever it is); false if
-  /// argv ends first.
+  /// The current option's value into `value`: the text after '=' of "--opt=value", else the next
+  /// argument (whatever it is); false if argv ends first.
   [[nodiscard]] bool take_value(std::string& value) {
+    if (inline_value_) {
+      value = *inline_value_;
+      inline_value_.reset();
+      return true;
+    }
     if (index_ + 1 >= argc_) return false;
     value = argv_[++index_];
     return true;
   }
 
+  /// True if the current option came as "--opt=value" and take_value() has not consumed it (an
+  /// option without a value should reject it).
+  [[nodiscard]] bool has_inline_value() const { return inline_value_.has_value(); }
   [[nodiscard]] bool help() const { return help_; }
   [[nodiscard]] const std::vector<std::string>& positional() const { return positional_; }
 
@@ -49,6 +64,7 @@ class ArgScanner {
   char** argv_;
   int index_ = 0;
   bool help_ = false;
+  std::optional<std::string> inline_value_;
   std::vector<std::string> positional_;
 };
 

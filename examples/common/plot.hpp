@@ -1,6 +1,8 @@
 /// @file
-/// Minimal line and scatter plots to PNG with OpenCV drawing, for the examples' outputs: axes with
-/// ticks, a title, axis labels, a legend, optional horizontal reference lines.
+/// Minimal plots to PNG with OpenCV drawing, for the examples' outputs: line and scatter plots with
+/// axes, ticks, a title, axis labels, optional horizontal reference lines and a legend that never
+/// covers data (the emptiest corner of the plot area if one is free of data, else outside on the
+/// right); plots stacked into one picture; heat maps with axes and a colour scale.
 #pragma once
 
 #include <algorithm>
@@ -21,8 +23,9 @@ struct Series {
   std::vector<double> x;
   std::vector<double> y;
   cv::Scalar bgr{200, 80, 30};
-  bool points = false;  ///< markers instead of a polyline
+  bool points = false;  ///< markers (radius 2 + thickness px) instead of a polyline
   int thickness = 2;
+  bool dashed = false;  ///< a dashed polyline
 };
 
 struct HLine {
@@ -37,9 +40,12 @@ struct Plot {
   std::string y_label;
   std::vector<Series> series;
   std::vector<HLine> hlines;
-  /// Axis ranges; NaN = from the data (with 5 % margin).
-  double x_min = std::numeric_limits<double>::quiet_NaN(), x_max = std::numeric_limits<double>::quiet_NaN();
-  double y_min = std::numeric_limits<double>::quiet_NaN(), y_max = std::numeric_limits<double>::quiet_NaN();
+  /// Axis ranges; NaN = from the data with a margin (y 5 %; x 3 % when a series has markers, so
+  /// markers at the ends are not clipped).
+  double x_min = std::numeric_limits<double>::quiet_NaN(),
+         x_max = std::numeric_limits<double>::quiet_NaN();
+  double y_min = std::numeric_limits<double>::quiet_NaN(),
+         y_max = std::numeric_limits<double>::quiet_NaN();
   int width_px = 900, height_px = 500;
 };
 
@@ -55,101 +61,314 @@ inline double nice_step(double span, int n) {
 inline std::string fmt(double v, double step) {
   char buf[32];
   const int decimals = step >= 1 ? 0 : static_cast<int>(std::ceil(-std::log10(step) - 1e-9));
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, std::abs(v) < 1e-9 * step ? 0.0 : v);
   return buf;
 }
-}  // namespace plot_detail
 
-/// Renders `p` into a BGR image.
-[[nodiscard]] inline cv::Mat render(const Plot& p) {
-  using plot_detail::fmt;
-  using plot_detail::nice_step;
-  cv::Mat img(p.height_px, p.width_px, CV_8UC3, cv::Scalar::all(255));
-  double x0 = p.x_min, x1 = p.x_max, y0 = p.y_min, y1 = p.y_max;
+constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+inline const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225);
+
+inline int text_width(const std::string& s, double scale) {
+  int baseline = 0;
+  return cv::getTextSize(s, kFont, scale, 1, &baseline).width;
+}
+
+/// Axis ranges of a plot: [x0, x1] x [y0, y1].
+struct Ranges {
+  double x0, x1, y0, y1;
+};
+
+inline Ranges ranges(const Plot& p) {
   double dx0 = std::numeric_limits<double>::infinity(), dx1 = -dx0, dy0 = dx0, dy1 = -dx0;
+  bool markers = false;
   for (const Series& s : p.series) {
+    markers = markers || s.points;
     for (std::size_t i = 0; i < std::min(s.x.size(), s.y.size()); ++i) {
       if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
-      dx0 = std::min(dx0, s.x[i]);
-      dx1 = std::max(dx1, s.x[i]);
-      dy0 = std::min(dy0, s.y[i]);
-      dy1 = std::max(dy1, s.y[i]);
+      dx0 = std::min(dx0, s.x[i]), dx1 = std::max(dx1, s.x[i]);
+      dy0 = std::min(dy0, s.y[i]), dy1 = std::max(dy1, s.y[i]);
     }
   }
-  for (const HLine& h : p.hlines) {
-    dy0 = std::min(dy0, h.y);
-    dy1 = std::max(dy1, h.y);
-  }
+  for (const HLine& h : p.hlines) dy0 = std::min(dy0, h.y), dy1 = std::max(dy1, h.y);
   if (!(dx1 >= dx0)) dx0 = 0, dx1 = 1;
   if (!(dy1 >= dy0)) dy0 = 0, dy1 = 1;
   if (dx1 == dx0) dx0 -= 0.5, dx1 += 0.5;
   if (dy1 == dy0) dy0 -= 0.5, dy1 += 0.5;
-  if (!std::isfinite(x0)) x0 = dx0;
-  if (!std::isfinite(x1)) x1 = dx1;
-  if (!std::isfinite(y0)) y0 = dy0 - 0.05 * (dy1 - dy0);
-  if (!std::isfinite(y1)) y1 = dy1 + 0.05 * (dy1 - dy0);
-  if (!(x1 > x0)) x1 = x0 + 1;
-  if (!(y1 > y0)) y1 = y0 + 1;
+  const double mx = markers ? 0.03 * (dx1 - dx0) : 0.0, my = 0.05 * (dy1 - dy0);
+  Ranges r{p.x_min, p.x_max, p.y_min, p.y_max};
+  if (!std::isfinite(r.x0)) r.x0 = dx0 - mx;
+  if (!std::isfinite(r.x1)) r.x1 = dx1 + mx;
+  if (!std::isfinite(r.y0)) r.y0 = dy0 - my;
+  if (!std::isfinite(r.y1)) r.y1 = dy1 + my;
+  if (!(r.x1 > r.x0)) r.x1 = r.x0 + 1;
+  if (!(r.y1 > r.y0)) r.y1 = r.y0 + 1;
+  return r;
+}
 
-  const int left = 80, right = 20, top = 52, bottom = 60;
-  const cv::Rect area(left, top, p.width_px - left - right, p.height_px - top - bottom);
-  auto X = [&](double x) { return area.x + (x - x0) / (x1 - x0) * area.width; };
-  auto Y = [&](double y) { return area.y + area.height - (y - y0) / (y1 - y0) * area.height; };
-  const auto font = cv::FONT_HERSHEY_SIMPLEX;
-  const cv::Scalar ink(40, 40, 40), grid(225, 225, 225);
+/// Pixel mapping of the plot area.
+struct Frame {
+  Ranges r;
+  cv::Rect area;
+  [[nodiscard]] double X(double x) const {
+    return area.x + (x - r.x0) / (r.x1 - r.x0) * area.width;
+  }
+  [[nodiscard]] double Y(double y) const {
+    return area.y + area.height - (y - r.y0) / (r.y1 - r.y0) * area.height;
+  }
+};
 
-  const double xs = nice_step(x1 - x0, 8), ys = nice_step(y1 - y0, 6);
-  for (double t = std::ceil(x0 / xs) * xs; t <= x1 + 1e-9 * xs; t += xs) {
-    const int u = static_cast<int>(std::lround(X(t)));
-    cv::line(img, {u, area.y}, {u, area.y + area.height}, grid, 1);
-    cv::putText(img, fmt(t, xs), {u - 12, area.y + area.height + 20}, font, 0.45, ink, 1, cv::LINE_AA);
-  }
-  for (double t = std::ceil(y0 / ys) * ys; t <= y1 + 1e-9 * ys; t += ys) {
-    const int v = static_cast<int>(std::lround(Y(t)));
-    cv::line(img, {area.x, v}, {area.x + area.width, v}, grid, 1);
-    cv::putText(img, fmt(t, ys), {8, v + 5}, font, 0.45, ink, 1, cv::LINE_AA);
-  }
-  cv::rectangle(img, area, ink, 1);
-  for (const HLine& h : p.hlines) {
-    const int v = static_cast<int>(std::lround(Y(h.y)));
-    for (int u = area.x; u < area.x + area.width; u += 12) cv::line(img, {u, v}, {u + 6, v}, h.bgr, 1, cv::LINE_AA);
-    if (!h.label.empty()) cv::putText(img, h.label, {area.x + 6, v - 5}, font, 0.42, h.bgr, 1, cv::LINE_AA);
-  }
-  cv::Mat clip = img(area);
-  for (const Series& s : p.series) {
+/// Draws the series into `clip` (the plot area's pixels, origin at its top-left corner); mask: all
+/// in white and solid (the pixels the data cover).
+inline void draw_series(cv::Mat& clip, const Frame& f, const std::vector<Series>& series,
+                        bool mask = false) {
+  for (const Series& original : series) {
+    Series s;  // the drawing style only (the data are read from `original`)
+    s.bgr = mask ? cv::Scalar::all(255) : original.bgr;
+    s.points = original.points, s.thickness = original.thickness;
+    s.dashed = original.dashed && !mask;
     std::vector<cv::Point> pts;
     const auto flush = [&]() {
-      if (pts.size() >= 2 && !s.points) cv::polylines(clip, pts, false, s.bgr, s.thickness, cv::LINE_AA);
+      if (pts.size() >= 2 && !s.points && !s.dashed)
+        cv::polylines(clip, pts, false, s.bgr, s.thickness, cv::LINE_AA);
+      for (std::size_t i = 1; s.dashed && i < pts.size(); ++i) {
+        if ((i / 3) % 2 == 0) cv::line(clip, pts[i - 1], pts[i], s.bgr, s.thickness, cv::LINE_AA);
+      }
       pts.clear();
     };
-    for (std::size_t i = 0; i < std::min(s.x.size(), s.y.size()); ++i) {
-      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
+    const std::vector<double>&x = original.x, &y = original.y;
+    for (std::size_t i = 0; i < std::min(x.size(), y.size()); ++i) {
+      if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
         flush();  // a gap in the data is a gap in the line
         continue;
       }
-      const cv::Point q(static_cast<int>(std::lround(X(s.x[i]))) - area.x,
-                        static_cast<int>(std::lround(Y(s.y[i]))) - area.y);
-      if (s.points) cv::circle(clip, q, 2, s.bgr, cv::FILLED, cv::LINE_AA);
+      const cv::Point q(static_cast<int>(std::lround(f.X(x[i]))) - f.area.x,
+                        static_cast<int>(std::lround(f.Y(y[i]))) - f.area.y);
+      if (s.points) cv::circle(clip, q, 2 + s.thickness, s.bgr, cv::FILLED, cv::LINE_AA);
       pts.push_back(q);
     }
     flush();
   }
-  cv::putText(img, p.title, {left, 22}, font, 0.6, ink, 1, cv::LINE_AA);
-  cv::putText(img, p.x_label, {area.x + area.width / 2 - 40, p.height_px - 15}, font, 0.5, ink, 1, cv::LINE_AA);
-  cv::putText(img, p.y_label, {8, top - 8}, font, 0.45, ink, 1, cv::LINE_AA);
-  int ly = area.y + 18;
+}
+
+inline void draw_axes(cv::Mat& img, const Plot& p, const Frame& f) {
+  const cv::Rect& a = f.area;
+  const double xs = nice_step(f.r.x1 - f.r.x0, 8), ys = nice_step(f.r.y1 - f.r.y0, 6);
+  for (double t = std::ceil(f.r.x0 / xs) * xs; t <= f.r.x1 + 1e-9 * xs; t += xs) {
+    const int u = static_cast<int>(std::lround(f.X(t)));
+    cv::line(img, {u, a.y}, {u, a.y + a.height}, kGrid, 1);
+    const std::string l = fmt(t, xs);
+    cv::putText(img, l, {u - text_width(l, 0.45) / 2, a.y + a.height + 20}, kFont, 0.45, kInk, 1,
+                cv::LINE_AA);
+  }
+  for (double t = std::ceil(f.r.y0 / ys) * ys; t <= f.r.y1 + 1e-9 * ys; t += ys) {
+    const int v = static_cast<int>(std::lround(f.Y(t)));
+    cv::line(img, {a.x, v}, {a.x + a.width, v}, kGrid, 1);
+    const std::string l = fmt(t, ys);
+    cv::putText(img, l, {a.x - 8 - text_width(l, 0.45), v + 5}, kFont, 0.45, kInk, 1, cv::LINE_AA);
+  }
+  cv::rectangle(img, a, kInk, 1);
+  for (const HLine& h : p.hlines) {
+    const int v = static_cast<int>(std::lround(f.Y(h.y)));
+    for (int u = a.x; u < a.x + a.width; u += 12)
+      cv::line(img, {u, v}, {std::min(u + 6, a.x + a.width), v}, h.bgr, 1, cv::LINE_AA);
+    if (!h.label.empty())
+      cv::putText(img, h.label, {a.x + 6, v - 5}, kFont, 0.42, h.bgr, 1, cv::LINE_AA);
+  }
+  cv::putText(img, p.title, {a.x, 22}, kFont, 0.6, kInk, 1, cv::LINE_AA);
+  cv::putText(img, p.x_label,
+              {a.x + a.width / 2 - text_width(p.x_label, 0.5) / 2, a.y + a.height + 45}, kFont, 0.5,
+              kInk, 1, cv::LINE_AA);
+  cv::putText(img, p.y_label, {8, a.y - 10}, kFont, 0.45, kInk, 1, cv::LINE_AA);
+}
+
+/// Size of the legend box: one 18 px row per labelled series.
+inline cv::Size legend_size(const Plot& p) {
+  int w = 0, rows = 0;
   for (const Series& s : p.series) {
     if (s.label.empty()) continue;
-    const int lx = area.x + area.width - 230;
-    cv::line(img, {lx, ly - 4}, {lx + 24, ly - 4}, s.bgr, 3, cv::LINE_AA);
-    cv::putText(img, s.label, {lx + 30, ly}, font, 0.45, ink, 1, cv::LINE_AA);
+    w = std::max(w, text_width(s.label, 0.45));
+    ++rows;
+  }
+  return rows == 0 ? cv::Size() : cv::Size(w + 48, 18 * rows + 8);
+}
+
+inline void draw_legend(cv::Mat& img, const Plot& p, const cv::Rect& box) {
+  cv::rectangle(img, box, cv::Scalar::all(255), cv::FILLED);
+  cv::rectangle(img, box, kGrid, 1);
+  int ly = box.y + 17;
+  for (const Series& s : p.series) {
+    if (s.label.empty()) continue;
+    const int lx = box.x + 8;
+    if (s.points) {
+      cv::circle(img, {lx + 12, ly - 5}, 2 + s.thickness, s.bgr, cv::FILLED, cv::LINE_AA);
+    } else if (s.dashed) {
+      cv::line(img, {lx, ly - 5}, {lx + 9, ly - 5}, s.bgr, 2, cv::LINE_AA);
+      cv::line(img, {lx + 15, ly - 5}, {lx + 24, ly - 5}, s.bgr, 2, cv::LINE_AA);
+    } else {
+      cv::line(img, {lx, ly - 5}, {lx + 24, ly - 5}, s.bgr, 3, cv::LINE_AA);
+    }
+    cv::putText(img, s.label, {lx + 32, ly}, kFont, 0.45, kInk, 1, cv::LINE_AA);
     ly += 18;
   }
+}
+
+/// A corner of the plot area whose legend box covers no data pixel (and no reference line), else
+/// an empty rectangle. Tries top right, top left, bottom right, bottom left.
+inline cv::Rect free_corner(const Plot& p, const Frame& f, cv::Size box) {
+  cv::Mat mask(f.area.size(), CV_8UC3, cv::Scalar::all(0));
+  draw_series(mask, f, p.series, true);
+  for (const HLine& h : p.hlines) {
+    const int v = static_cast<int>(std::lround(f.Y(h.y))) - f.area.y;
+    cv::line(mask, {0, v}, {mask.cols, v}, cv::Scalar::all(255), 1);
+    if (!h.label.empty())  // the label's box too
+      cv::rectangle(mask, cv::Rect(6, v - 18, text_width(h.label, 0.42), 18), cv::Scalar::all(255),
+                    cv::FILLED);
+  }
+  const int m = 6, w = box.width, h = box.height;
+  const cv::Point corners[4] = {{mask.cols - w - m, m},
+                                {m, m},
+                                {mask.cols - w - m, mask.rows - h - m},
+                                {m, mask.rows - h - m}};
+  for (const cv::Point& c : corners) {
+    const cv::Rect r(c, box);
+    if (r.x < 0 || r.y < 0 || r.br().x > mask.cols || r.br().y > mask.rows) continue;
+    cv::Mat gray;
+    cv::extractChannel(mask(r), gray, 0);
+    if (cv::countNonZero(gray) == 0) return r + f.area.tl();
+  }
+  return {};
+}
+}  // namespace plot_detail
+
+/// Renders `p` into a BGR image of width_px x height_px.
+[[nodiscard]] inline cv::Mat render(const Plot& p) {
+  using namespace plot_detail;
+  cv::Mat img(p.height_px, p.width_px, CV_8UC3, cv::Scalar::all(255));
+  const Ranges r = ranges(p);
+  const int left = 80, right = 20, top = 52, bottom = 62;
+  Frame f{r, cv::Rect(left, top, p.width_px - left - right, p.height_px - top - bottom)};
+  const cv::Size box = legend_size(p);
+  cv::Rect legend;
+  if (box.area() > 0) {
+    legend = free_corner(p, f, box);
+    if (legend.empty()) {  // no free corner: the legend goes right of the plot area
+      f.area.width = std::max(100, p.width_px - left - box.width - 16);
+      legend = cv::Rect(f.area.x + f.area.width + 8, top, box.width, box.height);
+    }
+  }
+  draw_axes(img, p, f);
+  cv::Mat clip = img(f.area);
+  draw_series(clip, f, p.series);
+  if (box.area() > 0) draw_legend(img, p, legend);
   return img;
 }
 
-/// Renders and writes `p` to `path` (PNG). False if the file cannot be written.
-inline bool write_png(const Plot& p, const std::string& path) {
+/// Plots stacked top to bottom into one picture (each at its own size; the width is the widest).
+[[nodiscard]] inline cv::Mat render(const std::vector<Plot>& plots) {
+  std::vector<cv::Mat> parts;
+  int width = 0;
+  for (const Plot& p : plots)
+    parts.push_back(render(p)), width = std::max(width, parts.back().cols);
+  for (cv::Mat& m : parts) {
+    if (m.cols < width)
+      cv::copyMakeBorder(m, m, 0, 0, 0, width - m.cols, cv::BORDER_CONSTANT, cv::Scalar::all(255));
+  }
+  cv::Mat out;
+  if (!parts.empty()) cv::vconcat(parts, out);
+  return out;
+}
+
+/// Heat maps side by side with axes (the map's extent, e.g. image pixels u right, v down) and one
+/// colour scale (COLORMAP_INFERNO from v_min to v_max; values beyond clamp, labelled "v_max+").
+struct HeatMaps {
+  struct Map {
+    std::string title;
+    cv::Mat values;  ///< CV_32F, one value per cell; row 0 at the top
+  };
+  std::string title;
+  std::string x_label, y_label;  ///< of each map's axes
+  std::string value_label;       ///< of the colour scale
+  std::vector<Map> maps;
+  double x_extent = 1, y_extent = 1;  ///< axis ranges: [0, x_extent] right, [0, y_extent] down
+  double v_min = 0, v_max = 1;
+  int panel_w = 300, panel_h = 225;
+};
+
+namespace plot_detail {
+inline void draw_heat_panel(cv::Mat& img, const HeatMaps& h, const HeatMaps::Map& m, cv::Rect a) {
+  cv::Mat scaled, coloured, big;
+  m.values.convertTo(scaled, CV_8U, 255.0 / (h.v_max - h.v_min),
+                     -255.0 * h.v_min / (h.v_max - h.v_min));
+  cv::applyColorMap(scaled, coloured, cv::COLORMAP_INFERNO);
+  cv::resize(coloured, big, a.size(), 0, 0, cv::INTER_NEAREST);
+  big.copyTo(img(a));
+  cv::rectangle(img, a, kInk, 1);
+  cv::putText(img, m.title, {a.x, a.y - 8}, kFont, 0.5, kInk, 1, cv::LINE_AA);
+  const double xs = nice_step(h.x_extent, 4), ys = nice_step(h.y_extent, 4);
+  for (double t = 0; t <= h.x_extent + 1e-9 * xs; t += xs) {
+    const int u = a.x + static_cast<int>(std::lround(t / h.x_extent * a.width));
+    cv::line(img, {u, a.y + a.height}, {u, a.y + a.height + 4}, kInk, 1);
+    const std::string l = fmt(t, xs);
+    cv::putText(img, l, {u - text_width(l, 0.4) / 2, a.y + a.height + 18}, kFont, 0.4, kInk, 1,
+                cv::LINE_AA);
+  }
+  for (double t = 0; t <= h.y_extent + 1e-9 * ys; t += ys) {
+    const int v = a.y + static_cast<int>(std::lround(t / h.y_extent * a.height));
+    cv::line(img, {a.x - 4, v}, {a.x, v}, kInk, 1);
+    const std::string l = fmt(t, ys);
+    cv::putText(img, l, {a.x - 7 - text_width(l, 0.4), v + 4}, kFont, 0.4, kInk, 1, cv::LINE_AA);
+  }
+  cv::putText(img, h.x_label,
+              {a.x + a.width / 2 - text_width(h.x_label, 0.45) / 2, a.y + a.height + 38}, kFont,
+              0.45, kInk, 1, cv::LINE_AA);
+}
+
+inline void draw_colour_bar(cv::Mat& img, const HeatMaps& h, cv::Rect bar) {
+  for (int v = 0; v < bar.height; ++v) {
+    cv::Mat level(1, 1, CV_8U, cv::Scalar(255.0 * (bar.height - 1 - v) / (bar.height - 1))), c;
+    cv::applyColorMap(level, c, cv::COLORMAP_INFERNO);
+    const cv::Vec3b px = c.at<cv::Vec3b>(0, 0);
+    cv::line(img, {bar.x, bar.y + v}, {bar.x + bar.width - 1, bar.y + v},
+             cv::Scalar(px[0], px[1], px[2]));
+  }
+  cv::rectangle(img, bar, kInk, 1);
+  const double step = nice_step(h.v_max - h.v_min, 5);
+  for (double t = std::ceil(h.v_min / step) * step; t <= h.v_max + 1e-9 * step; t += step) {
+    const int v = bar.y + bar.height -
+                  static_cast<int>(std::lround((t - h.v_min) / (h.v_max - h.v_min) * bar.height));
+    cv::line(img, {bar.x + bar.width, v}, {bar.x + bar.width + 4, v}, kInk, 1);
+    std::string l = fmt(t, step);
+    if (t >= h.v_max - 1e-9 * step) l += "+";
+    cv::putText(img, l, {bar.x + bar.width + 7, v + 4}, kFont, 0.4, kInk, 1, cv::LINE_AA);
+  }
+  cv::putText(img, h.value_label, {bar.x - 10, bar.y - 8}, kFont, 0.45, kInk, 1, cv::LINE_AA);
+}
+}  // namespace plot_detail
+
+/// Renders the heat maps: the title, the panels left to right (y_label on the first), the colour
+/// scale on the right.
+[[nodiscard]] inline cv::Mat render(const HeatMaps& h) {
+  using namespace plot_detail;
+  const int left = 60, top = 62, gap = 50, bar_w = 18;
+  const int n = static_cast<int>(h.maps.size());
+  const int width = left + n * h.panel_w + (n - 1) * gap + 40 + bar_w + 60;
+  const int height = top + h.panel_h + 50;
+  cv::Mat img(height, width, CV_8UC3, cv::Scalar::all(255));
+  cv::putText(img, h.title, {left, 22}, kFont, 0.55, kInk, 1, cv::LINE_AA);
+  for (int i = 0; i < n; ++i) {
+    const cv::Rect a(left + i * (h.panel_w + gap), top, h.panel_w, h.panel_h);
+    draw_heat_panel(img, h, h.maps[static_cast<std::size_t>(i)], a);
+  }
+  cv::putText(img, h.y_label, {4, top - 26}, kFont, 0.45, kInk, 1, cv::LINE_AA);
+  draw_colour_bar(img, h,
+                  cv::Rect(left + n * h.panel_w + (n - 1) * gap + 40, top, bar_w, h.panel_h));
+  return img;
+}
+
+/// Renders and writes a picture (a Plot, stacked Plots or HeatMaps) to `path` (PNG). False if the
+/// file cannot be written.
+template <typename Picture>
+inline bool write_png(const Picture& p, const std::string& path) {
   try {
     return cv::imwrite(path, render(p));
   } catch (const cv::Exception&) {
