@@ -341,7 +341,7 @@ inline void draw_colour_bar(cv::Mat& img, const HeatMaps& h, cv::Rect bar) {
     if (t >= h.v_max - 1e-9 * step) l += "+";
     cv::putText(img, l, {bar.x + bar.width + 7, v + 4}, kFont, 0.4, kInk, 1, cv::LINE_AA);
   }
-  cv::putText(img, h.value_label, {bar.x - 10, bar.y - 8}, kFont, 0.45, kInk, 1, cv::LINE_AA);
+  cv::putText(img, h.value_label, {bar.x - 10, bar.y - 16}, kFont, 0.45, kInk, 1, cv::LINE_AA);
 }
 }  // namespace plot_detail
 
@@ -351,7 +351,8 @@ inline void draw_colour_bar(cv::Mat& img, const HeatMaps& h, cv::Rect bar) {
   using namespace plot_detail;
   const int left = 60, top = 62, gap = 50, bar_w = 18;
   const int n = static_cast<int>(h.maps.size());
-  const int width = left + n * h.panel_w + (n - 1) * gap + 40 + bar_w + 60;
+  const int width = left + n * h.panel_w + (n - 1) * gap + 40 + bar_w +
+                    std::max(60, text_width(h.value_label, 0.45) - 6);
   const int height = top + h.panel_h + 50;
   cv::Mat img(height, width, CV_8UC3, cv::Scalar::all(255));
   cv::putText(img, h.title, {left, 22}, kFont, 0.55, kInk, 1, cv::LINE_AA);
