@@ -1,8 +1,9 @@
 /// @file
 /// Minimal plots to PNG with OpenCV drawing, for the examples' outputs: line and scatter plots with
-/// axes, ticks, a title, axis labels, optional horizontal reference lines and a legend that never
-/// covers data (the emptiest corner of the plot area if one is free of data, else outside on the
-/// right); plots stacked into one picture; heat maps with axes and a colour scale.
+/// axes, ticks, a title, axis labels, optional horizontal reference lines (labels at an end of the
+/// line clear of the data) and a legend that never covers data (a corner of the plot area free of
+/// data and labels, else outside on the right); plots stacked into one picture; heat maps with axes
+/// and a colour scale.
 #pragma once
 
 #include <algorithm>
@@ -150,7 +151,10 @@ inline void draw_series(cv::Mat& clip, const Frame& f, const std::vector<Series>
   }
 }
 
-inline void draw_axes(cv::Mat& img, const Plot& p, const Frame& f) {
+/// Axes, grid, ticks, titles and the reference lines, their labels at label_at (text origins in
+/// plot-area pixels, from place_hline_labels()).
+inline void draw_axes(cv::Mat& img, const Plot& p, const Frame& f,
+                      const std::vector<cv::Point>& label_at) {
   const cv::Rect& a = f.area;
   const double xs = nice_step(f.r.x1 - f.r.x0, 8), ys = nice_step(f.r.y1 - f.r.y0, 6);
   for (double t = std::ceil(f.r.x0 / xs) * xs; t <= f.r.x1 + 1e-9 * xs; t += xs) {
@@ -167,12 +171,13 @@ inline void draw_axes(cv::Mat& img, const Plot& p, const Frame& f) {
     cv::putText(img, l, {a.x - 8 - text_width(l, 0.45), v + 5}, kFont, 0.45, kInk, 1, cv::LINE_AA);
   }
   cv::rectangle(img, a, kInk, 1);
-  for (const HLine& h : p.hlines) {
+  for (std::size_t i = 0; i < p.hlines.size(); ++i) {
+    const HLine& h = p.hlines[i];
     const int v = static_cast<int>(std::lround(f.Y(h.y)));
     for (int u = a.x; u < a.x + a.width; u += 12)
       cv::line(img, {u, v}, {std::min(u + 6, a.x + a.width), v}, h.bgr, 1, cv::LINE_AA);
-    if (!h.label.empty())
-      cv::putText(img, h.label, {a.x + 6, v - 5}, kFont, 0.42, h.bgr, 1, cv::LINE_AA);
+    if (!h.label.empty() && i < label_at.size())
+      cv::putText(img, h.label, a.tl() + label_at[i], kFont, 0.42, h.bgr, 1, cv::LINE_AA);
   }
   cv::putText(img, p.title, {a.x, 22}, kFont, 0.6, kInk, 1, cv::LINE_AA);
   cv::putText(img, p.x_label,
@@ -212,31 +217,63 @@ inline void draw_legend(cv::Mat& img, const Plot& p, const cv::Rect& box) {
   }
 }
 
-/// A corner of the plot area whose legend box covers no data pixel (and no reference line), else
-/// an empty rectangle. Tries top right, top left, bottom right, bottom left.
-inline cv::Rect free_corner(const Plot& p, const Frame& f, cv::Size box) {
-  cv::Mat mask(f.area.size(), CV_8UC3, cv::Scalar::all(0));
+/// The series' pixels in the plot area (255 on 0, CV_8U).
+inline cv::Mat data_mask(const Plot& p, const Frame& f) {
+  cv::Mat mask(f.area.size(), CV_8UC3, cv::Scalar::all(0)), gray;
   draw_series(mask, f, p.series, true);
+  cv::extractChannel(mask, gray, 0);
+  return gray;
+}
+
+inline bool is_free(const cv::Mat& mask, const cv::Rect& r) {
+  if (r.x < 0 || r.y < 0 || r.br().x > mask.cols || r.br().y > mask.rows) return false;
+  return cv::countNonZero(mask(r)) == 0;
+}
+
+/// Text origins (plot-area pixels) of the reference lines' labels: the left or the right end,
+/// above or below the line, the first clear of the data and of the labels before (else left,
+/// above). Marks the labels and the lines in `mask`.
+inline std::vector<cv::Point> place_hline_labels(const Plot& p, const Frame& f, cv::Mat& mask) {
+  std::vector<cv::Point> at;
   for (const HLine& h : p.hlines) {
     const int v = static_cast<int>(std::lround(f.Y(h.y))) - f.area.y;
-    cv::line(mask, {0, v}, {mask.cols, v}, cv::Scalar::all(255), 1);
-    if (!h.label.empty())  // the label's box too
-      cv::rectangle(mask, cv::Rect(6, v - 18, text_width(h.label, 0.42), 18), cv::Scalar::all(255),
-                    cv::FILLED);
+    const int w = text_width(h.label, 0.42) + 4, right = mask.cols - w - 4;
+    const cv::Point tries[4] = {{6, v - 5}, {right, v - 5}, {6, v + 16}, {right, v + 16}};
+    cv::Point pick = tries[0];
+    for (const cv::Point& c : tries) {
+      if (is_free(mask, cv::Rect(c.x - 2, c.y - 13, w, 16))) {
+        pick = c;
+        break;
+      }
+    }
+    if (!h.label.empty())
+      cv::rectangle(mask, cv::Rect(pick.x - 2, pick.y - 13, w, 16), 255, cv::FILLED);
+    cv::line(mask, {0, v}, {mask.cols, v}, 255, 1);
+    at.push_back(pick);
   }
+  return at;
+}
+
+/// A corner of the plot area (plot-area pixels) where a legend box of size `box` covers nothing
+/// marked in `mask`, else an empty rectangle. Tries top right, top left, bottom right, bottom left.
+inline cv::Rect free_corner(const cv::Mat& mask, cv::Size box) {
   const int m = 6, w = box.width, h = box.height;
   const cv::Point corners[4] = {{mask.cols - w - m, m},
                                 {m, m},
                                 {mask.cols - w - m, mask.rows - h - m},
                                 {m, mask.rows - h - m}};
   for (const cv::Point& c : corners) {
-    const cv::Rect r(c, box);
-    if (r.x < 0 || r.y < 0 || r.br().x > mask.cols || r.br().y > mask.rows) continue;
-    cv::Mat gray;
-    cv::extractChannel(mask(r), gray, 0);
-    if (cv::countNonZero(gray) == 0) return r + f.area.tl();
+    if (is_free(mask, cv::Rect(c, box))) return cv::Rect(c, box);
   }
   return {};
+}
+
+/// free_corner() for a plot (its data, reference lines and their labels), in image pixels.
+inline cv::Rect free_corner(const Plot& p, const Frame& f, cv::Size box) {
+  cv::Mat mask = data_mask(p, f);
+  (void)place_hline_labels(p, f, mask);
+  const cv::Rect r = free_corner(mask, box);
+  return r.empty() ? r : r + f.area.tl();
 }
 }  // namespace plot_detail
 
@@ -248,15 +285,21 @@ inline cv::Rect free_corner(const Plot& p, const Frame& f, cv::Size box) {
   const int left = 80, right = 20, top = 52, bottom = 62;
   Frame f{r, cv::Rect(left, top, p.width_px - left - right, p.height_px - top - bottom)};
   const cv::Size box = legend_size(p);
+  cv::Mat mask = data_mask(p, f);
+  std::vector<cv::Point> labels = place_hline_labels(p, f, mask);
   cv::Rect legend;
   if (box.area() > 0) {
-    legend = free_corner(p, f, box);
-    if (legend.empty()) {  // no free corner: the legend goes right of the plot area
+    legend = free_corner(mask, box);
+    if (!legend.empty()) {
+      legend += f.area.tl();
+    } else {  // no free corner: the legend goes right of the plot area
       f.area.width = std::max(100, p.width_px - left - box.width - 16);
       legend = cv::Rect(f.area.x + f.area.width + 8, top, box.width, box.height);
+      mask = data_mask(p, f);
+      labels = place_hline_labels(p, f, mask);
     }
   }
-  draw_axes(img, p, f);
+  draw_axes(img, p, f, labels);
   cv::Mat clip = img(f.area);
   draw_series(clip, f, p.series);
   if (box.area() > 0) draw_legend(img, p, legend);
