@@ -109,7 +109,7 @@ TEST_CASE("plot: heat maps have a colour scale from v_min (dark) to v_max (brigh
   CHECK(inked(img, cv::Rect(img.cols - 1, 0, 1, img.rows)) == 0);
 }
 
-TEST_CASE("plot: a reference line's label moves to an end of the line clear of the data",
+TEST_CASE("plot: a reference line's label moves along the line to a spot clear of the data",
           "[plot]") {
   ex::Plot p;
   p.series = {segment("left, just above the line", 0, 3, 0.52), segment("low", 0, 10, 0.0),
@@ -120,8 +120,9 @@ TEST_CASE("plot: a reference line's label moves to an end of the line clear of t
   const cv::Mat data = mask.clone();
   const auto at = ex::plot_detail::place_hline_labels(p, f, mask);
   REQUIRE(at.size() == 1);
-  CHECK(at[0].x > f.area.width / 2);     // the left end above the line holds data
-  CHECK(at[0].y < f.Y(0.5) - f.area.y);  // still above the line
+  // Not the default spot (left end, above the line): the data are there; the spot taken is clear.
+  const int v = static_cast<int>(std::lround(f.Y(0.5))) - f.area.y;
+  CHECK(at[0] != cv::Point(6, v - 5));
   const int w = ex::plot_detail::text_width("threshold 0.5", 0.42) + 4;
   CHECK(cv::countNonZero(data(cv::Rect(at[0].x - 2, at[0].y - 13, w, 16))) == 0);
 }

@@ -1,7 +1,7 @@
 /// @file
 /// Minimal plots to PNG with OpenCV drawing, for the examples' outputs: line and scatter plots with
-/// axes, ticks, a title, axis labels, optional horizontal reference lines (labels at an end of the
-/// line clear of the data) and a legend that never covers data (a corner of the plot area free of
+/// axes, ticks, a title, axis labels, optional horizontal reference lines (labels where the line
+/// is clear of the data) and a legend that never covers data (a corner of the plot area free of
 /// data and labels, else outside on the right); plots stacked into one picture; heat maps with axes
 /// and a colour scale.
 #pragma once
@@ -230,20 +230,25 @@ inline bool is_free(const cv::Mat& mask, const cv::Rect& r) {
   return cv::countNonZero(mask(r)) == 0;
 }
 
-/// Text origins (plot-area pixels) of the reference lines' labels: the left or the right end,
-/// above or below the line, the first clear of the data and of the labels before (else left,
-/// above). Marks the labels and the lines in `mask`.
+/// Text origins (plot-area pixels) of the reference lines' labels: along the line, above or below
+/// it, the leftmost spot clear of the data and of the labels before (else the least covered).
+/// Marks the labels and the lines in `mask`.
 inline std::vector<cv::Point> place_hline_labels(const Plot& p, const Frame& f, cv::Mat& mask) {
   std::vector<cv::Point> at;
   for (const HLine& h : p.hlines) {
     const int v = static_cast<int>(std::lround(f.Y(h.y))) - f.area.y;
-    const int w = text_width(h.label, 0.42) + 4, right = mask.cols - w - 4;
-    const cv::Point tries[4] = {{6, v - 5}, {right, v - 5}, {6, v + 16}, {right, v + 16}};
-    cv::Point pick = tries[0];
-    for (const cv::Point& c : tries) {
-      if (is_free(mask, cv::Rect(c.x - 2, c.y - 13, w, 16))) {
-        pick = c;
-        break;
+    const int w = text_width(h.label, 0.42) + 4;
+    // Left to right in 16 px steps, above then below the line: the first spot clear of the data,
+    // else the one covering the fewest data pixels.
+    cv::Point pick(6, v - 5);
+    int least = std::numeric_limits<int>::max();
+    for (int x = 6; x + w <= mask.cols && least > 0; x += 16) {
+      for (const int y : {v - 5, v + 16}) {
+        const cv::Rect r(x - 2, y - 13, w, 16);
+        if (r.x < 0 || r.y < 0 || r.br().x > mask.cols || r.br().y > mask.rows) continue;
+        const int covered = cv::countNonZero(mask(r));
+        if (covered < least) least = covered, pick = {x, y};
+        if (least == 0) break;
       }
     }
     if (!h.label.empty())
