@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <string>
@@ -118,6 +119,24 @@ struct Frame {
   }
 };
 
+/// Consecutive points in the same pixel column reduced to the first, the lowest, the highest and
+/// the last of them (in their order).
+inline std::vector<cv::Point> column_envelope(const std::vector<cv::Point>& pts) {
+  std::vector<cv::Point> out;
+  for (std::size_t i = 0; i < pts.size();) {
+    std::size_t j = i, lo = i, hi = i;
+    for (; j < pts.size() && pts[j].x == pts[i].x; ++j) {
+      if (pts[j].y < pts[lo].y) lo = j;
+      if (pts[j].y > pts[hi].y) hi = j;
+    }
+    std::size_t keep[4] = {i, std::min(lo, hi), std::max(lo, hi), j - 1};
+    for (std::size_t k = 0; k < 4; ++k)
+      if (k == 0 || keep[k] != keep[k - 1]) out.push_back(pts[keep[k]]);
+    i = j;
+  }
+  return out;
+}
+
 /// Draws the series into `clip` (the plot area's pixels, origin at its top-left corner); mask: all
 /// in white and solid (the pixels the data cover).
 inline void draw_series(cv::Mat& clip, const Frame& f, const std::vector<Series>& series,
@@ -128,7 +147,15 @@ inline void draw_series(cv::Mat& clip, const Frame& f, const std::vector<Series>
     s.points = original.points, s.thickness = original.thickness;
     s.dashed = original.dashed && !mask;
     std::vector<cv::Point> pts;
+    const std::vector<double>&x = original.x, &y = original.y;
+    const std::size_t n = std::min(x.size(), y.size());
+    // Far more samples than pixel columns: per column only the first, lowest, highest and last
+    // point of a line, one marker per pixel (the same picture, drawn in O(width) primitives).
+    const bool dense = n > 4 * static_cast<std::size_t>(clip.cols);
+    cv::Mat marked;
+    if (dense && s.points) marked = cv::Mat(clip.size(), CV_8U, cv::Scalar(0));
     const auto flush = [&]() {
+      if (dense) pts = column_envelope(pts);
       if (pts.size() >= 2 && !s.points && !s.dashed)
         cv::polylines(clip, pts, false, s.bgr, s.thickness, cv::LINE_AA);
       for (std::size_t i = 1; s.dashed && i < pts.size(); ++i) {
@@ -136,15 +163,20 @@ inline void draw_series(cv::Mat& clip, const Frame& f, const std::vector<Series>
       }
       pts.clear();
     };
-    const std::vector<double>&x = original.x, &y = original.y;
-    for (std::size_t i = 0; i < std::min(x.size(), y.size()); ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
       if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
         flush();  // a gap in the data is a gap in the line
         continue;
       }
       const cv::Point q(static_cast<int>(std::lround(f.X(x[i]))) - f.area.x,
                         static_cast<int>(std::lround(f.Y(y[i]))) - f.area.y);
-      if (s.points) cv::circle(clip, q, 2 + s.thickness, s.bgr, cv::FILLED, cv::LINE_AA);
+      if (s.points) {
+        const bool inside = q.x >= 0 && q.y >= 0 && q.x < clip.cols && q.y < clip.rows;
+        if (marked.empty() || !inside || marked.at<std::uint8_t>(q) == 0)
+          cv::circle(clip, q, 2 + s.thickness, s.bgr, cv::FILLED, cv::LINE_AA);
+        if (!marked.empty() && inside) marked.at<std::uint8_t>(q) = 1;
+        continue;
+      }
       pts.push_back(q);
     }
     flush();
