@@ -7,7 +7,22 @@ foreach(src IN LISTS pfollow_example_sources)
   target_link_libraries(${name} PRIVATE pfollow::opencv opencv_imgcodecs opencv_videoio)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   pfollow_project_warnings(${name})
+  list(APPEND pfollow_example_targets ${name})
 endforeach()
+
+# Sample data: next to the binaries in the build tree (data/) and in <prefix>/share/pfollow when
+# installed; the binaries find it relative to their own location (PFOLLOW_EXAMPLE_DATA_REL).
+configure_file(data/wheel_motor_log.csv ${CMAKE_CURRENT_BINARY_DIR}/data/wheel_motor_log.csv COPYONLY)
+set(pfollow_example_data_dir ${CMAKE_INSTALL_DATADIR}/pfollow)
+file(RELATIVE_PATH pfollow_example_data_rel ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
+     ${CMAKE_INSTALL_PREFIX}/${pfollow_example_data_dir})
+target_compile_definitions(tune_wheel_pid PRIVATE
+                           PFOLLOW_EXAMPLE_DATA_REL="${pfollow_example_data_rel}")
+if(PFOLLOW_INSTALL_EXAMPLES)
+  install(TARGETS ${pfollow_example_targets} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+          COMPONENT examples)
+  install(FILES data/wheel_motor_log.csv DESTINATION ${pfollow_example_data_dir} COMPONENT examples)
+endif()
 
 # Command-line behaviour of the follower binaries: exit codes and messages (tests/cli/expect.cmake).
 if(PFOLLOW_BUILD_TESTS)
@@ -51,6 +66,25 @@ if(PFOLLOW_BUILD_TESTS)
   endif()
 endif()
 
+if(PFOLLOW_BUILD_TESTS AND TARGET tune_wheel_pid)
+  set(tw $<TARGET_FILE:tune_wheel_pid>)
+  set(twd ${PROJECT_SOURCE_DIR}/tests/cli/data)
+  pfollow_cli_test(tune_wheel_pid_help 0 "usage: tune_wheel_pid" ${tw} --help)
+  pfollow_cli_test(tune_wheel_pid_default_log 0 "wheel_motor_log.csv, 200 samples.*fit 93.1 %.*SimcPi"
+                   ${tw} --out ${pfollow_cli_out}/tune_default)
+  pfollow_cli_test(tune_wheel_pid_equals_form 0 "tau_c 0.500 s" ${tw} --tau-c=0.5 --out=${pfollow_cli_out}/tune_eq)
+  pfollow_cli_test(tune_wheel_pid_seed_alone 2 "--seed applies only to --make-sample" ${tw} --seed 3)
+  pfollow_cli_test(tune_wheel_pid_out_with_sample 2 "--out does not apply to --make-sample"
+                   ${tw} --make-sample ${pfollow_cli_out}/tune_sample.csv --out x)
+  pfollow_cli_test(tune_wheel_pid_bad_number 2 "--na needs a number in \\[0, 16\\], got '20'" ${tw} --na 20)
+  pfollow_cli_test(tune_wheel_pid_unknown 2 "unknown option '--bogus'" ${tw} --bogus)
+  pfollow_cli_test(tune_wheel_pid_missing_log 2 "cannot open" ${tw} --log /nonexistent/pfollow.csv)
+  pfollow_cli_test(tune_wheel_pid_poor_fit 3 "FOPDT fit 1.3.* % is below --min-fit 50 %"
+                   ${tw} --log ${twd}/noise_log.csv --out ${pfollow_cli_out}/tune_noise)
+  pfollow_cli_test(tune_wheel_pid_reverse 0 "reverse action: K < 0.*PidAction::Reverse.*SimcPi +1.785"
+                   ${tw} --log ${twd}/reverse_log.csv --out ${pfollow_cli_out}/tune_reverse)
+endif()
+
 if(PFOLLOW_BUILD_TESTS AND TARGET stereo_follower)
   set(sf $<TARGET_FILE:stereo_follower>)
   pfollow_cli_test(stereo_follower_help 0 "usage: stereo_follower" ${sf} --help)
@@ -90,4 +124,14 @@ endif()
 
 if(PFOLLOW_BUILD_TESTS AND TARGET minimal_follower)
   pfollow_cli_test(minimal_follower_runs 0 "Following Following" $<TARGET_FILE:minimal_follower>)
+endif()
+
+# Packaging: the installed example binaries exist, run --help and find their sample data.
+if(PFOLLOW_BUILD_TESTS AND PFOLLOW_INSTALL_EXAMPLES)
+  add_test(NAME package:examples
+    COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_examples -DMODE=examples
+            "-DEXAMPLES=${pfollow_example_targets}"
+            -P ${PROJECT_SOURCE_DIR}/tests/package/run_consumer.cmake)
+  set_tests_properties(package:examples PROPERTIES LABELS package)
 endif()

@@ -123,7 +123,7 @@ int run_lut(const Options& o, ex::OutputDir& out, ex::SimStereoRig& rig, sim::Ma
     std::fprintf(stderr, "%s: calibration failed: %s\n", kProgram, r.error.c_str());
     return r.device ? kDevice : kFailed;
   }
-  ex::report_lut(out, r);
+  ex::report_lut(out, r, cfg.residual_cell_px);
   const std::string dir = o.command == "calibrate" ? o.lut_dir : o.out_dir;
   for (std::size_t i = 0; i < 2; ++i) {
     const std::string path = dir + "/" + ex::kStereoLutFile[i];

@@ -19,34 +19,24 @@
 
 namespace pfollow::examples {
 
-/// The pointing-residual picture of one camera: three maps, 0 (dark) to 10+ px (bright).
-inline bool write_residual_png(const CameraLutReport& rep, const std::string& path) {
-  std::vector<cv::Mat> panels;
-  const std::pair<const cv::Mat*, const char*> maps[] = {{&rep.map_centring, "LUT centring_move"},
-                                                         {&rep.map_lookup, "LUT lookup (paper)"},
-                                                         {&rep.map_gain, "single gain"}};
-  for (const auto& [m, label] : maps) {
-    cv::Mat scaled, coloured, big;
-    m->convertTo(scaled, CV_8U, 255.0 / 10.0);
-    cv::applyColorMap(scaled, coloured, cv::COLORMAP_INFERNO);
-    cv::resize(coloured, big, cv::Size(320, 240), 0, 0, cv::INTER_NEAREST);
-    cv::putText(big, label, cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                cv::Scalar(255, 255, 255), 2);
-    panels.push_back(big);
-  }
-  cv::Mat strip;
-  cv::hconcat(panels, strip);
-  cv::putText(strip, rep.name + ": pointing residual after one move from a level pose, 0 .. 10+ px",
-              cv::Point(8, 232), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1);
-  try {
-    return cv::imwrite(path, strip);
-  } catch (const cv::Exception&) {
-    return false;
-  }
+/// The pointing-residual picture of one camera: three maps with u/v axes (px) and a 0 .. 10+ px
+/// colour scale; `cell_px` is the maps' cell size.
+inline bool write_residual_png(const CameraLutReport& rep, int cell_px, const std::string& path) {
+  HeatMaps h;
+  h.title = rep.name + ": pointing residual after one move from a level pose";
+  h.x_label = "u (px)";
+  h.y_label = "v (px)";
+  h.value_label = "residual (px)";
+  h.maps = {{"LUT centring_move", rep.map_centring},
+            {"LUT lookup (paper)", rep.map_lookup},
+            {"single gain", rep.map_gain}};
+  h.x_extent = rep.map_centring.cols * cell_px, h.y_extent = rep.map_centring.rows * cell_px;
+  h.v_min = 0, h.v_max = 10;
+  return write_png(h, path);
 }
 
 /// Prints the calibration and pointing-residual tables; writes lut_residuals.csv and the maps.
-inline void report_lut(OutputDir& out, const LutScenarioResult& r) {
+inline void report_lut(OutputDir& out, const LutScenarioResult& r, int cell_px) {
   std::printf(
       "  camera        | nodes measured / skipped / lost / timed out | frames | theta_ref (deg) | "
       "wall (s)\n");
@@ -84,7 +74,7 @@ inline void report_lut(OutputDir& out, const LutScenarioResult& r) {
                  rep.calibration.reference.tilt_rad / kDeg);
     const std::string png =
         std::string("pointing_residual_") + (i == 0 ? "left" : "right") + ".png";
-    out.wrote(png, write_residual_png(rep, out.path(png)));
+    out.wrote(png, write_residual_png(rep, cell_px, out.path(png)));
   }
 }
 
