@@ -76,8 +76,8 @@ if(PFOLLOW_BUILD_TESTS AND TARGET tune_wheel_pid)
   pfollow_cli_test(tune_wheel_pid_seed_alone 2 "--seed applies only to --make-sample" ${tw} --seed 3)
   pfollow_cli_test(tune_wheel_pid_out_with_sample 2 "--out does not apply to --make-sample"
                    ${tw} --make-sample ${pfollow_cli_out}/tune_sample.csv --out x)
-  pfollow_cli_test(tune_wheel_pid_bad_number 2 "--na needs a number in \\[0, 16\\], got '20'" ${tw} --na 20)
-  pfollow_cli_test(tune_wheel_pid_unknown 2 "unknown option '--bogus'" ${tw} --bogus)
+  pfollow_cli_test(tune_wheel_pid_bad_number 2 "--na: needs a number in \\[0, 16\\]: 20" ${tw} --na 20)
+  pfollow_cli_test(tune_wheel_pid_unknown 2 "unknown option --bogus" ${tw} --bogus)
   pfollow_cli_test(tune_wheel_pid_missing_log 2 "cannot open" ${tw} --log /nonexistent/pfollow.csv)
   pfollow_cli_test(tune_wheel_pid_poor_fit 3 "FOPDT fit 1.3.* % is below --min-fit 50 %"
                    ${tw} --log ${twd}/noise_log.csv --out ${pfollow_cli_out}/tune_noise)

@@ -18,9 +18,9 @@
 #include <string>
 #include <vector>
 
-#include "common/cli.hpp"
 #include "common/csv_log.hpp"
 #include "common/motor_tuning.hpp"
+#include "common/options.hpp"
 #include "common/plot.hpp"
 #include "pfollow/motor_identification.hpp"
 
@@ -40,32 +40,35 @@ struct Options {
   double tau_c_s = std::nan(""), setpoint_mps = 0.5, u_limit = 1.0, min_fit = 50;
   int na = 2, nb = 2, nk = -1;  // nk < 0: 1 + floor(θ / Ts) from the FOPDT fit
   std::uint64_t seed = 1;
-  std::set<std::string> given;
 };
 
-void usage() {
-  std::printf(
-      "usage: tune_wheel_pid [--log FILE] [--tau-c S] [--setpoint MPS] [--u-limit U] [--out DIR]\n"
-      "                      [--na N] [--nb N] [--nk N] [--min-fit PCT]\n"
-      "       tune_wheel_pid --make-sample FILE [--seed N]\n"
-      "  (--opt value or --opt=value)\n"
-      "  --log FILE        CSV motor log: header t_s,u,y; t_s [s] regular, u the command held\n"
-      "                    until the next sample, y the wheel speed [m/s] (default: the shipped\n"
-      "                    sample wheel_motor_log.csv beside this binary, data/ or %s/)\n"
-      "  --tau-c S         closed-loop time constant of the rules [s] (default: the delay)\n"
-      "  --setpoint MPS    speed step of the predicted closed loop [m/s] (default 0.5)\n"
-      "  --u-limit U       command limits +-U of the predicted loop (default 1: duty)\n"
-      "  --out DIR         where tune_wheel_pid.png goes (default .)\n"
-      "  --na/--nb/--nk N  ARX orders (default 2, 2 and nk = 1 + floor(delay / Ts))\n"
-      "  --min-fit PCT     no gains if the FOPDT fit is below PCT %% (default 50; warning below\n"
-      "                    %.0f %%)\n"
-      "  --make-sample FILE  write the simulated motor's log (K %.2f (m/s)/u, T %.2f s, delay\n"
-      "                    %.2f s, offset %.2f m/s, Ts %.2f s, noise sd %.2f m/s) and exit\n"
-      "  --seed N          noise seed of --make-sample (default 1)\n"
-      "A negative gain K (reverse action) gives gain magnitudes for PidAction::Reverse.\n"
-      "exit codes: 0 done, 1 cannot write the plot, 2 bad options or unusable log, 3 poor fit\n",
-      PFOLLOW_EXAMPLE_DATA_REL, kWarnFitPercent, M::kGain, M::kTimeConstS, M::kDelayS,
-      M::kOffsetMps, M::kTsS, M::kNoiseMps);
+const ex::cli::OptionParser& parser() {
+  static const std::string data_note =
+      std::string(
+          "CSV motor log: header t_s,u,y; t_s [s] regular, u the command held until the\n"
+          "next sample, y the wheel speed [m/s] (default: the shipped sample\n"
+          "wheel_motor_log.csv beside this binary, data/ or ") +
+      PFOLLOW_EXAMPLE_DATA_REL + "/)";
+  static const ex::cli::OptionParser p(
+      "tune_wheel_pid",
+      "Identifies a wheel motor (FOPDT and ARX) from a logged response and tunes its speed PID\n"
+      "(SIMC, improved SIMC, IMC), with the predicted closed loops. A negative gain K (reverse\n"
+      "action) gives gain magnitudes for PidAction::Reverse. Exit codes here: 0 done, 1 cannot\n"
+      "write the plot, 2 bad options or unusable log, 3 poor fit (no gains).",
+      {},
+      {{"log", "FILE", data_note},
+       {"tau-c", "S", "closed-loop time constant of the rules [s] (default: the delay)"},
+       {"setpoint", "MPS", "speed step of the predicted closed loop [m/s] (default 0.5)"},
+       {"u-limit", "U", "command limits +-U of the predicted loop (default 1: duty)"},
+       {"out", "DIR", "where tune_wheel_pid.png goes (default .)"},
+       {"na", "N", "ARX output order (default 2)"},
+       {"nb", "N", "ARX input order (default 2)"},
+       {"nk", "N", "ARX input delay in samples (default 1 + floor(delay / Ts))"},
+       {"min-fit", "PCT",
+        "no gains if the FOPDT fit is below PCT % (default 50; a warning below 80 %)"},
+       {"make-sample", "FILE", "write the simulated motor's log to FILE and exit"},
+       {"seed", "N", "noise seed of --make-sample (default 1)"}});
+  return p;
 }
 
 std::string g(double v) {
@@ -79,54 +82,34 @@ std::string g(double v) {
   std::exit(code);
 }
 
-double number(const std::string& name, const std::string& text, double lo, double hi) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0' || !(v >= lo && v <= hi))
-    die(name + " needs a number in [" + g(lo) + ", " + g(hi) + "], got '" + text + "'");
-  return v;
-}
-
-int integer(const std::string& name, const std::string& text, int lo, int hi) {
-  const double v = number(name, text, lo, hi);
-  if (v != std::floor(v)) die(name + " needs an integer, got '" + text + "'");
-  return static_cast<int>(v);
-}
-
 Options parse(int argc, char** argv) {
+  std::string error;
+  const auto p = parser().parse(argc, argv, error);
+  if (!p) die(error + " (see --help)");
+  if (p->help) std::fputs(parser().help(p->command).c_str(), stdout), std::exit(0);
+  ex::cli::Values v(*p);
   Options o;
-  ex::cli::ArgScanner args(argc, argv);
-  std::string a, v;
-  while (args.next_option(a)) {
-    static const std::set<std::string> known{"--log",      "--out",     "--make-sample", "--tau-c",
-                                             "--setpoint", "--u-limit", "--na",          "--nb",
-                                             "--nk",       "--seed",    "--min-fit"};
-    if (known.count(a) == 0) die("unknown option '" + a + "' (see --help)");
-    if (!o.given.insert(a).second) die(a + " given twice");
-    if (!args.take_value(v)) die(a + " needs a value (see --help)");
-    if (a == "--log") o.log_path = v;
-    if (a == "--out") o.out_dir = v;
-    if (a == "--make-sample") o.make_sample = v;
-    if (a == "--tau-c") o.tau_c_s = number(a, v, 1e-6, 1e6);
-    if (a == "--setpoint") o.setpoint_mps = number(a, v, -1e6, 1e6);
-    if (a == "--u-limit") o.u_limit = number(a, v, 1e-9, 1e9);
-    if (a == "--min-fit") o.min_fit = number(a, v, -1e9, 100);
-    if (a == "--na") o.na = integer(a, v, 0, 16);
-    if (a == "--nb") o.nb = integer(a, v, 1, 16);
-    if (a == "--nk") o.nk = integer(a, v, 0, 10000);
-    if (a == "--seed") o.seed = static_cast<std::uint64_t>(integer(a, v, 0, 2000000000));
-    if ((a == "--log" || a == "--out" || a == "--make-sample") && v.empty()) die(a + ": empty");
+  o.make_sample = v.text("make-sample", "");
+  for (const auto& [name, value] : p->values) {  // --make-sample only writes the sample log
+    if (!o.make_sample.empty() && name != "make-sample" && name != "seed")
+      die("--" + name + " does not apply to --make-sample (it only writes the sample log)");
+    if (o.make_sample.empty() && name == "seed")
+      die("--seed applies only to --make-sample (the sample's noise)");
   }
-  if (args.help()) usage(), std::exit(0);
-  if (!args.positional().empty()) die("unexpected argument '" + args.positional()[0] + "'");
-  if (o.setpoint_mps == 0) die("--setpoint must not be 0");
-  const bool sample = o.given.count("--make-sample") != 0;
-  for (const std::string& g : o.given) {
-    if (sample && g != "--make-sample" && g != "--seed")
-      die(g + " does not apply to --make-sample (it only writes the sample log)");
-    if (!sample && g == "--seed") die("--seed applies only to --make-sample (the sample's noise)");
-  }
-  if (!sample && o.log_path.empty()) {
+  o.log_path = v.text("log", "");
+  o.out_dir = v.text("out", ".");
+  o.tau_c_s = v.number("tau-c", 1e-6, 1e6, std::nan(""), "needs a number in [1e-06, 1e+06]");
+  o.setpoint_mps = v.number("setpoint", -1e6, 1e6, 0.5, "needs a non-zero number in [-1e6, 1e6]");
+  o.u_limit = v.number("u-limit", 1e-9, 1e9, 1.0, "needs a number in [1e-09, 1e+09]");
+  o.min_fit = v.number("min-fit", -1e9, 100, 50, "needs a number up to 100");
+  o.na = static_cast<int>(v.integer("na", 0, 16, 2, "needs a number in [0, 16]"));
+  o.nb = static_cast<int>(v.integer("nb", 1, 16, 2, "needs a number in [1, 16]"));
+  o.nk = static_cast<int>(v.integer("nk", 0, 10000, -1, "needs a number in [0, 10000]"));
+  o.seed =
+      static_cast<std::uint64_t>(v.integer("seed", 0, 2000000000, 1, "needs a number in [0, 2e9]"));
+  if (v.ok() && o.setpoint_mps == 0) v.fail("setpoint", "must not be 0", "0");
+  if (!v.ok()) die(v.error());
+  if (o.make_sample.empty() && o.log_path.empty()) {
     o.log_path = ex::find_data_file(argv[0], "wheel_motor_log.csv", PFOLLOW_EXAMPLE_DATA_REL);
     if (o.log_path.empty())
       die("no --log FILE given and the shipped sample is not beside this binary");
