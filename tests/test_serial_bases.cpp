@@ -60,13 +60,17 @@ SteeringBaseConfig steering_config(const BaseEmulator& emu) {
   return c;
 }
 
-/// Drives `duty` for `seconds`, one command every 20 ms (well within the watchdog's half).
-void drive_for(DutyBase& base, double left, double right, double seconds) {
+/// Drives `duty` for `seconds`, one command every 20 ms (well within the watchdog's half); returns
+/// when the last command's reply arrived.
+Clock::time_point drive_for(DutyBase& base, double left, double right, double seconds) {
   const auto t0 = Clock::now();
+  Clock::time_point last = t0;
   while (seconds_since(t0) < seconds) {
     REQUIRE(base.drive_duty(left, right) == DeviceStatus::Ok);
+    last = Clock::now();
     sleep_ms(20);
   }
+  return last;
 }
 
 /// Waits (bounded) until both emulated wheels are below `mps`; returns the time waited [s].
@@ -164,10 +168,9 @@ TEST_CASE("duty base: the watchdog stops the base when the commands stop", "[ser
   BaseEmulator emu(emu_config(BaseEmulator::Protocol::Duty));
   DutyBase base(duty_config(emu));
   REQUIRE(base.start() == DeviceStatus::Ok);
-  drive_for(base, 0.6, 0.6, 0.3);
+  const auto last = drive_for(base, 0.6, 0.6, 0.3);
   REQUIRE(emu.wheel_speeds().first > 0.3);
   CHECK(emu.watchdog_trips() == 0);
-  const auto last = Clock::now();
   // Reading the speeds (Q) does not feed the watchdog.
   const auto t0 = Clock::now();
   while (seconds_since(t0) < 0.15) {
@@ -175,12 +178,11 @@ TEST_CASE("duty base: the watchdog stops the base when the commands stop", "[ser
     REQUIRE(base.wheel_speeds(w) == DeviceStatus::Ok);
     sleep_ms(10);
   }
-  const double waited = wait_stopped(emu, 0.05, 1.0);
+  wait_stopped(emu, 0.05, 1.0);
   const double stopped_after = seconds_since(last);
-  (void)waited;
   CHECK(emu.watchdog_trips() == 1);
   const double trip_s = std::chrono::duration<double>(emu.last_trip() - last).count();
-  CHECK(trip_s > kWatchdogMs / 1000.0 - 0.03);  // not before N (the last D left just before)
+  CHECK(trip_s > kWatchdogMs / 1000.0 - 0.03);  // not before N (the base got the D just before)
   CHECK(trip_s < kWatchdogMs / 1000.0 + 0.1);
   CHECK(stopped_after < kWatchdogMs / 1000.0 + 0.2);  // N + brake + margin
   // The next command restarts it.
@@ -195,7 +197,7 @@ TEST_CASE("duty base: garbage on the line, a garbled reply and a refused command
   DutyBase base(duty_config(emu));
   REQUIRE(base.start() == DeviceStatus::Ok);
   // Noise between commands: drained, the next call works.
-  emu.inject_garbage(std::string("\x01\xFFzz\nE 9 9\n\x7F", 13));
+  emu.inject_garbage(std::string("\x01\xFFzz\nE 9 9\n\x7F\0", 13));  // 13 bytes, a NUL last
   sleep_ms(10);
   CHECK(base.drive_duty(0.2, 0.2) == DeviceStatus::Ok);
   CHECK(base.drained_bytes() >= 13);
@@ -316,8 +318,12 @@ TEST_CASE("steering base: keep_alive() holds the command, the watchdog stops wit
   REQUIRE(base.send_steering(SteeringCommand::Forward) == DeviceStatus::Ok);
   CHECK_FALSE(base.keep_alive_due());
   const auto t0 = Clock::now();
+  Clock::time_point last = t0;
   while (seconds_since(t0) < 0.6) {  // 3 watchdog periods, fed every N/2 at most
-    if (base.keep_alive_due()) REQUIRE(base.keep_alive() == DeviceStatus::Ok);
+    if (base.keep_alive_due()) {
+      REQUIRE(base.keep_alive() == DeviceStatus::Ok);
+      last = Clock::now();
+    }
     sleep_ms(5);
   }
   CHECK(emu.watchdog_trips() == 0);
@@ -325,12 +331,12 @@ TEST_CASE("steering base: keep_alive() holds the command, the watchdog stops wit
   const auto cmds = emu.steering_commands();
   CHECK(cmds.size() >= 6);  // 0.6 s / 0.1 s
   for (const SteeringCommand c : cmds) CHECK(c == SteeringCommand::Forward);
-  const auto last = Clock::now();
   wait_stopped(emu, 0.05, 1.0);
   CHECK(seconds_since(last) < kWatchdogMs / 1000.0 + 0.2);
   CHECK(emu.watchdog_trips() == 1);
   const double trip_s = std::chrono::duration<double>(emu.last_trip() - last).count();
-  CHECK(trip_s > kWatchdogMs / 1000.0 - 0.1);  // the last frame left at most N/2 before `last`
+  CHECK(trip_s > kWatchdogMs / 1000.0 - 0.03);  // not before N after the last frame
+  CHECK(trip_s < kWatchdogMs / 1000.0 + 0.1);
   CHECK(base.stop() == DeviceStatus::Ok);
   sleep_ms(10);
   CHECK(emu.steering_commands().back() == SteeringCommand::Stop);
