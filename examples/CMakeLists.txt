@@ -8,6 +8,10 @@ foreach(src IN LISTS pfollow_example_sources)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   pfollow_project_warnings(${name})
 endforeach()
+# eval_reid reads the (not redistributed) development data sets from here unless told otherwise.
+if(TARGET eval_reid)
+  target_compile_definitions(eval_reid PRIVATE PFOLLOW_EVAL_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+endif()
 
 # Command-line behaviour of the follower binaries: exit codes and messages (tests/cli/expect.cmake).
 if(PFOLLOW_BUILD_TESTS)

@@ -14,6 +14,9 @@ foreach(src IN LISTS pfollow_test_sources)
   target_link_libraries(${name} PRIVATE pfollow_test_main pfollow::pfollow pfollow::opencv
                         opencv_imgcodecs Catch2::Catch2)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples)
+  # Optional real-data tests read the development sets from here (or $PFOLLOW_DATA_DIR); they skip
+  # when it is absent.
+  target_compile_definitions(${name} PRIVATE PFOLLOW_DEV_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
   pfollow_project_warnings(${name})
   catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_MODE PRE_TEST)
 endforeach()

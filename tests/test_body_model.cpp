@@ -34,12 +34,12 @@ constexpr double kPi = 3.14159265358979323846;
 
 // Segment lengths (m) of a synthetic body. The expected lengths follow in closed form.
 struct Dims {
-  double head = 0.25;          // ShoulderCenter -> Head
-  double spine = 0.50;         // HipCenter -> ShoulderCenter
+  double head = 0.25;   // ShoulderCenter -> Head
+  double spine = 0.50;  // HipCenter -> ShoulderCenter
   double shoulder_half = 0.19;
-  double shoulder_drop = 0.03; // shoulders below ShoulderCenter (does not change the width)
+  double shoulder_drop = 0.03;  // shoulders below ShoulderCenter (does not change the width)
   double hip_half = 0.10;
-  double hip_drop = 0.05;      // hips below HipCenter (not part of the paper's height)
+  double hip_drop = 0.05;  // hips below HipCenter (not part of the paper's height)
   double upper_arm = 0.30;
   double forearm_right = 0.26;
   double forearm_left = 0.26;
@@ -61,8 +61,8 @@ struct Dims {
   }
 };
 
-// Directions (torso frame: x right, y up, z towards the sensor's +z) of each limb segment, plus
-// the placement of the torso in the Kinect frame.
+// Directions (torso frame: x to the sensor's left, y up, z towards the sensor's +z) of each limb
+// segment, plus the placement of the torso in the Kinect frame.
 struct Pose {
   double yaw_rad = 0;   // about +y
   double lean_rad = 0;  // about +x
@@ -74,12 +74,14 @@ struct Pose {
   std::array<V3, 3> leg_l{V3(0, -1, 0), V3(0, -1, 0), V3(0, 0, -1)};
 };
 
-V3 unit(double x, double y, double z) { return V3(x, y, z).normalized(); }
+V3 unit(double x, double y, double z) {
+  return V3(x, y, z).normalized();
+}
 
 // Places the joints of `d` in pose `p` (double), all Tracked.
 pfollow::Skeletond place(const Dims& d, const Pose& p) {
-  const Eigen::Matrix3d r = (Eigen::AngleAxisd(p.yaw_rad, V3::UnitY()) * Eigen::AngleAxisd(p.lean_rad, V3::UnitX()))
-                                .toRotationMatrix();
+  const Eigen::Matrix3d r =
+      (Eigen::AngleAxisd(p.yaw_rad, V3::UnitY()) * Eigen::AngleAxisd(p.lean_rad, V3::UnitX())).toRotationMatrix();
   std::array<V3, 20> local;
   auto at = [&](Joint j) -> V3& { return local[pfollow::joint_index(j)]; };
   at(Joint::HipCenter) = V3(0, 0, 0);
@@ -398,9 +400,9 @@ TEST_CASE("BodyModelConfig::validate") {
     bad.inlier_k = k;
     CHECK(bad.validate() == BodyModelError::Ok);
   }
-  for (const std::array<double, 3>& w : {std::array<double, 3>{0, 0, 0}, std::array<double, 3>{-1, 1, 1},
-                                         std::array<double, 3>{1, std::nan(""), 1},
-                                         std::array<double, 3>{std::numeric_limits<double>::infinity(), 1, 1}}) {
+  for (const std::array<double, 3>& w :
+       {std::array<double, 3>{0, 0, 0}, std::array<double, 3>{-1, 1, 1}, std::array<double, 3>{1, std::nan(""), 1},
+        std::array<double, 3>{std::numeric_limits<double>::infinity(), 1, 1}}) {
     bad = c;
     bad.weights = w;
     CHECK(bad.validate() == BodyModelError::InvalidWeights);
@@ -420,6 +422,8 @@ TEMPLATE_TEST_CASE("BodyModelLearner: exact median / MAD / refinement on small s
   c.capacity = 10;
   c.min_samples = 4;
   c.sigma_floor_m = S(1e-3);
+  c.session_sigma_m = {0, 0, 0};  // the within-session statistics alone
+  c.lengths.max_length_m = 1000;  // abstract lengths of 1-100
   auto add_widths = [](pfollow::BodyModelLearner<S>& learner, std::initializer_list<double> xs) {
     for (double x : xs) {
       pfollow::BodyLengths<S> l;  // only ShoulderWidth available
@@ -484,7 +488,8 @@ TEMPLATE_TEST_CASE("BodyModelLearner: exact median / MAD / refinement on small s
     CHECK(score.status == BodyScoreStatus::NoLengthAvailable);
     for (const auto& ls : score.lengths) CHECK(ls.status == LengthStatus::NotLearned);
   }
-  SECTION("capacity, untracked frames, reset") {
+  SECTION("capacity (StopWhenFull), untracked frames, reset") {
+    c.buffer_policy = pfollow::BufferPolicy::StopWhenFull;
     auto learner = *pfollow::BodyModelLearner<S>::create(c);
     const pfollow::Skeleton<S> empty;
     const auto r = learner.add(empty);
@@ -538,7 +543,12 @@ TEMPLATE_TEST_CASE("BodyModelLearner: Gaussian lengths with outliers", "[body_mo
     for (std::size_t i = 0; i < 3; ++i) {
       INFO(to_string(static_cast<BodyLength>(i)));
       CHECK(std::abs(static_cast<double>(fit.model.stats[i].mean_m) - mu[i]) < 0.01);
-      CHECK(static_cast<double>(fit.model.stats[i].sigma_m) == Approx(sigma[i]).epsilon(0.20));
+      CHECK(static_cast<double>(fit.model.stats[i].within_sigma_m) == Approx(sigma[i]).epsilon(0.20));
+      // sigma_i of Eq. (3): the within-session spread and the default session spread in quadrature.
+      CHECK(static_cast<double>(fit.model.stats[i].sigma_m) ==
+            Approx(std::hypot(static_cast<double>(fit.model.stats[i].within_sigma_m),
+                              static_cast<double>(pfollow::BodyModelConfig<S>{}.session_sigma_m[i])))
+                .epsilon(1e-6));
       CHECK(fit.model.stats[i].sample_count == 100);
     }
   }
@@ -548,7 +558,7 @@ TEMPLATE_TEST_CASE("BodyModelLearner: Gaussian lengths with outliers", "[body_mo
     for (std::size_t i = 0; i < 3; ++i) {
       INFO(to_string(static_cast<BodyLength>(i)));
       CHECK(std::abs(static_cast<double>(fit.model.stats[i].mean_m) - mu[i]) < 0.01);
-      CHECK(static_cast<double>(fit.model.stats[i].sigma_m) == Approx(sigma[i]).epsilon(0.20));
+      CHECK(static_cast<double>(fit.model.stats[i].within_sigma_m) == Approx(sigma[i]).epsilon(0.20));
       CHECK(fit.model.stats[i].mean_m == fit.median_m[i]);
     }
   }
@@ -589,7 +599,8 @@ TEMPLATE_TEST_CASE("BodyModelLearner: noisy skeletons with mis-tracked frames", 
     const double sd = std::sqrt(ss / static_cast<double>(clean[i].size() - 1));
     INFO(to_string(static_cast<BodyLength>(i)) << " clean mean " << m << " sd " << sd);
     CHECK(std::abs(static_cast<double>(fit.model.stats[i].mean_m) - truth[i]) < 0.01);
-    CHECK(static_cast<double>(fit.model.stats[i].sigma_m) == Approx(std::max(sd, 0.01)).epsilon(0.20));
+    CHECK(std::max(static_cast<double>(fit.model.stats[i].within_sigma_m), 0.01) ==
+          Approx(std::max(sd, 0.01)).epsilon(0.20));
   }
 }
 
@@ -658,12 +669,16 @@ TEMPLATE_TEST_CASE("score_body: the target vs a body 10 cm shorter", "[body_mode
     INFO("seed " << seed);
     std::mt19937 rng(seed);
     std::normal_distribution<double> g(0, 1);
-    auto learner = *pfollow::BodyModelLearner<S>::create(pfollow::BodyModelConfig<S>{});
+    pfollow::BodyModelConfig<S> within;  // the paper's model: the session's own spread only
+    within.session_sigma_m = {0, 0, 0};
+    auto learner = *pfollow::BodyModelLearner<S>::create(within);
+    auto across = *pfollow::BodyModelLearner<S>::create(pfollow::BodyModelConfig<S>{});
     const auto all = poses();
     for (std::size_t f = 0; f < 100; ++f) {
       auto s = place(d, all[f % all.size()]);
       for (auto& j : s.joints) j.position_m += 0.01 * V3(g(rng), g(rng), g(rng));
       REQUIRE(learner.add(cast<S>(s)).ok());
+      REQUIRE(across.add(cast<S>(s)).ok());
     }
     const auto model = learner.fit().model;
     const auto me = pfollow::score_body(model, cast<S>(target));
@@ -674,11 +689,19 @@ TEMPLATE_TEST_CASE("score_body: the target vs a body 10 cm shorter", "[body_mode
     CHECK(me.score > 0.7);
     CHECK(r.score < 0.15);
     CHECK(me.score - r.score > 0.8);
+    // With the default between-session spread (4 / 1.2 / 1.1 cm) the 10 cm shorter body is still
+    // told apart, less sharply: its height is 10 / hypot(1, 4) = 2.4 sigma off.
+    const auto model2 = across.fit().model;
+    const auto me2 = pfollow::score_body(model2, cast<S>(target));
+    const auto r2 = pfollow::score_body(model2, cast<S>(other));
+    INFO("default config: target " << me2.score << " shorter " << r2.score);
+    CHECK(me2.score > 0.9);
+    CHECK(r2.score < 0.3);
+    CHECK(r2[BodyLength::Height].z < -2.0);
   }
 }
 
-TEMPLATE_TEST_CASE("score_body: Eq. (4) weights renormalised over available lengths", "[body_model]", float,
-                   double) {
+TEMPLATE_TEST_CASE("score_body: Eq. (4) weights renormalised over available lengths", "[body_model]", float, double) {
   using S = TestType;
   const Dims d;
   auto model = model_of<S>(d, 0.02, 0.015, 0.012);
@@ -778,4 +801,206 @@ TEMPLATE_TEST_CASE("measuring, learning and scoring allocate nothing", "[body_mo
   CHECK(score.ok());
   CHECK(score.score == Approx(1.0).margin(1e-6));
   CHECK(score2.score == score.score);
+}
+
+TEMPLATE_TEST_CASE("BodyModelLearner: reservoir keeps learning past capacity", "[body_model]", float, double) {
+  using S = TestType;
+  // Shoulder width drifting 0.30 -> 0.50 m linearly over 1000 frames: the first 100 frames see
+  // 0.30-0.32 m only; a uniform sample of all 1000 has the median of all, 0.40 m.
+  auto run = [](pfollow::BufferPolicy policy, std::size_t& full_count) {
+    pfollow::BodyModelConfig<S> c;
+    c.buffer_policy = policy;
+    c.session_sigma_m = {0, 0, 0};
+    auto learner = *pfollow::BodyModelLearner<S>::create(c);
+    full_count = 0;
+    for (int f = 0; f < 1000; ++f) {
+      pfollow::BodyLengths<S> l;
+      l[BodyLength::ShoulderWidth] = {LengthStatus::Ok, static_cast<S>(0.30 + 0.2 * f / 999.0), BodySide::None};
+      const auto r = learner.add_lengths(l);
+      full_count += r.status == BodySampleStatus::Full ? 1U : 0U;
+      if (policy == pfollow::BufferPolicy::Reservoir) {
+        REQUIRE(r.ok());  // Ok or Subsampled: never dropped unreported
+        if (f < 100) CHECK(r.status == BodySampleStatus::Ok);
+      }
+    }
+    CHECK(learner.sample_count(BodyLength::ShoulderWidth) == 100);
+    return std::make_pair(learner.fit(), learner.frame_count());
+  };
+  std::size_t full = 0;
+  const auto [res, res_frames] = run(pfollow::BufferPolicy::Reservoir, full);
+  CHECK(full == 0);
+  CHECK(res_frames == 1000);
+  REQUIRE(res.ok());
+  // A uniform sample of 100 of 1000 evenly spread values: the median's standard error is about
+  // 0.2 / sqrt(12 * 100) * 1.8 = 1 cm; 3 cm is 3 of them (fixed seed, deterministic).
+  CHECK(std::abs(static_cast<double>(res.median_m[2]) - 0.40) < 0.03);
+  CHECK(static_cast<double>(res.model[BodyLength::ShoulderWidth].within_sigma_m) > 0.04);  // the spread of all
+  const auto [stop, stop_frames] = run(pfollow::BufferPolicy::StopWhenFull, full);
+  CHECK(full == 900);  // reported, frame by frame
+  CHECK(stop_frames == 100);
+  CHECK(static_cast<double>(stop.median_m[2]) < 0.32);
+  // Past capacity the reservoir allocates nothing either.
+  pfollow::BodyModelConfig<S> c;
+  auto learner = *pfollow::BodyModelLearner<S>::create(c);
+  const auto sk = cast<S>(place(Dims{}, poses()[2]));
+  pfollow::test::AllocationCounter counter;
+  for (int f = 0; f < 300; ++f) REQUIRE(learner.add(sk).ok());
+  CHECK(counter.allocations() == 0);
+  CHECK(learner.frame_count() == 300);
+  CHECK(learner.seen_count(BodyLength::Height) == 300);
+}
+
+TEMPLATE_TEST_CASE("score_body_lengths: weights of 1e308 (sum inf) give the P_B of unit weights", "[body_model]", float,
+                   double) {
+  using S = TestType;
+  const Dims d;
+  auto model = model_of<S>(d, 0.02, 0.015, 0.012);
+  const S big = std::numeric_limits<S>::max();  // 1e308 for double, 3e38 for float: the sum is inf
+  model.weights = {big, big, big};
+  REQUIRE(model.validate() == BodyModelError::Ok);
+  auto unit = model;
+  unit.weights = {S(1), S(1), S(1)};
+  const auto wrong = lengths_of<S>(d.height() - 0.10, d.arm_right() - 0.03,
+                                   d.shoulder_width() - 0.03);  // another body
+  const auto r = pfollow::score_body_lengths(model, wrong);
+  const auto u = pfollow::score_body_lengths(unit, wrong);
+  REQUIRE(r.ok());
+  CHECK(std::isfinite(r.score));
+  CHECK(r.score < 0.1);  // not 1: inf / inf was NaN, and min(1, NaN) was 1
+  CHECK(r.score == Approx(static_cast<double>(u.score)).epsilon(1e-6));
+  CHECK(std::isfinite(r.mean_z2));
+  for (const auto& ls : r.lengths) CHECK(ls.weight == Approx(1.0 / 3).epsilon(1e-6));
+}
+
+TEMPLATE_TEST_CASE("BodyModelLearner::fit: extreme samples never give an Ok model that fails validate()",
+                   "[body_model]", float, double) {
+  using S = TestType;
+  auto add_widths = [](pfollow::BodyModelLearner<S>& learner, std::initializer_list<double> xs) {
+    std::size_t stored = 0;
+    for (double x : xs) {
+      pfollow::BodyLengths<S> l;
+      l[BodyLength::ShoulderWidth] = {LengthStatus::Ok, static_cast<S>(x), BodySide::None};
+      stored += learner.add_lengths(l).ok() ? 1U : 0U;
+    }
+    return stored;
+  };
+  pfollow::BodyModelConfig<S> c;
+  c.min_samples = 2;
+  c.capacity = 10;
+  const double huge = std::is_same_v<S, float> ? 1.2e19 : 1.2e154;  // its square overflows the sums
+  SECTION("default: lengths beyond max_length_m (3 m) and 0 are not stored") {
+    auto learner = *pfollow::BodyModelLearner<S>::create(c);
+    CHECK(add_widths(learner, {huge, 0, huge, 0}) == 0);
+    const auto fit = learner.fit();
+    CHECK(fit.status == BodyFitStatus::TooFewSamples);
+    CHECK(fit.model.validate() == BodyModelError::Ok);
+  }
+  SECTION(
+      "max_length_m raised to the largest value: the statistics overflow, the length is not "
+      "learned") {
+    c.lengths.max_length_m = std::numeric_limits<double>::max();
+    c.inlier_k = std::numeric_limits<S>::infinity();  // every sample in the refinement
+    auto learner = *pfollow::BodyModelLearner<S>::create(c);
+    REQUIRE(add_widths(learner, {huge, 1e-3, huge, 1e-3, huge, 1e-3, huge, 1e-3}) == 8);
+    const auto fit = learner.fit();
+    CHECK(fit.model.validate() == BodyModelError::Ok);
+    const auto& st = fit.model[BodyLength::ShoulderWidth];
+    if (st.learned) {
+      CHECK(std::isfinite(static_cast<double>(st.mean_m)));
+      CHECK(std::isfinite(static_cast<double>(st.sigma_m)));
+    }
+    // double: 8 squared deviations of 6e153 sum to inf -> not learned, TooFewSamples (was Ok, sigma
+    // inf).
+    if (std::is_same_v<S, double>) {
+      CHECK_FALSE(st.learned);
+      CHECK(fit.status == BodyFitStatus::TooFewSamples);
+    }
+  }
+  SECTION("a skeleton with a 5 m limb: OutOfRange") {
+    auto s = place(Dims{}, poses()[0]);
+    s[Joint::ShoulderLeft].position_m.x() += 5.0;
+    const auto l = pfollow::measure_body_lengths(cast<S>(s));
+    CHECK(l[BodyLength::ShoulderWidth].status == LengthStatus::OutOfRange);
+    CHECK(l[BodyLength::ShoulderWidth].length_m == 0);
+    CHECK(std::string(to_string(LengthStatus::OutOfRange)) == "OutOfRange");
+  }
+}
+
+TEMPLATE_TEST_CASE("measure_body_lengths: quality of Inferred joints weighs the length in Eq. (4)", "[body_model]",
+                   float, double) {
+  using S = TestType;
+  const Dims d;
+  auto s = cast<S>(place(d, poses()[0]));
+  s[Joint::ShoulderLeft].state = TrackingState::Inferred;
+  pfollow::BodyLengthConfig cfg;
+  CHECK(pfollow::measure_body_lengths(s, cfg)[BodyLength::ShoulderWidth].status == LengthStatus::JointInferred);
+  cfg.allow_inferred = true;
+  cfg.inferred_quality = 0.25;
+  const auto l = pfollow::measure_body_lengths(s, cfg);
+  REQUIRE(l[BodyLength::ShoulderWidth].ok());
+  CHECK(l[BodyLength::ShoulderWidth].quality == S(0.25));
+  CHECK(l[BodyLength::Height].quality == S(1));
+  // Arm: the left side has an Inferred shoulder, the right is Tracked: MeanOfBoth takes the better
+  // side.
+  CHECK(l[BodyLength::Arm].side == BodySide::Right);
+  CHECK(l[BodyLength::Arm].quality == S(1));
+  // Weights alpha_i q_i: 1, 1, 0.25 over 2.25.
+  auto model = model_of<S>(d, 0.02, 0.015, 0.012);
+  model.lengths = cfg;
+  const auto sc = pfollow::score_body_lengths(model, l);
+  REQUIRE(sc.ok());
+  CHECK(sc[BodyLength::ShoulderWidth].weight == Approx(0.25 / 2.25).epsilon(1e-5));
+  CHECK(sc[BodyLength::Height].weight == Approx(1 / 2.25).epsilon(1e-5));
+  pfollow::BodyModelConfig<S> bad;
+  bad.lengths.inferred_quality = 0;
+  CHECK(bad.validate() == BodyModelError::InvalidLengthConfig);
+  bad = {};
+  bad.session_sigma_m[1] = -1;
+  CHECK(bad.validate() == BodyModelError::InvalidSessionSigma);
+}
+
+TEMPLATE_TEST_CASE("score_body_sequence: medians and the mean per-frame P_B", "[body_model]", float, double) {
+  using S = TestType;
+  const Dims d;
+  const auto model = model_of<S>(d, 0.02, 0.015, 0.012);
+  // Five frames of the target, two of them with the shoulders 10 cm too wide (a mis-fit).
+  std::vector<pfollow::Skeleton<S>> frames;
+  for (int f = 0; f < 5; ++f) {
+    auto s = place(d, poses()[static_cast<std::size_t>(f) % poses().size()]);
+    if (f == 1 || f == 3)
+      s[Joint::ShoulderLeft].position_m +=
+          0.10 * (s.position_m(Joint::ShoulderLeft) - s.position_m(Joint::ShoulderRight)).normalized();
+    frames.push_back(cast<S>(s));
+  }
+  const auto r = pfollow::score_body_sequence(model, frames.data(), frames.size());
+  REQUIRE(r.ok());
+  CHECK(r.frame_count == 5);
+  CHECK(r.frames_used[2] == 5);
+  CHECK(static_cast<double>(r.median.lengths[2].length_m) ==
+        Approx(d.shoulder_width()).margin(2e-5));  // the median ignores 2 of 5
+  CHECK(r.body.score == Approx(1.0).margin(1e-3));
+  double sum = 0;
+  for (const auto& f : frames) sum += static_cast<double>(pfollow::score_body(model, f).score);
+  CHECK(r.frames_scored == 5);
+  CHECK(static_cast<double>(r.mean_frame_score) == Approx(sum / 5).epsilon(1e-5));
+  CHECK(r.mean_frame_score < S(0.9));  // the two mis-fits lose their shoulder term
+  const auto none = pfollow::score_body_sequence(model, frames.data(), 0);
+  CHECK_FALSE(none.ok());
+  CHECK(none.mean_frame_score == 0);
+}
+
+TEST_CASE("estimate_session_sigma: pooled within-person spread of session medians") {
+  using L = pfollow::BodyLengthsd;
+  auto sess = [](double w) {
+    L l;
+    l[BodyLength::ShoulderWidth] = {LengthStatus::Ok, w, BodySide::None};
+    return l;
+  };
+  // Person A: 0.40, 0.42; person B: 0.36, 0.38, 0.40; person C: one session (no information).
+  const std::vector<std::vector<L>> data = {
+      {sess(0.40), sess(0.42)}, {sess(0.36), sess(0.38), sess(0.40)}, {sess(0.5)}};
+  const auto s = pfollow::estimate_session_sigma(data);
+  // ss = 2 * 0.01^2 + (0.02^2 + 0 + 0.02^2) = 0.0010, dof = 1 + 2 = 3.
+  CHECK(s[2] == Approx(std::sqrt(0.0010 / 3)).epsilon(1e-9));
+  CHECK(s[0] == 0);  // Height never measured
 }

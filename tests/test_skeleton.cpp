@@ -6,16 +6,21 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <string>
 #include <type_traits>
 
+#include <Eigen/Geometry>
+
+#include "datasets/msr_action3d.hpp"
 #include "pfollow/skeleton.hpp"
 #include "support/alloc_counter.hpp"
 
 using pfollow::Joint;
-using pfollow::Nite2Joint;
 using pfollow::KinectV2Joint;
+using pfollow::Nite2Joint;
 using pfollow::TrackingState;
 
 namespace {
@@ -23,29 +28,44 @@ namespace {
 // Independent oracles, typed from the SDK documentation (kinect-v1.md, Kinect v2 JointType, NiTE2
 // nite::JointType), in index order.
 const std::array<const char*, 20> kV1Names = {
-    "HipCenter", "Spine",      "ShoulderCenter", "Head",      "ShoulderLeft",  "ElbowLeft",  "WristLeft",
-    "HandLeft",  "ShoulderRight", "ElbowRight",  "WristRight", "HandRight",    "HipLeft",    "KneeLeft",
-    "AnkleLeft", "FootLeft",   "HipRight",       "KneeRight", "AnkleRight",    "FootRight"};
+    "HipCenter", "Spine",         "ShoulderCenter", "Head",       "ShoulderLeft", "ElbowLeft", "WristLeft",
+    "HandLeft",  "ShoulderRight", "ElbowRight",     "WristRight", "HandRight",    "HipLeft",   "KneeLeft",
+    "AnkleLeft", "FootLeft",      "HipRight",       "KneeRight",  "AnkleRight",   "FootRight"};
 const std::array<const char*, 25> kV2Names = {
-    "SpineBase",  "SpineMid",  "Neck",       "Head",        "ShoulderLeft", "ElbowLeft",     "WristLeft",
-    "HandLeft",   "ShoulderRight", "ElbowRight", "WristRight", "HandRight", "HipLeft",       "KneeLeft",
-    "AnkleLeft",  "FootLeft",  "HipRight",   "KneeRight",   "AnkleRight",   "FootRight",     "SpineShoulder",
-    "HandTipLeft", "ThumbLeft", "HandTipRight", "ThumbRight"};
+    "SpineBase",   "SpineMid",      "Neck",         "Head",       "ShoulderLeft", "ElbowLeft", "WristLeft",
+    "HandLeft",    "ShoulderRight", "ElbowRight",   "WristRight", "HandRight",    "HipLeft",   "KneeLeft",
+    "AnkleLeft",   "FootLeft",      "HipRight",     "KneeRight",  "AnkleRight",   "FootRight", "SpineShoulder",
+    "HandTipLeft", "ThumbLeft",     "HandTipRight", "ThumbRight"};
 const std::array<const char*, 15> kNiteNames = {
-    "HEAD",      "NECK",     "LEFT_SHOULDER", "RIGHT_SHOULDER", "LEFT_ELBOW", "RIGHT_ELBOW", "LEFT_HAND",
-    "RIGHT_HAND", "TORSO",   "LEFT_HIP",      "RIGHT_HIP",      "LEFT_KNEE",  "RIGHT_KNEE",  "LEFT_FOOT",
-    "RIGHT_FOOT"};
+    "HEAD",  "NECK",     "LEFT_SHOULDER", "RIGHT_SHOULDER", "LEFT_ELBOW", "RIGHT_ELBOW", "LEFT_HAND", "RIGHT_HAND",
+    "TORSO", "LEFT_HIP", "RIGHT_HIP",     "LEFT_KNEE",      "RIGHT_KNEE", "LEFT_FOOT",   "RIGHT_FOOT"};
 
 // Expected v1 <- v2 mapping by name (the documented decision ShoulderCenter = SpineShoulder).
 const std::array<const char*, 20> kV1FromV2 = {
-    "SpineBase", "SpineMid",  "SpineShoulder", "Head",     "ShoulderLeft",  "ElbowLeft", "WristLeft",
-    "HandLeft",  "ShoulderRight", "ElbowRight", "WristRight", "HandRight",  "HipLeft",   "KneeLeft",
-    "AnkleLeft", "FootLeft",  "HipRight",      "KneeRight", "AnkleRight",   "FootRight"};
+    "SpineBase", "SpineMid",      "SpineShoulder", "Head",       "ShoulderLeft", "ElbowLeft", "WristLeft",
+    "HandLeft",  "ShoulderRight", "ElbowRight",    "WristRight", "HandRight",    "HipLeft",   "KneeLeft",
+    "AnkleLeft", "FootLeft",      "HipRight",      "KneeRight",  "AnkleRight",   "FootRight"};
 // Expected v1 <- NiTE2 mapping by name; "" = missing (HipCenter is synthesised separately).
-const std::array<const char*, 20> kV1FromNite = {
-    "",         "TORSO",     "NECK", "HEAD", "LEFT_SHOULDER",  "LEFT_ELBOW", "",         "LEFT_HAND",
-    "RIGHT_SHOULDER", "RIGHT_ELBOW", "", "RIGHT_HAND", "LEFT_HIP", "LEFT_KNEE", "",      "LEFT_FOOT",
-    "RIGHT_HIP", "RIGHT_KNEE", "",  "RIGHT_FOOT"};
+const std::array<const char*, 20> kV1FromNite = {"",
+                                                 "TORSO",
+                                                 "NECK",
+                                                 "HEAD",
+                                                 "LEFT_SHOULDER",
+                                                 "LEFT_ELBOW",
+                                                 "",
+                                                 "LEFT_HAND",
+                                                 "RIGHT_SHOULDER",
+                                                 "RIGHT_ELBOW",
+                                                 "",
+                                                 "RIGHT_HAND",
+                                                 "LEFT_HIP",
+                                                 "LEFT_KNEE",
+                                                 "",
+                                                 "LEFT_FOOT",
+                                                 "RIGHT_HIP",
+                                                 "RIGHT_KNEE",
+                                                 "",
+                                                 "RIGHT_FOOT"};
 
 template <std::size_t N>
 std::size_t index_of(const std::array<const char*, N>& names, const std::string& name) {
@@ -129,17 +149,66 @@ TEMPLATE_TEST_CASE("Skeleton: fixed-size plain data, default NotTracked, set/get
   CHECK(t.joints[3].state == TrackingState::Inferred);
 }
 
-TEMPLATE_TEST_CASE("kinect_to_rep103: (x right, y up, z forward) -> (x forward, y left, z up)", "[skeleton]", float,
-                   double) {
+TEMPLATE_TEST_CASE("kinect_to_rep103: (x sensor's left, y up, z forward) -> (x forward, y left, z up)", "[skeleton]",
+                   float, double) {
   using S = TestType;
   using V = Eigen::Matrix<S, 3, 1>;
-  CHECK(pfollow::kinect_to_rep103(V(1, 2, 3)) == V(3, -1, 2));
-  CHECK(pfollow::kinect_to_rep103(V(0, 0, 2)) == V(2, 0, 0));   // ahead of the sensor: +x forward
-  CHECK(pfollow::kinect_to_rep103(V(1, 0, 0)) == V(0, -1, 0));  // to the right: -y (y is left)
-  CHECK(pfollow::kinect_to_rep103(V(0, 1, 0)) == V(0, 0, 1));   // up stays up
-  // A rotation: lengths are preserved, right-handedness too (det +1 by construction of the axes).
+  CHECK(pfollow::kinect_to_rep103(V(1, 2, 3)) == V(3, 1, 2));
+  CHECK(pfollow::kinect_to_rep103(V(0, 0, 2)) == V(2, 0, 0));  // ahead of the sensor: +x forward
+  CHECK(pfollow::kinect_to_rep103(V(1, 0, 0)) == V(0, 1, 0));  // to the sensor's left: +y (y is left)
+  CHECK(pfollow::kinect_to_rep103(V(0, 1, 0)) == V(0, 0, 1));  // up stays up
+  // A proper rotation: the images of the Kinect axes are orthonormal and right-handed (x cross y =
+  // z), as the SDK's skeleton space is.
+  const V ex = pfollow::kinect_to_rep103(V(1, 0, 0));
+  const V ey = pfollow::kinect_to_rep103(V(0, 1, 0));
+  const V ez = pfollow::kinect_to_rep103(V(0, 0, 1));
+  CHECK(ex.cross(ey) == ez);
   const V a(S(0.3), S(-0.2), S(1.7));
   CHECK(pfollow::kinect_to_rep103(a).norm() == Approx(static_cast<double>(a.norm())));
+}
+
+TEST_CASE("Kinect frame handedness: a person facing the sensor has ShoulderLeft at the smaller x") {
+  using V = Eigen::Vector3d;
+  // Closed form in the REP-103 sensor frame: a person 2.5 m ahead, facing the sensor (towards -x),
+  // shoulders 0.4 m apart. Facing -x, the person's left points to -y: the sensor's right.
+  const V chest(2.5, 0.0, 0.3);
+  const V facing(-1, 0, 0), up(0, 0, 1);
+  const V left_dir = up.cross(facing);  // a person's left = up x forward (REP-103 body frame)
+  CHECK(left_dir == V(0, -1, 0));
+  const V left_rep = chest + 0.2 * left_dir, right_rep = chest - 0.2 * left_dir;
+  // The same points in the SDK's frame (the inverse of kinect_to_rep103: (y, z, x)).
+  const V left_k(left_rep.y(), left_rep.z(), left_rep.x()), right_k(right_rep.y(), right_rep.z(), right_rep.x());
+  CHECK(pfollow::kinect_to_rep103(left_k) == left_rep);
+  CHECK(left_k.x() < right_k.x());  // the fact of the real recordings: ShoulderLeft at the smaller x
+  CHECK(pfollow::kinect_to_rep103(left_k).y() < pfollow::kinect_to_rep103(right_k).y());  // on the sensor's right
+}
+
+TEST_CASE("Kinect frame handedness on real recordings (MSR Action3D; skipped when absent)") {
+  const std::filesystem::path dir = pfollow::datasets::data_dir(PFOLLOW_DEV_DATA_DIR) / "msr-action3d-skeleton";
+  if (!std::filesystem::exists(dir / "skeleton3D")) {
+    WARN("development data not found: " << dir.string() << " (set PFOLLOW_DATA_DIR); skipped");
+    return;
+  }
+  // Every action of subjects 1-10, first execution (about 7,400 frames; all 22,365 give 98.6 %).
+  std::size_t frames = 0, left_smaller_x = 0, left_smaller_y = 0;
+  for (int subject = 1; subject <= 10; ++subject)
+    for (int action = 1; action <= 20; ++action) {
+      char name[64];
+      std::snprintf(name, sizeof name, "a%02d_s%02d_e01_skeleton3D.txt", action, subject);
+      const auto seq = pfollow::datasets::read_msr_sequence(dir / "skeleton3D" / name);
+      if (!seq) continue;
+      for (const pfollow::Skeletond& sk : seq->frames) {
+        ++frames;
+        const auto& l = sk.position_m(Joint::ShoulderLeft);
+        const auto& r = sk.position_m(Joint::ShoulderRight);
+        left_smaller_x += l.x() < r.x() ? 1U : 0U;
+        left_smaller_y += pfollow::kinect_to_rep103(l).y() < pfollow::kinect_to_rep103(r).y() ? 1U : 0U;
+      }
+    }
+  INFO(frames << " frames, ShoulderLeft at the smaller x in " << left_smaller_x);
+  REQUIRE(frames > 5000);
+  CHECK(static_cast<double>(left_smaller_x) > 0.95 * static_cast<double>(frames));
+  CHECK(left_smaller_y == left_smaller_x);
 }
 
 TEST_CASE("KinectV2Joint: 25 joints in SDK order") {

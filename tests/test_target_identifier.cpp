@@ -41,8 +41,9 @@ using Dims = pfollow::sim::BodyDims;
 
 constexpr double kSensorHeightM = 1.0;  // the Kinect's height above the floor
 
-// Joints (Kinect frame: x right, y up, z forward) of `d` standing upright on the floor at
-// (x_m, z_m) of the Kinect frame, facing the sensor, arms down, or forearms and hands pointing
+// Joints (Kinect frame: x to the sensor's left, y up, z forward) of `d` standing upright on the
+// floor x_m to the sensor's right (Kinect x = -x_m) and z_m ahead, facing the sensor, arms down,
+// or forearms and hands pointing
 // forward when `bent` (rigid segments: the same lengths either way).
 std::array<V3, 20> kinect_joints(const Dims& d, bool bent, double x_m, double z_m) {
   pfollow::sim::BodyPose pose;
@@ -860,14 +861,15 @@ struct RgbdPerson {
   Dims body;
   cv::Scalar shirt;
   cv::Scalar trousers;
-  double x_m;  // lateral position (Kinect frame, x right)
+  double x_m;  // lateral position to the sensor's right (Kinect x = -x_m)
   double z_m;  // distance
   std::uint64_t tracking_id;
   int player;  // 1..6
 };
 
 cv::Point2d rgbd_project(const V3& p) {
-  return {(kRgbdW - 1) / 2.0 + kRgbdF * p.x() / p.z(), (kRgbdH - 1) / 2.0 - kRgbdF * p.y() / p.z()};
+  return {(kRgbdW - 1) / 2.0 - kRgbdF * p.x() / p.z(),  // not mirrored
+          (kRgbdH - 1) / 2.0 - kRgbdF * p.y() / p.z()};
 }
 
 // Renders people into BGR / labels / depth and returns their skeletons (noisy joints).

@@ -13,9 +13,9 @@
 /// - `depth/<frame:06d>.png`: the packed Kinect v1 depth (bits 0-2 player, 3-15 mm), 16-bit PNG.
 /// - `skeletons.csv`: header `frame,slot,tracking_id,joint,state,x_m,y_m,z_m,u_px,v_px`, then 20
 ///   lines (joints 0-19, Kinect v1 SDK order) per skeleton slot 0..skeleton_count-1 of each frame;
-///   state 0 NotTracked, 1 Inferred, 2 Tracked; positions in the Kinect camera frame (x right, y
-///   up, z forward, m), image positions in px. Doubles are written with 17 significant digits, so a
-///   replay gives the recorded values exactly.
+///   state 0 NotTracked, 1 Inferred, 2 Tracked; positions in the Kinect camera frame (x to the
+///   sensor's left, y up, z forward, m), image positions in px. Doubles are written with 17
+///   significant digits, so a replay gives the recorded values exactly.
 /// The recorder writes the images of a frame before its index line and flushes both text files
 /// every frame: a recording cut short (Ctrl-C, crash) replays up to its last complete frame.
 ///

@@ -167,10 +167,10 @@ using JointPositions = std::array<Eigen::Vector3d, kJointCount>;
 }
 
 /// Joints of B seen from a Kinect at the origin of a REP-103 camera body frame C (x forward, y
-/// left, z up), `p_c` given in C: the Kinect frame (x right, y up, z forward) is (-y, z, x). The
-/// inverse of pfollow::kinect_to_rep103.
+/// left, z up), `p_c` given in C: the Kinect frame (x to the sensor's left, y up, z forward) is
+/// (y, z, x). The inverse of pfollow::kinect_to_rep103.
 [[nodiscard]] inline Eigen::Vector3d rep103_to_kinect(const Eigen::Vector3d& p_c) noexcept {
-  return {-p_c.y(), p_c.z(), p_c.x()};
+  return {p_c.y(), p_c.z(), p_c.x()};
 }
 
 }  // namespace pfollow::sim

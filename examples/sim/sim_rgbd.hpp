@@ -22,7 +22,10 @@
 /// - Skeletons: after skeleton_delay_frames frames with an index (the Kinect needs a moment to fit
 /// a
 ///   new user), at most max_skeletons, in player-index order. Joints come from
-///   SimWorld::person_joints_world in the Kinect camera frame (x right, y up, z forward) with
+///   SimWorld::person_joints_world in the Kinect camera frame (x to the sensor's left, y up,
+///   z forward, as the SDK), labelled as the SDK's tracker does, which assumes the user faces the
+///   sensor: "Left" joints are the ones on the sensor's right, so a person seen from behind (the
+///   usual view of a follower) gets its anatomical sides swapped; with
 ///   Gaussian noise of sigma = joint_noise_m + joint_noise_k_per_m * z^2 per coordinate and the 2-D
 ///   position by the pinhole. State: Inferred (with inferred_noise_factor x the noise) when the
 ///   joint projects outside the image, lies outside the depth range or is hidden by a nearer
@@ -134,20 +137,22 @@ class SimRgbdSensor : public drivers::RgbdSource {
   /// From t_s on, grab() fails with Disconnected (the USB cable pulled).
   void fail_at(double t_s) noexcept { fail_at_s_ = t_s; }
 
-  /// Point of the world frame in the Kinect camera frame (x right, y up, z forward) at the current
-  /// pose.
+  /// Point of the world frame in the Kinect camera frame (x to the sensor's left, y up, z forward)
+  /// at the current pose.
   [[nodiscard]] Eigen::Vector3d world_to_kinect(const Eigen::Vector3d& p_world) const {
     const Eigen::Vector3d p_base = world_.robot_pose().to_base(p_world);
     const Eigen::Matrix3d R = PtuCameraModel::R_base_head(0.0, spec_.tilt_rad);
     const Eigen::Vector3d p_head = R.transpose() * (p_base - mount());
     return rep103_to_kinect(p_head);
   }
-  /// Pixel of a Kinect-frame point (may lie outside the image; NaN behind the sensor).
+  /// Pixel of a Kinect-frame point (may lie outside the image; NaN behind the sensor). The
+  /// simulated images are not mirrored (unlike the SDK's): u grows towards the sensor's right, u =
+  /// c - f x / z.
   [[nodiscard]] Eigen::Vector2d project(const Eigen::Vector3d& k) const noexcept {
     if (!(k.z() > 1e-6))
       return {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
     const double f = spec_.focal_px();
-    return {0.5 * (spec_.width_px - 1) + f * k.x() / k.z(),
+    return {0.5 * (spec_.width_px - 1) - f * k.x() / k.z(),
             0.5 * (spec_.height_px - 1) - f * k.y() / k.z()};
   }
 
@@ -302,7 +307,16 @@ class SimRgbdSensor : public drivers::RgbdSource {
   }
 
   [[nodiscard]] Skeletond make_skeleton(std::size_t person, std::uint64_t id) {
-    const auto joints = world_.person_joints_world(person);
+    auto joints = world_.person_joints_world(person);
+    // The SDK's tracker assumes the user faces the sensor: its "left" joints are those on the
+    // sensor's right (smaller x). A person seen from behind gets its sides swapped.
+    if (world_to_kinect(joints[joint_index(Joint::ShoulderLeft)]).x() >
+        world_to_kinect(joints[joint_index(Joint::ShoulderRight)]).x())
+      for (std::size_t j = joint_index(Joint::ShoulderLeft); j < joint_index(Joint::ShoulderRight);
+           ++j) {
+        std::swap(joints[j], joints[j + 4]);  // ShoulderLeft..HandLeft <-> ShoulderRight..HandRight
+        std::swap(joints[j + 8], joints[j + 12]);  // HipLeft..FootLeft <-> HipRight..FootRight
+      }
     std::normal_distribution<double> unit(0.0, 1.0);
     std::uniform_real_distribution<double> uni(0.0, 1.0);
     Skeletond s;

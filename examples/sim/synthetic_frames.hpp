@@ -62,8 +62,8 @@ inline constexpr int kKinectHeightPx = 480;
 struct ScenePerson {
   double scale;                // stature relative to BodyDims{} (every length scales)
   cv::Scalar shirt, trousers;  // BGR
-  double x_m, z_m;             // Kinect frame: lateral (x right) and distance
-  int player;                  // Kinect player index 1..6
+  double x_m, z_m;  // lateral offset to the sensor's right (= -x of the Kinect frame), distance
+  int player;       // Kinect player index 1..6
 };
 
 /// Kinect-frame joints (m) of `p` standing upright on the floor facing the sensor, arms down, the
@@ -80,9 +80,10 @@ struct ScenePerson {
   return j;
 }
 
-/// Pixel (u right, v down) of Kinect-frame point `p` (m) in the 640 x 480 colour image.
+/// Pixel (u right, v down) of Kinect-frame point `p` (m) in the 640 x 480 colour image, not
+/// mirrored (u grows towards the sensor's right, i.e. with -x; the SDK's own images are mirrored).
 [[nodiscard]] inline cv::Point2d project_kinect(const Eigen::Vector3d& p) {
-  return {(kKinectWidthPx - 1) / 2.0 + kKinectFocalPx * p.x() / p.z(),
+  return {(kKinectWidthPx - 1) / 2.0 - kKinectFocalPx * p.x() / p.z(),
           (kKinectHeightPx - 1) / 2.0 - kKinectFocalPx * p.y() / p.z()};
 }
 

@@ -12,15 +12,30 @@
 ///   mean of both sides is used when both are available (halves the joint noise variance), the one
 ///   available side otherwise; SidePolicy::PreferRight uses the right side, the left when the right
 ///   is unavailable. The body is assumed symmetric, so switching sides does not shift the mean.
-/// - Eq. (3) as printed is a density (unit 1/m, peak 1/(sigma sqrt(2 pi)), e.g. 20 for sigma = 2 cm):
+/// - Eq. (3) as printed is a density (unit 1/m, peak 1/(sigma sqrt(2 pi)), e.g. 20 for sigma = 2
+/// cm):
 ///   it cannot be mixed with Pc in [0, 1] in Eq. (5) nor compared with a threshold like 0.75. Each
-///   length is scored with the Gaussian normalised to peak 1: P_i = exp(-(L_i - mu_i)^2 / (2 sigma_i^2))
-///   in [0, 1] (1 at mu, exp(-1/2) = 0.607 at one sigma).
+///   length is scored with the Gaussian normalised to peak 1: P_i = exp(-(L_i - mu_i)^2 / (2
+///   sigma_i^2)) in [0, 1] (1 at mu, exp(-1/2) = 0.607 at one sigma).
 /// - Eq. (4): P_B = sum_i alpha_i P_i / sum_i alpha_i over the lengths available in this frame
 ///   (renormalised weights), so that P_B stays in [0, 1] when e.g. the legs are out of view.
 /// - Learning: median and 1.4826 * MAD (robust to mis-tracked frames), optionally refined by the
 ///   mean and standard deviation of the samples within inlier_k robust sigmas (corrected for the
-///   truncation), then floored at sigma_floor_m.
+///   truncation). That is the spread within one session (about 1 cm: a tracker fits almost fixed
+///   bones per session). Between sessions the same person's lengths move far more (pose, clothes,
+///   distance, the tracker's refit: on real Kinect v1 recordings about 4 cm of height, 1.2 cm of
+///   arm and 1.1 cm of shoulder width), so sigma_i = max(sqrt(within^2 + session_sigma_i^2),
+///   sigma_floor_m), session_sigma_m configured or estimated by estimate_session_sigma().
+/// - Streaming: the learner never drops a frame silently. By default (BufferPolicy::Reservoir) it
+///   keeps a uniform random sample of every frame it was given (reservoir sampling, Vitter's
+///   Algorithm R, fixed seed): a long session is learned from all of it, not its first seconds.
+///   BufferPolicy::StopWhenFull keeps the first capacity frames (the paper's 100) and reports Full.
+/// - Quality: lengths use Tracked joints only by default; with allow_inferred a length with an
+///   Inferred joint has quality inferred_quality (< 1), and each length's weight in Eq. (4) is
+///   alpha_i * quality_i. Lengths outside (0, max_length_m] are OutOfRange (no human has them; they
+///   would overflow the statistics).
+/// - Sequences: score_body_sequence() scores a whole probe sequence by the per-length medians over
+///   its frames (one robust measurement per session) instead of averaging per-frame P_B.
 #pragma once
 
 #include <algorithm>
@@ -41,7 +56,9 @@ namespace pfollow {
 enum class BodyLength : std::uint8_t { Height = 0, Arm = 1, ShoulderWidth = 2 };
 inline constexpr std::size_t kBodyLengthCount = 3;
 
-[[nodiscard]] constexpr std::size_t length_index(BodyLength l) noexcept { return static_cast<std::size_t>(l); }
+[[nodiscard]] constexpr std::size_t length_index(BodyLength l) noexcept {
+  return static_cast<std::size_t>(l);
+}
 
 [[nodiscard]] constexpr const char* to_string(BodyLength l) noexcept {
   switch (l) {
@@ -76,7 +93,8 @@ enum class LengthStatus : std::uint8_t {
   JointInferred,      ///< a joint is Inferred and BodyLengthConfig::allow_inferred is false
   NonFinitePosition,  ///< a joint position (or the length) is NaN or infinite
   NotLearned,         ///< scoring: the model has no statistics for this length
-  ZeroWeight,         ///< scoring: alpha_i = 0
+  ZeroWeight,         ///< scoring: alpha_i = 0 (or quality 0)
+  OutOfRange,         ///< the length is not in (0, max_length_m]
 };
 
 [[nodiscard]] constexpr const char* to_string(LengthStatus s) noexcept {
@@ -87,6 +105,7 @@ enum class LengthStatus : std::uint8_t {
     case LengthStatus::NonFinitePosition: return "NonFinitePosition";
     case LengthStatus::NotLearned: return "NotLearned";
     case LengthStatus::ZeroWeight: return "ZeroWeight";
+    case LengthStatus::OutOfRange: return "OutOfRange";
   }
   return "Unknown";
 }
@@ -99,6 +118,11 @@ struct BodyLengthConfig {
   /// Accept Inferred joints (Kinect's guesses for occluded joints). Default false: a wrong length
   /// is worse than a missing one, since Eq. (4) is renormalised over the available lengths.
   bool allow_inferred = false;
+  /// Quality of a length with an Inferred joint (allow_inferred), in (0, 1]; Tracked-only lengths
+  /// have quality 1. Scales the length's weight in Eq. (4).
+  double inferred_quality = 0.5;
+  /// Longest plausible length (m); longer (and non-positive) lengths are OutOfRange.
+  double max_length_m = 3.0;
 };
 
 /// One measured length.
@@ -107,6 +131,7 @@ struct LengthMeasurement {
   LengthStatus status = LengthStatus::JointNotTracked;
   Scalar length_m = 0;             ///< metres; 0 unless ok()
   BodySide side = BodySide::None;  ///< for Arm and Height (the leg): the side(s) used; None for ShoulderWidth
+  Scalar quality = 1;              ///< in [0, 1]: 1 from Tracked joints, inferred_quality with an Inferred one
   [[nodiscard]] constexpr bool ok() const noexcept { return status == LengthStatus::Ok; }
 };
 
@@ -133,13 +158,15 @@ template <typename Scalar>
 struct ChainLength {
   LengthStatus status = LengthStatus::Ok;
   Scalar length_m = 0;
+  Scalar quality = 1;
 };
 
 /// Sum of the distances between consecutive joints of `chain`. Status: the first that applies of
-/// JointNotTracked, JointInferred, NonFinitePosition over all joints of the chain.
+/// JointNotTracked, JointInferred, NonFinitePosition over all joints of the chain, then OutOfRange.
 template <typename Scalar, std::size_t N>
 [[nodiscard]] inline ChainLength<Scalar> chain_length(const Skeleton<Scalar>& s, const std::array<Joint, N>& chain,
-                                                      bool allow_inferred) noexcept {
+                                                      const BodyLengthConfig& config) noexcept {
+  const bool allow_inferred = config.allow_inferred;
   ChainLength<Scalar> r;
   bool inferred = false;
   bool finite = true;
@@ -163,7 +190,12 @@ template <typename Scalar, std::size_t N>
     r.status = LengthStatus::NonFinitePosition;
     return r;
   }
+  if (!(sum > 0 && sum <= static_cast<Scalar>(config.max_length_m))) {
+    r.status = LengthStatus::OutOfRange;
+    return r;
+  }
   r.length_m = sum;
+  r.quality = inferred ? static_cast<Scalar>(std::clamp(config.inferred_quality, 0.0, 1.0)) : Scalar(1);
   return r;
 }
 
@@ -176,18 +208,23 @@ template <typename Scalar>
   LengthMeasurement<Scalar> m;
   const bool r_ok = right.status == LengthStatus::Ok;
   const bool l_ok = left.status == LengthStatus::Ok;
-  if (r_ok && l_ok && policy == SidePolicy::MeanOfBoth) {
+  // MeanOfBoth: the mean of two sides of equal quality, else the better side.
+  const bool both = r_ok && l_ok && policy == SidePolicy::MeanOfBoth;
+  if (both && right.quality == left.quality) {
     m.status = LengthStatus::Ok;
     m.length_m = (right.length_m + left.length_m) * Scalar(0.5);
     m.side = BodySide::Both;
-  } else if (r_ok) {
+    m.quality = right.quality;
+  } else if (r_ok && !(both && left.quality > right.quality)) {
     m.status = LengthStatus::Ok;
     m.length_m = right.length_m;
     m.side = BodySide::Right;
+    m.quality = right.quality;
   } else if (l_ok) {
     m.status = LengthStatus::Ok;
     m.length_m = left.length_m;
     m.side = BodySide::Left;
+    m.quality = left.quality;
   } else {
     m.status = right.status;
   }
@@ -196,43 +233,45 @@ template <typename Scalar>
 
 template <typename Scalar>
 [[nodiscard]] inline ChainLength<Scalar> arm_chain_length(const Skeleton<Scalar>& s, bool right, ArmChain chain,
-                                                          bool allow_inferred) noexcept {
+                                                          const BodyLengthConfig& config) noexcept {
   const Joint sh = right ? Joint::ShoulderRight : Joint::ShoulderLeft;
   const Joint el = right ? Joint::ElbowRight : Joint::ElbowLeft;
   const Joint wr = right ? Joint::WristRight : Joint::WristLeft;
   const Joint ha = right ? Joint::HandRight : Joint::HandLeft;
   switch (chain) {
-    case ArmChain::ShoulderElbowWristHand: return chain_length(s, std::array<Joint, 4>{sh, el, wr, ha}, allow_inferred);
-    case ArmChain::ShoulderElbowHand: return chain_length(s, std::array<Joint, 3>{sh, el, ha}, allow_inferred);
+    case ArmChain::ShoulderElbowWristHand: return chain_length(s, std::array<Joint, 4>{sh, el, wr, ha}, config);
+    case ArmChain::ShoulderElbowHand: return chain_length(s, std::array<Joint, 3>{sh, el, ha}, config);
     case ArmChain::ShoulderElbowWrist: break;
   }
-  return chain_length(s, std::array<Joint, 3>{sh, el, wr}, allow_inferred);
+  return chain_length(s, std::array<Joint, 3>{sh, el, wr}, config);
 }
 
 template <typename Scalar>
 [[nodiscard]] inline ChainLength<Scalar> leg_chain_length(const Skeleton<Scalar>& s, bool right, LegEnd end,
-                                                          bool allow_inferred) noexcept {
+                                                          const BodyLengthConfig& config) noexcept {
   const Joint hip = right ? Joint::HipRight : Joint::HipLeft;
   const Joint knee = right ? Joint::KneeRight : Joint::KneeLeft;
   const Joint low = end == LegEnd::Foot ? (right ? Joint::FootRight : Joint::FootLeft)
                                         : (right ? Joint::AnkleRight : Joint::AnkleLeft);
-  return chain_length(s, std::array<Joint, 3>{hip, knee, low}, allow_inferred);
+  return chain_length(s, std::array<Joint, 3>{hip, knee, low}, config);
 }
 
 }  // namespace detail
 
 /// The lengths of paper 2, Sec. 3.2, on one skeleton (metres):
-/// - Height = D(Head, ShoulderCenter) + D(ShoulderCenter, HipCenter) + D(Hip, Knee) + D(Knee, Ankle)
+/// - Height = D(Head, ShoulderCenter) + D(ShoulderCenter, HipCenter) + D(Hip, Knee) + D(Knee,
+/// Ankle)
 ///   (or Foot, LegEnd), the leg from the side(s) chosen by SidePolicy. A proxy of stature: it omits
 ///   the top of the head, the hip-centre-to-hip offset and the foot height.
 /// - Arm = D(Shoulder, Elbow) + D(Elbow, Wrist) [+ D(Wrist, Hand)] per ArmChain and SidePolicy.
 /// - ShoulderWidth = D(ShoulderRight, ShoulderLeft).
 /// A length is unavailable when one of its joints is NotTracked, or Inferred with !allow_inferred,
-/// or a position is not finite (see LengthStatus). noexcept, no allocation.
+/// or a position is not finite, or it is not in (0, max_length_m] (see LengthStatus). Each
+/// available length carries its quality (see BodyLengthConfig). noexcept, no allocation.
 template <typename Scalar>
 [[nodiscard]] inline BodyLengths<Scalar> measure_body_lengths(const Skeleton<Scalar>& s,
                                                               const BodyLengthConfig& config = {}) noexcept {
-  const bool inf = config.allow_inferred;
+  const BodyLengthConfig& inf = config;
   BodyLengths<Scalar> out;
 
   const detail::ChainLength<Scalar> trunk =
@@ -243,18 +282,26 @@ template <typename Scalar>
   } else {
     height = detail::combine_sides(detail::leg_chain_length(s, true, config.leg_end, inf),
                                    detail::leg_chain_length(s, false, config.leg_end, inf), config.side_policy);
-    if (height.ok()) height.length_m += trunk.length_m;
+    if (height.ok()) {
+      height.length_m += trunk.length_m;
+      height.quality = std::min(height.quality, trunk.quality);
+      if (!(height.length_m <= static_cast<Scalar>(config.max_length_m))) {
+        height.status = LengthStatus::OutOfRange;
+        height.length_m = 0;
+      }
+    }
   }
 
-  out[BodyLength::Arm] = detail::combine_sides(detail::arm_chain_length(s, true, config.arm_chain, inf),
-                                               detail::arm_chain_length(s, false, config.arm_chain, inf),
-                                               config.side_policy);
+  out[BodyLength::Arm] =
+      detail::combine_sides(detail::arm_chain_length(s, true, config.arm_chain, inf),
+                            detail::arm_chain_length(s, false, config.arm_chain, inf), config.side_policy);
 
   const detail::ChainLength<Scalar> sw =
       detail::chain_length(s, std::array<Joint, 2>{Joint::ShoulderRight, Joint::ShoulderLeft}, inf);
   LengthMeasurement<Scalar>& width = out[BodyLength::ShoulderWidth];
   width.status = sw.status;
   width.length_m = sw.length_m;
+  width.quality = sw.quality;
   return out;
 }
 
@@ -263,12 +310,15 @@ template <typename Scalar>
 /// Why a BodyModelConfig or BodyModel is invalid (Ok = valid).
 enum class BodyModelError : std::uint8_t {
   Ok,
-  InvalidCapacity,    ///< capacity == 0
-  InvalidMinSamples,  ///< min_samples == 0 or > capacity
-  InvalidSigmaFloor,  ///< sigma_floor_m not finite or not > 0
-  InvalidInlierK,     ///< inlier_k NaN, < 0, or in (0, 1) (0 = no refinement; +inf = all samples)
-  InvalidWeights,     ///< a weight is negative or not finite, or all are 0
-  InvalidStats,       ///< BodyModel only: a learned length with non-finite mean or sigma not in (0, inf)
+  InvalidCapacity,      ///< capacity == 0
+  InvalidMinSamples,    ///< min_samples == 0 or > capacity
+  InvalidSigmaFloor,    ///< sigma_floor_m not finite or not > 0
+  InvalidInlierK,       ///< inlier_k NaN, < 0, or in (0, 1) (0 = no refinement; +inf = all samples)
+  InvalidWeights,       ///< a weight is negative or not finite, or all are 0
+  InvalidStats,         ///< BodyModel only: a learned length with non-finite mean or sigma not in (0, inf)
+  InvalidSessionSigma,  ///< a session_sigma_m is negative or not finite
+  InvalidLengthConfig,  ///< lengths.inferred_quality not in (0, 1] or lengths.max_length_m not in
+                        ///< (0, inf)
 };
 
 [[nodiscard]] constexpr const char* to_string(BodyModelError e) noexcept {
@@ -280,6 +330,8 @@ enum class BodyModelError : std::uint8_t {
     case BodyModelError::InvalidInlierK: return "InvalidInlierK";
     case BodyModelError::InvalidWeights: return "InvalidWeights";
     case BodyModelError::InvalidStats: return "InvalidStats";
+    case BodyModelError::InvalidSessionSigma: return "InvalidSessionSigma";
+    case BodyModelError::InvalidLengthConfig: return "InvalidLengthConfig";
   }
   return "Unknown";
 }
@@ -287,12 +339,28 @@ enum class BodyModelError : std::uint8_t {
 namespace detail {
 template <typename Scalar>
 [[nodiscard]] inline bool valid_weights(const std::array<Scalar, kBodyLengthCount>& w) noexcept {
-  Scalar sum = 0;
+  bool any = false;
   for (Scalar a : w) {
     if (!(a >= 0 && a <= std::numeric_limits<Scalar>::max())) return false;
-    sum += a;
+    any = any || a > 0;
   }
-  return sum > 0;
+  return any;  // not the sum: three weights of 1e308 are valid and sum to inf
+}
+
+/// The weights over their maximum, in [0, 1] (so that sums of them cannot overflow).
+/// Precondition: valid_weights(w).
+template <typename Scalar>
+[[nodiscard]] inline std::array<Scalar, kBodyLengthCount> unit_weights(
+    const std::array<Scalar, kBodyLengthCount>& w) noexcept {
+  const Scalar wmax = *std::max_element(w.begin(), w.end());
+  std::array<Scalar, kBodyLengthCount> u{};
+  for (std::size_t i = 0; i < kBodyLengthCount; ++i) u[i] = w[i] / wmax;
+  return u;
+}
+
+[[nodiscard]] inline bool valid_length_config(const BodyLengthConfig& c) noexcept {
+  return c.inferred_quality > 0 && c.inferred_quality <= 1 && c.max_length_m > 0 &&
+         c.max_length_m <= std::numeric_limits<double>::max();
 }
 }  // namespace detail
 
@@ -300,9 +368,10 @@ template <typename Scalar>
 template <typename Scalar = double>
 struct LengthStats {
   bool learned = false;
-  Scalar mean_m = 0;              ///< mu_i (m)
-  Scalar sigma_m = 0;             ///< sigma_i (m), > 0 when learned
-  std::size_t sample_count = 0;   ///< valid samples it was learned from
+  Scalar mean_m = 0;             ///< mu_i (m)
+  Scalar sigma_m = 0;            ///< sigma_i (m) of Eq. (3), > 0 when learned (session spread included)
+  std::size_t sample_count = 0;  ///< valid samples it was learned from
+  Scalar within_sigma_m = 0;     ///< the spread of the samples alone (before the session term and floor)
 };
 
 /// A learned target body: mu_i, sigma_i per length (Eq. (3)), weights alpha_i (Eq. (4)) and the
@@ -319,8 +388,10 @@ struct BodyModel {
 
   [[nodiscard]] BodyModelError validate() const noexcept {
     if (!detail::valid_weights(weights)) return BodyModelError::InvalidWeights;
+    if (!detail::valid_length_config(lengths)) return BodyModelError::InvalidLengthConfig;
     for (const auto& st : stats)
-      if (st.learned && !(std::isfinite(st.mean_m) && st.sigma_m > 0 && st.sigma_m <= std::numeric_limits<Scalar>::max()))
+      if (st.learned &&
+          !(std::isfinite(st.mean_m) && st.sigma_m > 0 && st.sigma_m <= std::numeric_limits<Scalar>::max()))
         return BodyModelError::InvalidStats;
     return BodyModelError::Ok;
   }
@@ -355,7 +426,7 @@ struct LengthScore {
   Scalar length_m = 0;  ///< L_i (m)
   Scalar z = 0;         ///< (L_i - mu_i) / sigma_i
   Scalar score = 0;     ///< P_i = exp(-z^2 / 2), in [0, 1]
-  Scalar weight = 0;    ///< alpha_i / (sum of alpha over the scored lengths)
+  Scalar weight = 0;    ///< alpha_i q_i / (sum of alpha q over the scored lengths)
   [[nodiscard]] constexpr bool scored() const noexcept { return status == LengthStatus::Ok; }
 };
 
@@ -364,6 +435,9 @@ template <typename Scalar = double>
 struct BodyScore {
   BodyScoreStatus status = BodyScoreStatus::NoLengthAvailable;
   Scalar score = 0;  ///< P_B in [0, 1]; 0 when !ok()
+  /// sum_i w_i z_i^2 / sum_i w_i (w = alpha q): the weighted mean squared z, >= 0; 0 when !ok().
+  /// Ranks bodies like a Gaussian log-likelihood (smaller = more alike), where P_B saturates at 0.
+  Scalar mean_z2 = 0;
   std::size_t scored_count = 0;
   std::array<LengthScore<Scalar>, kBodyLengthCount> lengths{};  ///< by BodyLength
   [[nodiscard]] const LengthScore<Scalar>& operator[](BodyLength l) const noexcept { return lengths[length_index(l)]; }
@@ -381,8 +455,9 @@ template <typename Scalar>
 }
 
 /// Eq. (3)-(4) on already measured lengths. Each length is skipped with the first that applies of
-/// NotLearned, ZeroWeight, or its measurement status; P_B = sum alpha_i P_i / sum alpha_i over the
-/// others. noexcept, no allocation.
+/// NotLearned, ZeroWeight (alpha_i = 0 or quality 0), or its measurement status; P_B =
+/// sum w_i P_i / sum w_i over the others, w_i = alpha_i q_i (alpha scaled by its maximum first, so
+/// any valid weights work, 1e308 included). noexcept, no allocation.
 template <typename Scalar>
 [[nodiscard]] inline BodyScore<Scalar> score_body_lengths(const BodyModel<Scalar>& model,
                                                           const BodyLengths<Scalar>& measured) noexcept {
@@ -391,39 +466,49 @@ template <typename Scalar>
     out.status = BodyScoreStatus::InvalidModel;
     return out;
   }
+  const std::array<Scalar, kBodyLengthCount> alpha = detail::unit_weights(model.weights);
+  std::array<Scalar, kBodyLengthCount> w{};
   Scalar weight_sum = 0;
   Scalar weighted = 0;
+  Scalar weighted_z2 = 0;
   for (std::size_t i = 0; i < kBodyLengthCount; ++i) {
     LengthScore<Scalar>& ls = out.lengths[i];
     const LengthMeasurement<Scalar>& m = measured.lengths[i];
     const LengthStats<Scalar>& st = model.stats[i];
     ls.length_m = m.length_m;
     ls.side = m.side;
+    const Scalar q = m.quality >= 0 ? std::min(m.quality, Scalar(1)) : Scalar(0);  // NaN -> 0
     if (!st.learned) {
       ls.status = LengthStatus::NotLearned;
-    } else if (!(model.weights[i] > 0)) {
+    } else if (!(alpha[i] > 0)) {
       ls.status = LengthStatus::ZeroWeight;
     } else if (!m.ok()) {
       ls.status = m.status;
     } else if (!std::isfinite(m.length_m)) {
       ls.status = LengthStatus::NonFinitePosition;  // a hand-made measurement marked Ok but not finite
+    } else if (!(q > 0)) {
+      ls.status = LengthStatus::ZeroWeight;
     } else {
       ls.status = LengthStatus::Ok;
       ls.z = (m.length_m - st.mean_m) / st.sigma_m;
-      ls.score = std::exp(Scalar(-0.5) * ls.z * ls.z);
-      weight_sum += model.weights[i];
-      weighted += model.weights[i] * ls.score;
+      const Scalar z2 = std::isfinite(ls.z) ? ls.z * ls.z : std::numeric_limits<Scalar>::max();
+      ls.score = std::exp(Scalar(-0.5) * z2);
+      w[i] = alpha[i] * q;
+      weight_sum += w[i];
+      weighted += w[i] * ls.score;
+      weighted_z2 += w[i] * std::min(z2, std::numeric_limits<Scalar>::max() / 4);
       ++out.scored_count;
     }
   }
-  if (out.scored_count == 0) {
+  if (out.scored_count == 0 || !(weight_sum > 0)) {
     out.status = BodyScoreStatus::NoLengthAvailable;
     return out;
   }
   for (std::size_t i = 0; i < kBodyLengthCount; ++i)
-    if (out.lengths[i].scored()) out.lengths[i].weight = model.weights[i] / weight_sum;
+    if (out.lengths[i].scored()) out.lengths[i].weight = w[i] / weight_sum;
   out.status = BodyScoreStatus::Ok;
-  out.score = std::min(Scalar(1), weighted / weight_sum);
+  out.score = std::clamp(weighted / weight_sum, Scalar(0), Scalar(1));
+  out.mean_z2 = std::min(weighted_z2 / weight_sum, std::numeric_limits<Scalar>::max());
   return out;
 }
 
@@ -433,7 +518,85 @@ template <typename Scalar>
   return score_body_lengths(model, measure_body_lengths(s, model.lengths));
 }
 
+/// Result of score_body_sequence().
+template <typename Scalar = double>
+struct BodySequenceScore {
+  BodyScore<Scalar> body{};      ///< Eq. (3)-(4) on the sequence's per-length medians (status, P_B, mean_z2)
+  BodyLengths<Scalar> median{};  ///< per length: the median over the frames where it was measured
+  std::array<std::size_t, kBodyLengthCount> frames_used{};  ///< frames measured, per length
+  std::size_t frame_count = 0;                              ///< frames given
+  /// Mean per-frame P_B over the frames that could be scored (0 when none): the paper's per-frame
+  /// score averaged. Ranks best on real cross-session data (see the README); body.score is the
+  /// calibrated one-measurement-per-session score.
+  Scalar mean_frame_score = 0;
+  std::size_t frames_scored = 0;  ///< frames with a per-frame P_B
+  [[nodiscard]] constexpr bool ok() const noexcept { return body.ok(); }
+};
+
+/// Scores a whole probe sequence (one person, one session) against a model, two ways:
+/// - body: each length's median over the frames where it was measured (with model.lengths), its
+///   quality the mean quality of those frames, scored once by Eq. (3)-(4): one measurement per
+///   session against sigma_i, which holds the between-session spread, so P_B is calibrated (the
+///   same person scores about exp(-1/2) at one session sigma). A length measured on fewer than
+///   min_frames frames is left out (JointNotTracked).
+/// - mean_frame_score: the mean of the per-frame P_B (frames where some length is measurable).
+///   Tolerates a length that jumped between sessions better (each frame's Eq. (4) is a sum, and the
+///   frames' spread smooths the Gaussian): the better ranking on real data, not calibrated.
+/// Allocates O(n) (not a per-frame path).
+template <typename Scalar>
+[[nodiscard]] inline BodySequenceScore<Scalar> score_body_sequence(const BodyModel<Scalar>& model,
+                                                                   const Skeleton<Scalar>* frames, std::size_t n,
+                                                                   std::size_t min_frames = 1) {
+  BodySequenceScore<Scalar> out;
+  out.frame_count = n;
+  std::vector<BodyLengths<Scalar>> measured;
+  measured.reserve(n);
+  Scalar frame_sum = 0;
+  for (std::size_t f = 0; f < n && frames != nullptr; ++f) {
+    measured.push_back(measure_body_lengths(frames[f], model.lengths));
+    const BodyScore<Scalar> fs = score_body_lengths(model, measured.back());
+    if (fs.ok()) {
+      frame_sum += fs.score;
+      ++out.frames_scored;
+    }
+  }
+  if (out.frames_scored > 0) out.mean_frame_score = frame_sum / static_cast<Scalar>(out.frames_scored);
+  std::vector<Scalar> x;
+  x.reserve(n);
+  for (std::size_t i = 0; i < kBodyLengthCount; ++i) {
+    x.clear();
+    Scalar quality_sum = 0;
+    for (const auto& m : measured)
+      if (m.lengths[i].ok()) {
+        x.push_back(m.lengths[i].length_m);
+        quality_sum += m.lengths[i].quality;
+      }
+    out.frames_used[i] = x.size();
+    LengthMeasurement<Scalar>& med = out.median.lengths[i];
+    if (x.empty() || x.size() < std::max<std::size_t>(min_frames, 1)) {
+      med.status = LengthStatus::JointNotTracked;
+      continue;
+    }
+    const std::size_t mid = x.size() / 2;
+    std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(mid), x.end());
+    Scalar v = x[mid];
+    if (x.size() % 2 == 0) v = (v + *std::max_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(mid))) / 2;
+    med.status = LengthStatus::Ok;
+    med.length_m = v;
+    med.side = BodySide::Both;
+    med.quality = quality_sum / static_cast<Scalar>(x.size());
+  }
+  out.body = score_body_lengths(model, out.median);
+  return out;
+}
+
 // --- Learning --------------------------------------------------------------------------------
+
+/// What the learner does with frames beyond its capacity (see the file comment).
+enum class BufferPolicy : std::uint8_t {
+  Reservoir,     ///< default: a uniform random sample of all frames given (Algorithm R)
+  StopWhenFull,  ///< the paper's: the first capacity frames; later ones are reported Full
+};
 
 /// Learning parameters.
 template <typename Scalar = double>
@@ -441,12 +604,19 @@ struct BodyModelConfig {
   static_assert(std::is_floating_point_v<Scalar>, "Scalar must be a floating-point type");
   BodyLengthConfig lengths{};
   std::array<Scalar, kBodyLengthCount> weights{Scalar(1), Scalar(1), Scalar(1)};  ///< alpha_i; paper gives no values
-  std::size_t capacity = 100;     ///< frames stored (paper: 100 sample frames); allocated in create()
-  std::size_t min_samples = 20;   ///< a length is learned from at least this many valid samples
+  std::size_t capacity = 100;           ///< frames stored (paper: 100 sample frames); allocated in create()
+  std::size_t min_samples = 20;         ///< a length is learned from at least this many valid samples
   Scalar sigma_floor_m = Scalar(0.01);  ///< sigma_i >= this (m): keeps Eq. (3) from becoming a spike
   /// Refinement: after median / 1.4826 MAD, mean and (truncation-corrected) standard deviation of
   /// the samples within inlier_k robust sigmas of the median. 0 = plain median / MAD.
   Scalar inlier_k = 3;
+  /// Between-session spread of each length (m), added in quadrature to the learned spread. Default:
+  /// what real Kinect v1 recordings show for one person across sessions (MSR Action3D, 10 people:
+  /// about 4 cm of height, 1.2 cm of arm, 1.1 cm of shoulder width; estimate_session_sigma() on
+  /// labelled sessions of your own tracker). All 0 = the paper's within-session model.
+  std::array<Scalar, kBodyLengthCount> session_sigma_m{Scalar(0.04), Scalar(0.012), Scalar(0.011)};
+  BufferPolicy buffer_policy = BufferPolicy::Reservoir;
+  std::uint64_t reservoir_seed = 0x9e3779b97f4a7c15ULL;  ///< seed of the reservoir's generator
 
   [[nodiscard]] BodyModelError validate() const noexcept {
     if (capacity == 0) return BodyModelError::InvalidCapacity;
@@ -455,6 +625,9 @@ struct BodyModelConfig {
       return BodyModelError::InvalidSigmaFloor;
     if (!(inlier_k == 0 || inlier_k >= 1)) return BodyModelError::InvalidInlierK;
     if (!detail::valid_weights(weights)) return BodyModelError::InvalidWeights;
+    for (Scalar s : session_sigma_m)
+      if (!(s >= 0 && s <= std::numeric_limits<Scalar>::max())) return BodyModelError::InvalidSessionSigma;
+    if (!detail::valid_length_config(lengths)) return BodyModelError::InvalidLengthConfig;
     return BodyModelError::Ok;
   }
 };
@@ -465,7 +638,8 @@ using BodyModelConfigf = BodyModelConfig<float>;
 enum class BodySampleStatus : std::uint8_t {
   Ok,                 ///< the frame's available lengths were stored
   NoLengthAvailable,  ///< no length measurable: nothing stored, the frame does not count
-  Full,               ///< capacity frames already stored: nothing stored
+  Full,               ///< BufferPolicy::StopWhenFull and capacity frames already stored: nothing stored
+  Subsampled,         ///< Reservoir: the frame counts, but the uniform sample kept none of its lengths
 };
 
 [[nodiscard]] constexpr const char* to_string(BodySampleStatus s) noexcept {
@@ -473,6 +647,7 @@ enum class BodySampleStatus : std::uint8_t {
     case BodySampleStatus::Ok: return "Ok";
     case BodySampleStatus::NoLengthAvailable: return "NoLengthAvailable";
     case BodySampleStatus::Full: return "Full";
+    case BodySampleStatus::Subsampled: return "Subsampled";
   }
   return "Unknown";
 }
@@ -481,13 +656,17 @@ template <typename Scalar = double>
 struct BodySampleResult {
   BodySampleStatus status = BodySampleStatus::Ok;
   BodyLengths<Scalar> lengths{};  ///< what was measured on the frame (also when Full)
-  [[nodiscard]] constexpr bool ok() const noexcept { return status == BodySampleStatus::Ok; }
+  /// Stored or counted (Ok and Subsampled): the frame is part of what fit() learns from.
+  [[nodiscard]] constexpr bool ok() const noexcept {
+    return status == BodySampleStatus::Ok || status == BodySampleStatus::Subsampled;
+  }
 };
 
 /// Outcome of BodyModelLearner::fit().
 enum class BodyFitStatus : std::uint8_t {
   Ok,             ///< at least one length learned (see model.stats[i].learned)
-  TooFewSamples,  ///< every length has fewer than min_samples valid samples
+  TooFewSamples,  ///< every length has fewer than min_samples valid samples (or non-finite
+                  ///< statistics)
 };
 
 [[nodiscard]] constexpr const char* to_string(BodyFitStatus s) noexcept {
@@ -501,7 +680,7 @@ enum class BodyFitStatus : std::uint8_t {
 template <typename Scalar = double>
 struct BodyFitResult {
   BodyFitStatus status = BodyFitStatus::TooFewSamples;
-  BodyModel<Scalar> model{};  ///< lengths with < min_samples samples have learned = false
+  BodyModel<Scalar> model{};                           ///< lengths with < min_samples samples have learned = false
   std::array<Scalar, kBodyLengthCount> median_m{};     ///< median per length (0 if not learned)
   std::array<Scalar, kBodyLengthCount> mad_sigma_m{};  ///< 1.4826 MAD per length, before refinement and floor
   [[nodiscard]] constexpr bool ok() const noexcept { return status == BodyFitStatus::Ok; }
@@ -528,17 +707,26 @@ template <typename Scalar>
   return 1.0 - 2.0 * k * pdf / mass;
 }
 
+/// splitmix64 (Steele, Lea, Flood 2014): a small, fast, well-mixed 64-bit generator.
+[[nodiscard]] inline std::uint64_t splitmix64(std::uint64_t& state) noexcept {
+  std::uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
 }  // namespace detail
 
 /// Learns a BodyModel from sample frames of the target (paper 2: 100 frames at "Get Sample").
 /// Storage for capacity frames is allocated once in create(); add() and fit() are noexcept and
-/// allocation-free.
+/// allocation-free. Beyond capacity frames see BufferPolicy.
 template <typename Scalar = double>
 class BodyModelLearner {
  public:
   using Config = BodyModelConfig<Scalar>;
 
-  /// A learner for a valid config, nullopt otherwise. Allocates (kBodyLengthCount + 1) * capacity scalars.
+  /// A learner for a valid config, nullopt otherwise. Allocates (kBodyLengthCount + 1) * capacity
+  /// scalars.
   [[nodiscard]] static std::optional<BodyModelLearner> create(const Config& config) {
     if (config.validate() != BodyModelError::Ok) return std::nullopt;
     return BodyModelLearner(config);
@@ -549,29 +737,49 @@ class BodyModelLearner {
     return add_lengths(measure_body_lengths(s, config_.lengths));
   }
 
-  /// Stores already measured lengths (must be measured with config().lengths).
+  /// Stores already measured lengths (must be measured with config().lengths). A length marked Ok
+  /// that is not finite or not in (0, max_length_m] is not used.
   [[nodiscard]] BodySampleResult<Scalar> add_lengths(const BodyLengths<Scalar>& lengths) noexcept {
     BodySampleResult<Scalar> r;
     r.lengths = lengths;
-    if (full()) {
-      r.status = BodySampleStatus::Full;
-      return r;
+    std::array<bool, kBodyLengthCount> use{};
+    bool any = false;
+    const auto max_m = static_cast<Scalar>(config_.lengths.max_length_m);
+    for (std::size_t i = 0; i < kBodyLengthCount; ++i) {
+      const LengthMeasurement<Scalar>& m = lengths.lengths[i];
+      use[i] = m.ok() && m.length_m > 0 && m.length_m <= max_m && m.quality > 0;
+      any = any || use[i];
     }
-    if (lengths.available_count() == 0) {
+    if (!any) {
       r.status = BodySampleStatus::NoLengthAvailable;
       return r;
     }
+    if (config_.buffer_policy == BufferPolicy::StopWhenFull && full()) {
+      r.status = BodySampleStatus::Full;
+      return r;
+    }
+    bool stored = false;
     for (std::size_t i = 0; i < kBodyLengthCount; ++i) {
-      if (!lengths.lengths[i].ok()) continue;
-      samples_[i * config_.capacity + counts_[i]] = lengths.lengths[i].length_m;
-      ++counts_[i];
+      if (!use[i]) continue;
+      ++seen_[i];
+      std::size_t slot = counts_[i];
+      if (counts_[i] < config_.capacity) {
+        ++counts_[i];
+      } else {
+        slot = static_cast<std::size_t>(detail::splitmix64(rng_) % seen_[i]);  // Algorithm R
+        if (slot >= config_.capacity) continue;
+      }
+      samples_[i * config_.capacity + slot] = lengths.lengths[i].length_m;
+      stored = true;
     }
     ++frames_;
+    r.status = stored ? BodySampleStatus::Ok : BodySampleStatus::Subsampled;
     return r;
   }
 
   /// Robust mu_i, sigma_i of each length with >= min_samples samples (see the file comment).
-  /// Does not change the stored samples; may be called at any time.
+  /// Does not change the stored samples; may be called at any time. A length whose statistics are
+  /// not finite (hand-made extreme samples) is not learned.
   [[nodiscard]] BodyFitResult<Scalar> fit() noexcept {
     BodyFitResult<Scalar> out;
     out.model.lengths = config_.lengths;
@@ -589,8 +797,8 @@ class BodyModelLearner {
       const Scalar med = detail::median_in_place(tmp, n);
       for (std::size_t j = 0; j < n; ++j) tmp[j] = std::abs(x[j] - med);
       const Scalar mad_sigma = Scalar(1.4826) * detail::median_in_place(tmp, n);
-      Scalar mean = med;
-      Scalar sigma = mad_sigma;
+      double mean = static_cast<double>(med);
+      double sigma = static_cast<double>(mad_sigma);
       if (k > 0) {
         const double limit = k * static_cast<double>(mad_sigma);
         double sum = 0;
@@ -608,13 +816,18 @@ class BodyModelLearner {
               const double d = static_cast<double>(x[j]) - mu;
               ss += d * d;
             }
-          mean = static_cast<Scalar>(mu);
-          sigma = static_cast<Scalar>(std::sqrt(ss / static_cast<double>(m - 1) / truncation));
+          mean = mu;
+          sigma = std::sqrt(ss / static_cast<double>(m - 1) / truncation);
         }
       }
+      const double session = static_cast<double>(config_.session_sigma_m[i]);
+      const double total = std::max(std::hypot(sigma, session), static_cast<double>(config_.sigma_floor_m));
+      const auto smax = static_cast<double>(std::numeric_limits<Scalar>::max());
+      if (!(std::isfinite(mean) && std::abs(mean) <= smax && total <= smax && sigma <= smax)) continue;
       st.learned = true;
-      st.mean_m = mean;
-      st.sigma_m = std::max(sigma, config_.sigma_floor_m);
+      st.mean_m = static_cast<Scalar>(mean);
+      st.sigma_m = static_cast<Scalar>(total);
+      st.within_sigma_m = static_cast<Scalar>(sigma);
       out.median_m[i] = med;
       out.mad_sigma_m[i] = mad_sigma;
       out.status = BodyFitStatus::Ok;
@@ -622,30 +835,71 @@ class BodyModelLearner {
     return out;
   }
 
-  /// Forgets all samples (keeps the storage).
+  /// Forgets all samples (keeps the storage and the generator's state).
   void reset() noexcept {
     frames_ = 0;
     counts_ = {};
+    seen_ = {};
   }
 
+  /// capacity frames counted (with Reservoir, later frames still count; see BufferPolicy).
   [[nodiscard]] bool full() const noexcept { return frames_ >= config_.capacity; }
+  /// Frames counted (Ok or Subsampled).
   [[nodiscard]] std::size_t frame_count() const noexcept { return frames_; }
+  /// Samples of a length held (<= capacity).
   [[nodiscard]] std::size_t sample_count(BodyLength l) const noexcept { return counts_[length_index(l)]; }
+  /// Valid samples of a length given (the reservoir holds a uniform sample of them).
+  [[nodiscard]] std::size_t seen_count(BodyLength l) const noexcept { return seen_[length_index(l)]; }
   [[nodiscard]] std::size_t capacity() const noexcept { return config_.capacity; }
   [[nodiscard]] const Config& config() const noexcept { return config_; }
 
  private:
   explicit BodyModelLearner(const Config& config)
-      : config_(config), samples_(kBodyLengthCount * config.capacity), scratch_(config.capacity) {}
+      : config_(config),
+        samples_(kBodyLengthCount * config.capacity),
+        scratch_(config.capacity),
+        rng_(config.reservoir_seed) {}
 
   Config config_;
   std::vector<Scalar> samples_;  ///< kBodyLengthCount blocks of capacity samples
   std::vector<Scalar> scratch_;  ///< capacity scalars for the medians
   std::array<std::size_t, kBodyLengthCount> counts_{};
+  std::array<std::size_t, kBodyLengthCount> seen_{};
   std::size_t frames_ = 0;
+  std::uint64_t rng_ = 0;
 };
 
 using BodyModelLearnerd = BodyModelLearner<double>;
 using BodyModelLearnerf = BodyModelLearner<float>;
+
+/// Between-session spread of each length from labelled sessions: `session_median[p][s]` is the
+/// median of length i of person p in session s (BodyLengths with status Ok where measured). The
+/// pooled within-person standard deviation of the session medians, per length (0 where fewer than
+/// two persons have two sessions). For BodyModelConfig::session_sigma_m.
+template <typename Scalar>
+[[nodiscard]] inline std::array<Scalar, kBodyLengthCount> estimate_session_sigma(
+    const std::vector<std::vector<BodyLengths<Scalar>>>& session_median) {
+  std::array<Scalar, kBodyLengthCount> out{};
+  for (std::size_t i = 0; i < kBodyLengthCount; ++i) {
+    double ss = 0;
+    std::size_t dof = 0;
+    for (const auto& person : session_median) {
+      double sum = 0;
+      std::size_t n = 0;
+      for (const auto& l : person)
+        if (l.lengths[i].ok()) {
+          sum += static_cast<double>(l.lengths[i].length_m);
+          ++n;
+        }
+      if (n < 2) continue;
+      const double mu = sum / static_cast<double>(n);
+      for (const auto& l : person)
+        if (l.lengths[i].ok()) ss += std::pow(static_cast<double>(l.lengths[i].length_m) - mu, 2);
+      dof += n - 1;
+    }
+    if (dof >= 2 && std::isfinite(ss)) out[i] = static_cast<Scalar>(std::sqrt(ss / static_cast<double>(dof)));
+  }
+  return out;
+}
 
 }  // namespace pfollow

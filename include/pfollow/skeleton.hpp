@@ -2,11 +2,17 @@
 /// Tracked skeletons (paper 2, Sec. 3.2, Fig. 6): the Kinect v1 joint set as the common
 /// representation, plus adapters from Kinect v2 (25 joints) and NiTE2 (15 joints).
 ///
-/// Frame of Skeleton positions: the Kinect camera frame, in metres, origin at the depth sensor,
-/// x right, y up, z forward (out of the sensor, along the optical axis), as the Kinect SDK gives it.
-/// kinect_to_rep103() converts a point to a REP-103 camera body frame (x forward, y left, z up).
-/// Image positions: pixels of the depth (or registered colour) image, u right, v down, pixel
-/// centres at integer coordinates.
+/// Frame of Skeleton positions: the Kinect skeleton (v1) / camera (v2) space, in metres, origin at
+/// the depth sensor, right-handed: x to the sensor's LEFT, y up, z forward (out of the sensor,
+/// along the optical axis), as the Kinect SDKs give it. Seen from the sensor, a person facing it
+/// has its ShoulderLeft on the sensor's right, at the smaller x (on real Kinect v1 recordings,
+/// MSR Action3D, in 98.6 % of 22,365 frames). kinect_to_rep103() converts a point to a REP-103 camera body frame (x
+/// forward, y left, z up): there the facing person's ShoulderLeft has the smaller (more negative)
+/// y. Image positions: pixels of the depth (or registered colour) image, u right, v down, pixel
+/// centres at integer coordinates. Which way the image faces depends on the source: the Kinect
+/// SDKs' colour and depth images are mirrored (u grows with x, towards the sensor's left, as in a
+/// mirror); an unmirrored pinhole image (the simulator's) has u growing towards the sensor's right,
+/// u = c_u - f x / z. Steering on u (the thirds rule) must know which one it gets.
 #pragma once
 
 #include <array>
@@ -47,7 +53,9 @@ enum class Joint : std::uint8_t {
 inline constexpr std::size_t kJointCount = 20;
 
 /// SDK index of a joint, for indexing Skeleton::joints.
-[[nodiscard]] constexpr std::size_t joint_index(Joint j) noexcept { return static_cast<std::size_t>(j); }
+[[nodiscard]] constexpr std::size_t joint_index(Joint j) noexcept {
+  return static_cast<std::size_t>(j);
+}
 
 [[nodiscard]] constexpr const char* to_string(Joint j) noexcept {
   switch (j) {
@@ -100,7 +108,7 @@ struct SkeletonJoint {
   static_assert(std::is_floating_point_v<Scalar>, "Scalar must be a floating-point type");
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
   using Vector2 = Eigen::Matrix<Scalar, 2, 1>;
-  Vector3 position_m = Vector3::Zero();  ///< Kinect camera frame (x right, y up, z forward), metres
+  Vector3 position_m = Vector3::Zero();  ///< Kinect frame (x sensor's left, y up, z forward), metres
   Vector2 image_px = Vector2::Zero();    ///< image position (u right, v down), pixels
   TrackingState state = TrackingState::NotTracked;
 };
@@ -133,14 +141,15 @@ struct Skeleton {
 using Skeletond = Skeleton<double>;
 using Skeletonf = Skeleton<float>;
 
-/// A point of the Kinect camera frame (x right, y up, z forward) in the REP-103 camera body frame
-/// with the same origin (x forward, y left, z up): (z, -x, y).
+/// A point of the Kinect camera frame (x to the sensor's left, y up, z forward; right-handed) in
+/// the REP-103 camera body frame with the same origin (x forward, y left, z up): (z, x, y), a
+/// rotation.
 template <typename Derived>
 [[nodiscard]] inline Eigen::Matrix<typename Derived::Scalar, 3, 1> kinect_to_rep103(
     const Eigen::MatrixBase<Derived>& p_kinect) noexcept {
   using S = typename Derived::Scalar;
   static_assert(Derived::RowsAtCompileTime == 3 && Derived::ColsAtCompileTime == 1, "expects a 3-vector");
-  return Eigen::Matrix<S, 3, 1>(p_kinect(2), -p_kinect(0), p_kinect(1));
+  return Eigen::Matrix<S, 3, 1>(p_kinect(2), p_kinect(0), p_kinect(1));
 }
 
 // --- Kinect v2 -------------------------------------------------------------------------------
@@ -191,8 +200,10 @@ inline constexpr std::size_t kKinectV2JointCount = 25;
 }
 
 /// A Kinect v1 skeleton from the 25 joints of a Kinect v2 body, indexed by KinectV2Joint (fill
-/// position_m in metres in the camera space frame, which has the same axes as Kinect v1's, image_px
-/// from the coordinate mapper, state from TrackingState). See kinect_v2_source() for the mapping.
+/// position_m in metres in the camera space frame, which has the same axes as Kinect v1's skeleton
+/// space: x to the sensor's left, y up, z forward; the v2 colour and depth images are mirrored too;
+/// image_px from the coordinate mapper, state from TrackingState). See kinect_v2_source() for the
+/// mapping.
 template <typename Scalar>
 [[nodiscard]] inline Skeleton<Scalar> from_kinect_v2(
     const std::array<SkeletonJoint<Scalar>, kKinectV2JointCount>& v2_joints, std::uint64_t tracking_id = 0) noexcept {
@@ -205,7 +216,8 @@ template <typename Scalar>
 
 // --- NiTE2 -----------------------------------------------------------------------------------
 
-/// The 15 NiTE2 joints in NiTE2's order (nite::JointType, JOINT_HEAD = 0 ... JOINT_RIGHT_FOOT = 14).
+/// The 15 NiTE2 joints in NiTE2's order (nite::JointType, JOINT_HEAD = 0 ... JOINT_RIGHT_FOOT =
+/// 14).
 enum class Nite2Joint : std::uint8_t {
   Head = 0,
   Neck = 1,
@@ -266,7 +278,9 @@ template <typename Scalar>
 }
 
 /// A Kinect v1 skeleton from the 15 joints of a NiTE2 user, indexed by Nite2Joint. NiTE2 gives
-/// millimetres: convert position_m to metres (x right, y up, z forward like Kinect v1), and use
+/// millimetres: convert position_m to metres in the Kinect frame (x to the sensor's left, y up,
+/// z forward). NiTE2's world x follows the depth stream's mirroring: with mirroring on, x points
+/// to the sensor's left as in the Kinect SDK (copy it); with mirroring off, negate x. Use
 /// nite2_state_from_confidence() for the state. See nite2_source() for the mapping.
 /// Wrists and ankles are NotTracked (zero position): lengths that need them are unavailable unless
 /// the body model is configured for NiTE2 (ArmChain::ShoulderElbowHand, LegEnd::Foot).

@@ -180,7 +180,18 @@ struct TargetIdentifierConfig {
   double trousers_weight = 0.5;  ///< W_2 of Eq. (2) (0 = shirt only)
   std::size_t sample_frames = 100;        ///< "Get Sample" valid frames (paper: 100)
   std::size_t min_clothing_samples = 20;  ///< frames with an ok histogram to learn a clothing region
-  BodyModelConfig<Scalar> body{};         ///< body learner; capacity must be >= sample_frames
+  /// Body learner; capacity must be >= sample_frames. Decided: session_sigma_m = 0 by default,
+  /// because the identifier learns ("Get Sample") and follows in one session, where a tracker's
+  /// bone lengths hold to about 1 cm (real Kinect v1 recordings); re-identifying a person learned
+  /// in an earlier session needs BodyModelConfig's between-session default instead.
+  BodyModelConfig<Scalar> body = within_session_body_config();
+
+  /// The body learner's default: BodyModelConfig with session_sigma_m = 0 (see body).
+  [[nodiscard]] static BodyModelConfig<Scalar> within_session_body_config() noexcept {
+    BodyModelConfig<Scalar> c;
+    c.session_sigma_m = {Scalar(0), Scalar(0), Scalar(0)};
+    return c;
+  }
 
   [[nodiscard]] TargetIdentifierError validate() const noexcept {
     if (!(beta >= 0 && beta <= 1)) return TargetIdentifierError::InvalidBeta;
