@@ -26,9 +26,15 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include "common/cli.hpp"
 #include "datasets/msr_action3d.hpp"
+
 #include "pfollow/body_model.hpp"
+#include "pfollow/clothing_regions.hpp"
+#include "pfollow/hs_histogram.hpp"
+#include "pfollow/opencv/image_view.hpp"
 
 namespace {
 
@@ -68,8 +74,12 @@ struct Ranks {
   [[nodiscard]] double far() const {
     return impostors ? static_cast<double>(false_accept) / static_cast<double>(impostors) : 0;
   }
-  [[nodiscard]] double r1() const { return probes ? static_cast<double>(rank1) / static_cast<double>(probes) : 0; }
-  [[nodiscard]] double r5() const { return probes ? static_cast<double>(rank5) / static_cast<double>(probes) : 0; }
+  [[nodiscard]] double r1() const {
+    return probes ? static_cast<double>(rank1) / static_cast<double>(probes) : 0;
+  }
+  [[nodiscard]] double r5() const {
+    return probes ? static_cast<double>(rank5) / static_cast<double>(probes) : 0;
+  }
 };
 
 // Median per length over frames (Ok lengths only).
@@ -101,7 +111,8 @@ struct Method {
 
 int run_skeleton(const std::filesystem::path& root) {
   const std::filesystem::path dir = root / "msr-action3d-skeleton";
-  const std::vector<pfollow::datasets::MsrSequence> seqs = pfollow::datasets::read_msr_action3d(dir);
+  const std::vector<pfollow::datasets::MsrSequence> seqs =
+      pfollow::datasets::read_msr_action3d(dir);
   if (seqs.empty()) {
     std::fprintf(stderr, "eval_reid: no MSR Action3D sequences under %s\n", dir.string().c_str());
     return 2;
@@ -131,8 +142,8 @@ int run_skeleton(const std::filesystem::path& root) {
       probes.emplace_back(p, &s);
     }
   }
-  std::printf("MSR Action3D: %zu sequences, %zu frames, %zu people, %zu probes (a14-a20)\n", seqs.size(), frames,
-              people, probes.size());
+  std::printf("MSR Action3D: %zu sequences, %zu frames, %zu people, %zu probes (a14-a20)\n",
+              seqs.size(), frames, people, probes.size());
 
   // Lengths: Tracked joints (c >= 0.5) at quality 1; the torso joints are reported with c = 0 in
   // ~90 % of the frames (Inferred), so Height needs allow_inferred (at quality 0.5).
@@ -152,7 +163,8 @@ int run_skeleton(const std::filesystem::path& root) {
     for (std::size_t g = 0; g < people; ++g) {
       double d2 = 0;
       for (std::size_t i = 0; i < kBodyLengthCount; ++i)
-        if (std::isfinite(m[i]) && std::isfinite(gal_med[g][i])) d2 += std::pow(m[i] - gal_med[g][i], 2);
+        if (std::isfinite(m[i]) && std::isfinite(gal_med[g][i]))
+          d2 += std::pow(m[i] - gal_med[g][i], 2);
       cost[g] = d2;
     }
     nn.add(cost, truth);
@@ -165,15 +177,17 @@ int run_skeleton(const std::filesystem::path& root) {
       const auto m = medians(one, lengths);
       BodyLengthsd l;
       for (std::size_t i = 0; i < kBodyLengthCount; ++i)
-        if (std::isfinite(m[i])) l.lengths[i] = {pfollow::LengthStatus::Ok, m[i], pfollow::BodySide::Both};
+        if (std::isfinite(m[i]))
+          l.lengths[i] = {pfollow::LengthStatus::Ok, m[i], pfollow::BodySide::Both};
       per_seq[p].push_back(l);
     }
   const auto learned_session = pfollow::estimate_session_sigma(per_seq);
 
   std::vector<Method> methods;
   {
-    Method paper{
-        "paper 2 as printed: first 100 frames, within-session sigma, mean per-frame P_B", {}, Key::MeanFrameScore};
+    Method paper{"paper 2 as printed: first 100 frames, within-session sigma, mean per-frame P_B",
+                 {},
+                 Key::MeanFrameScore};
     paper.config.lengths = lengths;
     paper.config.buffer_policy = pfollow::BufferPolicy::StopWhenFull;
     paper.config.session_sigma_m = {0, 0, 0};
@@ -204,14 +218,16 @@ int run_skeleton(const std::filesystem::path& root) {
     methods.push_back(lrn);
   }
 
-  std::printf("session sigma estimated from gallery sequences (m): height %.4f arm %.4f shoulder %.4f\n",
-              learned_session[0], learned_session[1], learned_session[2]);
+  std::printf(
+      "session sigma estimated from gallery sequences (m): height %.4f arm %.4f shoulder %.4f\n",
+      learned_session[0], learned_session[1], learned_session[2]);
   std::printf(
       "\nCross-session: gallery a01-a13, probe a14-a20. TAR / FAR: true person / impostor with\n"
       "P_B > 0.5 (the sequence-median P_B: is the score calibrated across sessions?)\n");
   std::printf("%-80s %7s %7s %6s %6s\n", "method", "rank-1", "rank-5", "TAR", "FAR");
-  std::printf("%-80s %7.3f %7.3f %6s %6s\n", "baseline: nearest neighbour on median (height, arm, shoulder)", nn.r1(),
-              nn.r5(), "-", "-");
+  std::printf("%-80s %7.3f %7.3f %6s %6s\n",
+              "baseline: nearest neighbour on median (height, arm, shoulder)", nn.r1(), nn.r5(),
+              "-", "-");
   for (const Method& m : methods) {
     std::vector<pfollow::BodyModeld> models;
     for (std::size_t p = 0; p < people; ++p) {
@@ -228,18 +244,26 @@ int run_skeleton(const std::filesystem::path& root) {
     for (const auto& [truth, seq] : probes) {
       std::vector<double> cost(people), calibrated(people);
       for (std::size_t g = 0; g < people; ++g) {
-        const auto sc = pfollow::score_body_sequence(models[g], seq->frames.data(), seq->frames.size());
+        const auto sc =
+            pfollow::score_body_sequence(models[g], seq->frames.data(), seq->frames.size());
         calibrated[g] = sc.ok() ? sc.body.score : 0.0;
         switch (m.key) {
-          case Key::MeanFrameScore: cost[g] = -sc.mean_frame_score; break;
-          case Key::MedianScore: cost[g] = sc.ok() ? -sc.body.score : 1.0; break;
-          case Key::MedianZ2: cost[g] = sc.ok() ? sc.body.mean_z2 : 1e300; break;
+          case Key::MeanFrameScore:
+            cost[g] = -sc.mean_frame_score;
+            break;
+          case Key::MedianScore:
+            cost[g] = sc.ok() ? -sc.body.score : 1.0;
+            break;
+          case Key::MedianZ2:
+            cost[g] = sc.ok() ? sc.body.mean_z2 : 1e300;
+            break;
         }
       }
       r.add(cost, truth);
       r.add_scores(calibrated, truth);
     }
-    std::printf("%-80s %7.3f %7.3f %6.3f %6.3f\n", m.name.c_str(), r.r1(), r.r5(), r.tar(), r.far());
+    std::printf("%-80s %7.3f %7.3f %6.3f %6.3f\n", m.name.c_str(), r.r1(), r.r5(), r.tar(),
+                r.far());
   }
   return 0;
 }
@@ -263,22 +287,157 @@ int main(int argc, char** argv) {
     }
   }
   if (args.help()) {
-    std::printf("usage: eval_reid skeleton|clothes [--data DIR]\n");
+    std::printf("usage: eval_reid skeleton|clothes|all [--data DIR]\n");
     return 0;
   }
   const std::filesystem::path root =
-      data.empty() ? pfollow::datasets::data_dir(PFOLLOW_EVAL_DEFAULT_DATA_DIR) : std::filesystem::path(data);
+      data.empty() ? pfollow::datasets::data_dir(PFOLLOW_EVAL_DEFAULT_DATA_DIR)
+                   : std::filesystem::path(data);
   const auto& pos = args.positional();
   const std::string what = pos.empty() ? "skeleton" : pos[0];
   if (what == "skeleton") return run_skeleton(root);
   if (what == "clothes") return run_clothes(root);
+  if (what == "all") {
+    const int a = run_skeleton(root);
+    std::printf("\n");
+    const int b = run_clothes(root);
+    return std::max(a, b);
+  }
   std::fprintf(stderr, "eval_reid: unknown command %s (skeleton or clothes)\n", what.c_str());
   return 2;
 }
 
 namespace {
+
+// Clothing protocol (the set's README): within one camera, each image against the other 7
+// orientations of every person (leave one out); across cameras, gallery = the 8 images of one
+// camera, each image of the other is a probe. A person's score is the best over its gallery
+// images; Pc = 0.5 shirt + 0.5 trousers intersection (Eq. (2)). Baseline: cv::calcHist 30 x 32 +
+// cv::compareHist(HISTCMP_INTERSECT) over full-width rows 15-50 % / 50-90 % (the README's layout).
+struct Crop {
+  int person = 0, cam = 0;
+  cv::Mat bgr;
+};
+
+struct ClothesMethod {
+  std::string name;
+  bool opencv = false;
+  pfollow::HsHistogramConfig hs{};
+  bool box_regions = false;  // clothing_regions_from_box (central 60 %), else full-width rows
+};
+
 int run_clothes(const std::filesystem::path& root) {
-  std::fprintf(stderr, "eval_reid: clothes: not yet (data %s)\n", root.string().c_str());
-  return 2;
+  const std::filesystem::path dir = root / "pku-reid-dev" / "persons";
+  std::vector<std::filesystem::path> people;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (e.is_directory()) people.push_back(e.path());
+  std::sort(people.begin(), people.end());
+  std::vector<Crop> crops;
+  for (std::size_t p = 0; p < people.size(); ++p)
+    for (int cam = 1; cam <= 2; ++cam)
+      for (int o = 1; o <= 8; ++o) {
+        char name[32];
+        std::snprintf(name, sizeof name, "%02d_%d.png", cam, o);
+        cv::Mat m =
+            cv::imread((people[p] / name).string(), cv::IMREAD_COLOR);  // JPEG data: imread sniffs
+        if (!m.empty()) crops.push_back({static_cast<int>(p), cam, m});
+      }
+  if (crops.empty()) {
+    std::fprintf(stderr, "eval_reid: no PKU-Reid crops under %s\n", dir.string().c_str());
+    return 2;
+  }
+  std::printf("PKU-Reid dev: %zu people, %zu crops (48 x 128)\n", people.size(), crops.size());
+  const int n_people = static_cast<int>(people.size());
+
+  std::vector<ClothesMethod> methods;
+  methods.push_back(
+      {"baseline: OpenCV calcHist 30x32 + compareHist, full-width rows", true, {}, false});
+  methods.push_back({"pfollow paper HS 30x32, full-width rows (= baseline)", false, {}, false});
+  methods.push_back({"pfollow paper HS 30x32, clothing_regions_from_box", false, {}, true});
+  pfollow::HsHistogramConfig ep;
+  ep.weighting = pfollow::HsWeighting::Epanechnikov;
+  methods.push_back({"pfollow HS 30x32 Epanechnikov, full-width rows", false, ep, false});
+  const pfollow::HsHistogramConfig robust = pfollow::HsHistogramConfig::illumination_robust();
+  pfollow::HsHistogramConfig perez = robust;
+  perez.brightness = pfollow::HsBrightness::None;
+  methods.push_back({"pfollow Perez 10x10+10 value bins, full-width rows", false, perez, false});
+  methods.push_back({"pfollow Perez 10x10+10, box regions", false, perez, true});
+  methods.push_back(
+      {"pfollow illumination_robust (Perez + median-V), box regions", false, robust, true});
+  pfollow::HsHistogramConfig robust_ep = robust;
+  robust_ep.weighting = pfollow::HsWeighting::Epanechnikov;
+  methods.push_back(
+      {"pfollow illumination_robust, Epanechnikov, full-width rows", false, robust_ep, false});
+
+  std::printf("\n%-66s %-23s %-23s\n", "method (rank-1 / rank-5)", "within cam01 / cam02",
+              "cross 02->01 / 01->02");
+  for (const ClothesMethod& m : methods) {
+    // Descriptors: two regions per crop.
+    std::vector<std::array<pfollow::HsHistogram, 2>> hp(crops.size());
+    std::vector<std::array<cv::Mat, 2>> hc(crops.size());
+    const auto hist = pfollow::HsHistogrammer::create(m.hs);
+    if (!hist) return 2;
+    for (std::size_t i = 0; i < crops.size(); ++i) {
+      const cv::Mat& img = crops[i].bgr;
+      std::array<pfollow::Rect, 2> rects{};
+      if (m.box_regions) {
+        const auto r = pfollow::clothing_regions_from_box(
+            {-0.5, -0.5, img.cols - 0.5, img.rows - 0.5}, img.cols, img.rows);
+        rects = {r.shirt.rect, r.trousers.rect};
+      } else {
+        const int h = img.rows;
+        rects = {
+            pfollow::Rect{0, static_cast<int>(0.15 * h), img.cols, static_cast<int>(0.35 * h)},
+            pfollow::Rect{0, static_cast<int>(0.50 * h), img.cols, static_cast<int>(0.40 * h)}};
+      }
+      for (int k = 0; k < 2; ++k) {
+        if (m.opencv) {
+          cv::Mat hsv;
+          cv::cvtColor(img(cv::Rect(rects[k].x, rects[k].y, rects[k].width, rects[k].height)), hsv,
+                       cv::COLOR_BGR2HSV);
+          const int ch[] = {0, 1};
+          const int sz[] = {30, 32};
+          const float hr[] = {0, 180}, sr[] = {0, 256};
+          const float* rg[] = {hr, sr};
+          cv::calcHist(&hsv, 1, ch, cv::Mat(), hc[i][static_cast<std::size_t>(k)], 2, sz, rg);
+          cv::normalize(hc[i][static_cast<std::size_t>(k)], hc[i][static_cast<std::size_t>(k)], 1,
+                        0, cv::NORM_L1);
+        } else {
+          const auto view = pfollow::opencv::to_view(img, pfollow::PixelFormat::Bgr8);
+          if (!view) return 2;
+          static_cast<void>(hist->compute_into(*view, rects[static_cast<std::size_t>(k)],
+                                               hp[i][static_cast<std::size_t>(k)]));
+        }
+      }
+    }
+    auto sim = [&](std::size_t a, std::size_t b) {
+      if (m.opencv)
+        return 0.5 * cv::compareHist(hc[a][0], hc[b][0], cv::HISTCMP_INTERSECT) +
+               0.5 * cv::compareHist(hc[a][1], hc[b][1], cv::HISTCMP_INTERSECT);
+      const auto c = pfollow::clothing_similarity(hp[a][0], hp[b][0], hp[a][1], hp[b][1]);
+      return c.ok() ? c.value : 0.0;
+    };
+    // [0] within cam01, [1] within cam02, [2] probe cam02 vs gallery cam01, [3] probe cam01 vs
+    // cam02.
+    std::array<Ranks, 4> r;
+    for (std::size_t a = 0; a < crops.size(); ++a) {
+      std::vector<double> same(static_cast<std::size_t>(n_people), -1.0), other(same);
+      for (std::size_t b = 0; b < crops.size(); ++b) {
+        if (b == a) continue;
+        auto& best = crops[b].cam == crops[a].cam ? same : other;
+        best[static_cast<std::size_t>(crops[b].person)] =
+            std::max(best[static_cast<std::size_t>(crops[b].person)], sim(a, b));
+      }
+      for (auto& x : same) x = -x;  // Ranks: smaller cost first
+      for (auto& x : other) x = -x;
+      const auto t = static_cast<std::size_t>(crops[a].person);
+      r[crops[a].cam == 1 ? 0 : 1].add(same, t);
+      r[crops[a].cam == 2 ? 2 : 3].add(other, t);
+    }
+    std::printf("%-66s %.3f/%.3f %.3f/%.3f  %.3f/%.3f %.3f/%.3f\n", m.name.c_str(), r[0].r1(),
+                r[0].r5(), r[1].r1(), r[1].r5(), r[2].r1(), r[2].r5(), r[3].r1(), r[3].r5());
+  }
+  return 0;
 }
 }  // namespace

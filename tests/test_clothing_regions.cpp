@@ -673,3 +673,34 @@ TEST_CASE("end to end: the label mask drops another player occluding the shirt",
   CHECK(raw < 0.7);
   CHECK(score > 0.95);
 }
+
+TEST_CASE("clothing_regions_from_box: fractions of a whole-body box, closed form and statuses") {
+  using pfollow::BodyBoxRegionConfig;
+  using pfollow::ClothingRegionStatus;
+  using pfollow::RegionBox;
+  // A 48 x 128 box at (10, 20): shirt rows 20 + [0.15, 0.50] * 128 = [39.2, 84], trousers [84, 135.2];
+  // central 60 %: u in 34 -+ 14.4 = [19.6, 48.4]. Pixel centres inside: x 20..48, y 40..84 / 84..135.
+  const RegionBox body{10, 20, 58, 148};
+  const auto r = pfollow::clothing_regions_from_box(body, 640, 480);
+  REQUIRE(r.shirt.ok());
+  REQUIRE(r.trousers.ok());
+  CHECK(r.shirt.rect == pfollow::Rect{20, 40, 29, 45});
+  CHECK(r.trousers.rect == pfollow::Rect{20, 84, 29, 52});
+  CHECK(r.shirt.box.v_min == Approx(39.2));
+  CHECK_FALSE(r.shirt.clipped);
+  // Clipped by the image border; entirely outside; non-finite; invalid fractions.
+  const auto c = pfollow::clothing_regions_from_box(body, 40, 480);
+  REQUIRE(c.shirt.ok());
+  CHECK(c.shirt.clipped);
+  CHECK(c.shirt.rect == pfollow::Rect{20, 40, 20, 45});
+  CHECK(pfollow::clothing_regions_from_box(RegionBox{700, 20, 748, 148}, 640, 480).shirt.status ==
+        ClothingRegionStatus::OutsideImage);
+  CHECK(pfollow::clothing_regions_from_box(RegionBox{10, 20, std::nan(""), 148}, 640, 480).trousers.status ==
+        ClothingRegionStatus::NonFinite);
+  BodyBoxRegionConfig bad;
+  bad.shirt_bottom = 0.1;  // above its top
+  CHECK_FALSE(bad.valid());
+  CHECK(pfollow::clothing_regions_from_box(body, 640, 480, bad).shirt.status == ClothingRegionStatus::Degenerate);
+  CHECK(pfollow::clothing_regions_from_box(RegionBox{10, 20, 10, 148}, 640, 480).shirt.status ==
+        ClothingRegionStatus::Degenerate);
+}

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -1036,4 +1037,194 @@ TEST_CASE("histogram and similarity allocate nothing", "[hs_histogram][alloc]") 
   CHECK(i.ok());
   CHECK(p.ok());
   CHECK(failed == HsHistogramStatus::EmptyRegion);
+}
+
+// --- Illumination-robust option: achromatic value bins (Perez et al.) and brightness -------------
+
+namespace {
+
+// Oracle of the achromatic-bin histogram with OpenCV: cvtColor, V' = V * 128 / median(V) by
+// convertTo (when `normalise`), then calcHist of (H, S) under the mask S >= s_min and V' >= v_min
+// and of V' under its complement, both within `region_mask` (empty = all). Raw counts, h*s + v.
+std::vector<double> cv_achromatic(const cv::Mat& bgr, const cv::Mat& region_mask,
+                                  const HsHistogramConfig& c, bool normalise) {
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  std::vector<cv::Mat> ch;
+  cv::split(hsv, ch);
+  cv::Mat in = region_mask.empty() ? cv::Mat(bgr.size(), CV_8U, cv::Scalar(255)) : region_mask;
+  cv::Mat v = ch[2];
+  if (normalise) {
+    std::vector<std::uint8_t> vals;
+    for (int y = 0; y < v.rows; ++y)
+      for (int x = 0; x < v.cols; ++x)
+        if (in.at<std::uint8_t>(y, x) != 0) vals.push_back(v.at<std::uint8_t>(y, x));
+    std::sort(vals.begin(), vals.end());
+    const int median = vals.empty() ? 0 : vals[(vals.size() - 1) / 2];
+    if (median > 0) v.convertTo(v, CV_8U, 128.0 / median);
+  }
+  cv::Mat chromatic = (ch[1] >= c.s_min) & (v >= c.v_min) & (in != 0);
+  cv::Mat achromatic = ~((ch[1] >= c.s_min) & (v >= c.v_min)) & (in != 0);
+  cv::Mat hsv2;
+  cv::merge(std::vector<cv::Mat>{ch[0], ch[1], v}, hsv2);
+  const int hs_ch[] = {0, 1};
+  const int hs_sz[] = {c.h_bins, c.s_bins};
+  const float h_range[] = {0.0f, 180.0f};
+  const float s_range[] = {0.0f, 256.0f};
+  const float* hs_ranges[] = {h_range, s_range};
+  cv::Mat hs, vh;
+  cv::calcHist(&hsv2, 1, hs_ch, chromatic, hs, 2, hs_sz, hs_ranges);
+  const int v_ch[] = {2};
+  const int v_sz[] = {c.v_bins};
+  const float v_range[] = {0.0f, 256.0f};
+  const float* v_ranges[] = {v_range};
+  cv::calcHist(&hsv2, 1, v_ch, achromatic, vh, 1, v_sz, v_ranges);
+  std::vector<double> out;
+  for (int h = 0; h < c.h_bins; ++h)
+    for (int s = 0; s < c.s_bins; ++s) out.push_back(hs.at<float>(h, s));
+  for (int k = 0; k < c.v_bins; ++k) out.push_back(vh.at<float>(k));
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("achromatic value bins and brightness normalisation equal the OpenCV oracle",
+          "[hs_histogram]") {
+  const std::uint64_t seed = 20261216;
+  INFO("seed " << seed);
+  cv::RNG rng(seed);
+  for (int trial = 0; trial < 12; ++trial) {
+    INFO("trial " << trial);
+    HsHistogramConfig c = HsHistogramConfig::illumination_robust();
+    if (trial % 3 == 1) {  // other bins and gates
+      c.h_bins = 16;
+      c.s_bins = 8;
+      c.v_bins = 4;
+      c.s_min = 50;
+      c.v_min = 40;
+    }
+    const bool normalise = trial % 2 == 0;
+    c.brightness = normalise ? HsBrightness::MedianValue : HsBrightness::None;
+    const auto hist = HsHistogrammer::create(c);
+    REQUIRE(hist.has_value());
+    // Dim, low-saturation-rich images: many pixels on both sides of the gates.
+    cv::Mat bgr = random_bgr(rng, 70, 50);
+    bgr.convertTo(bgr, CV_8U, 0.2 + 0.1 * trial);
+    const bool with_mask = trial % 4 >= 2;
+    cv::Mat mask;
+    if (with_mask) {
+      mask.create(bgr.rows, bgr.cols, CV_8U);
+      rng.fill(mask, cv::RNG::UNIFORM, 0, 2);
+      mask *= 255;
+    }
+    const std::vector<double> want = cv_achromatic(bgr, mask, c, normalise);
+    const HsHistogram ours =
+        hist->compute(view_of(bgr, PixelFormat::Bgr8), Rect{0, 0, bgr.cols, bgr.rows},
+                      with_mask ? view_of(mask, PixelFormat::Gray8) : ImageView{});
+    REQUIRE(ours.ok());
+    REQUIRE(ours.bin_count() == c.h_bins * c.s_bins + c.v_bins);
+    CHECK(ours.v_bins == c.v_bins);
+    double total = 0;
+    for (double x : want) total += x;
+    CHECK(ours.pixel_count == static_cast<std::int64_t>(total));
+    int mismatches = 0;
+    for (int k = 0; k < ours.bin_count(); ++k)
+      mismatches += std::lround(ours.bins[static_cast<std::size_t>(k)] * ours.total_weight) !=
+                    std::lround(want[static_cast<std::size_t>(k)]);
+    CHECK(mismatches == 0);
+    double achromatic = 0;
+    for (int k = 0; k < c.v_bins; ++k) achromatic += ours.value_bin(k);
+    CHECK(achromatic > 0.01);  // the value bins are exercised
+    CHECK(achromatic < 0.95);
+  }
+}
+
+TEST_CASE("brightness normalisation: a region and its darker copy get nearly one histogram",
+          "[hs_histogram]") {
+  const std::uint64_t seed = 77;
+  INFO("seed " << seed);
+  cv::RNG rng(seed);
+  // Blocks of flat colours (shirt-like patches, half of them grey), and the same at 55 % light.
+  cv::Mat bright(60, 40, CV_8UC3);
+  for (int by = 0; by < 6; ++by)
+    for (int bx = 0; bx < 4; ++bx) {
+      const bool grey = (bx + by) % 2 == 0;
+      const int g = rng.uniform(60, 230);
+      const cv::Scalar colour =
+          grey ? cv::Scalar(g, g, g)
+               : cv::Scalar(rng.uniform(40, 230), rng.uniform(40, 230), rng.uniform(40, 230));
+      bright(cv::Rect(bx * 10, by * 10, 10, 10)).setTo(colour);
+    }
+  cv::Mat dark;
+  bright.convertTo(dark, CV_8U, 0.55);
+  auto score = [&](HsHistogramConfig c) {
+    const auto h = HsHistogrammer::create(c);
+    REQUIRE(h.has_value());
+    const Rect all{0, 0, 40, 60};
+    return histogram_intersection(h->compute(view_of(bright, PixelFormat::Bgr8), all),
+                                  h->compute(view_of(dark, PixelFormat::Bgr8), all));
+  };
+  HsHistogramConfig robust = HsHistogramConfig::illumination_robust();
+  HsHistogramConfig raw = robust;
+  raw.brightness = HsBrightness::None;
+  const HsIntersection with = score(robust);
+  const HsIntersection without = score(raw);
+  REQUIRE(with.ok());
+  REQUIRE(without.ok());
+  INFO("normalised " << with.value << ", not normalised " << without.value);
+  CHECK(with.value > 0.9);
+  CHECK(with.value > without.value + 0.1);
+}
+
+TEST_CASE("hand-made histograms with out-of-range shapes are rejected, never read past the bins",
+          "[hs_histogram]") {
+  HsHistogram a;
+  a.status = HsHistogramStatus::Ok;
+  a.h_bins = 100;  // 100 x 100 = 10000 bins > the 4096 stored
+  a.s_bins = 100;
+  a.bins.fill(1.0f / kMaxHsBins);
+  const HsHistogram b = a;
+  CHECK_FALSE(a.valid_shape());
+  CHECK(a.bin_count() == 0);
+  CHECK(histogram_intersection(a, b).status == HsIntersectionStatus::InvalidHistogram);
+  CHECK(histogram_intersection(a, b).value == 0.0);
+  const ClothingSimilarity cs = clothing_similarity(a, b, a, b);
+  CHECK_FALSE(cs.ok());
+  CHECK(cs.value == 0.0);
+  HsHistogram huge = a;
+  huge.h_bins = 65536;  // 65536^2 overflows int
+  huge.s_bins = 65536;
+  CHECK(huge.bin_count() == 0);
+  CHECK(histogram_intersection(huge, huge).status == HsIntersectionStatus::InvalidHistogram);
+  HsHistogram neg = a;
+  neg.h_bins = -3;
+  neg.s_bins = -3;
+  CHECK(neg.bin_count() == 0);
+  CHECK(histogram_intersection(neg, neg).status == HsIntersectionStatus::InvalidHistogram);
+  HsHistogram v = a;
+  v.h_bins = 30;
+  v.s_bins = 32;
+  v.v_bins = 10;
+  HsHistogram w = v;
+  w.v_bins = 0;
+  CHECK(histogram_intersection(v, w).status == HsIntersectionStatus::BinMismatch);
+  CHECK(clothing_similarity(v, w, v, w).status == ClothingSimilarityStatus::BinMismatch);
+}
+
+TEST_CASE("value-bin and brightness config validation", "[hs_histogram]") {
+  HsHistogramConfig c = HsHistogramConfig::illumination_robust();
+  CHECK(c.validate() == HsConfigError::Ok);
+  c.v_bins = -1;
+  CHECK(c.validate() == HsConfigError::InvalidValueBins);
+  c.v_bins = kMaxHsValueBins + 1;
+  CHECK(c.validate() == HsConfigError::InvalidValueBins);
+  c = HsHistogramConfig::illumination_robust();
+  c.h_bins = 64;
+  c.s_bins = 64;
+  c.v_bins = 1;  // 4097 bins > storage
+  CHECK(c.validate() == HsConfigError::InvalidValueBins);
+  c = HsHistogramConfig::illumination_robust();
+  c.brightness = static_cast<HsBrightness>(7);
+  CHECK(c.validate() == HsConfigError::InvalidBrightness);
+  CHECK(std::string(to_string(HsConfigError::InvalidValueBins)) == "InvalidValueBins");
 }

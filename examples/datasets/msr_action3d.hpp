@@ -27,8 +27,8 @@
 namespace pfollow::datasets {
 
 /// sdk[k] = msr[kMsrToSdk[k]] (0-based), from the set's README.
-inline constexpr std::array<std::size_t, kJointCount> kMsrToSdk = {6,  3,  2, 19, 0,  7,  9, 11, 1,  8,
-                                                                   10, 12, 4, 13, 15, 17, 5, 14, 16, 18};
+inline constexpr std::array<std::size_t, kJointCount> kMsrToSdk = {
+    6, 3, 2, 19, 0, 7, 9, 11, 1, 8, 10, 12, 4, 13, 15, 17, 5, 14, 16, 18};
 
 /// One sequence: action, subject, execution (1-based, from the file name) and its frames.
 struct MsrSequence {
@@ -43,9 +43,11 @@ struct MsrSequence {
 
 /// Reads one sequence file; nullopt when it cannot be opened or its row count is not a multiple
 /// of 20.
-[[nodiscard]] inline std::optional<MsrSequence> read_msr_sequence(const std::filesystem::path& file) {
+[[nodiscard]] inline std::optional<MsrSequence> read_msr_sequence(
+    const std::filesystem::path& file) {
   MsrSequence seq;
-  if (!parse_msr_name(file.filename().string(), seq.action, seq.subject, seq.execution)) return std::nullopt;
+  if (!parse_msr_name(file.filename().string(), seq.action, seq.subject, seq.execution))
+    return std::nullopt;
   std::ifstream in(file);
   if (!in) return std::nullopt;
   std::vector<std::array<double, 4>> rows;

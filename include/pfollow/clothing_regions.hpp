@@ -121,16 +121,14 @@ struct RegionBox {
 /// One clothing region.
 struct ClothingRegion {
   ClothingRegionStatus status = ClothingRegionStatus::JointNotTracked;
-  Rect rect;                       ///< pixels of the box, clipped to the image; empty unless ok()
-  RegionBox box;                   ///< the box after margins, unclipped (set from Degenerate on)
-  bool clipped = false;            ///< true when the image border cut the box (ok() only)
-  std::uint32_t failed_joints = 0; ///< bit joint_index(j) set for each joint causing JointNotTracked / NonFinite
+  Rect rect;                        ///< pixels of the box, clipped to the image; empty unless ok()
+  RegionBox box;                    ///< the box after margins, unclipped (set from Degenerate on)
+  bool clipped = false;             ///< true when the image border cut the box (ok() only)
+  std::uint32_t failed_joints = 0;  ///< bit joint_index(j) set for each joint causing JointNotTracked / NonFinite
 
   [[nodiscard]] constexpr bool ok() const noexcept { return status == ClothingRegionStatus::Ok; }
   /// True when joint j is one of failed_joints.
-  [[nodiscard]] constexpr bool failed(Joint j) const noexcept {
-    return ((failed_joints >> joint_index(j)) & 1u) != 0u;
-  }
+  [[nodiscard]] constexpr bool failed(Joint j) const noexcept { return ((failed_joints >> joint_index(j)) & 1u) != 0u; }
 };
 
 /// The two regions of Eq. (2) of paper 2.
@@ -148,6 +146,8 @@ inline constexpr std::array<Joint, 4> kTrouserJoints{Joint::HipLeft, Joint::HipR
                                                      Joint::KneeRight};
 
 namespace detail {
+
+[[nodiscard]] inline ClothingRegion box_pixels(ClothingRegion out, int width, int height) noexcept;
 
 /// The box of `joints` with margins, or a failure status. margin_x is relative to the span of
 /// |u(a) - u(b)| (shoulders or hips).
@@ -190,6 +190,12 @@ template <typename Scalar, std::size_t N>
   b.v_min += margin_top * h;
   b.v_max -= margin_bottom * h;
   out.box = b;
+  return box_pixels(out, width, height);
+}
+
+/// The pixels of out.box (centres inside it, clipped to width x height) into out.rect and status.
+[[nodiscard]] inline ClothingRegion box_pixels(ClothingRegion out, int width, int height) noexcept {
+  const RegionBox& b = out.box;
   // Pixels whose centres lie in the box; in double, so huge finite joints cannot overflow an int.
   const double x0 = std::ceil(b.u_min);
   const double x1 = std::floor(b.u_max);
@@ -242,9 +248,9 @@ class ClothingRegionExtractor {
   /// Trousers region of `skeleton` (see shirt()).
   template <typename Scalar>
   [[nodiscard]] ClothingRegion trousers(const Skeleton<Scalar>& skeleton, int width, int height) const noexcept {
-    return detail::clothing_region(skeleton, kTrouserJoints, Joint::HipLeft, Joint::HipRight,
-                                   config_.trouser_margin_x, config_.trouser_margin_top,
-                                   config_.trouser_margin_bottom, config_.allow_inferred, width, height);
+    return detail::clothing_region(skeleton, kTrouserJoints, Joint::HipLeft, Joint::HipRight, config_.trouser_margin_x,
+                                   config_.trouser_margin_top, config_.trouser_margin_bottom, config_.allow_inferred,
+                                   width, height);
   }
   /// Both regions.
   template <typename Scalar>
@@ -256,6 +262,59 @@ class ClothingRegionExtractor {
   explicit ClothingRegionExtractor(const Config& c) noexcept : config_(c) {}
   Config config_;
 };
+
+// ---------------------------------------------------------------------------------------------
+// Regions from a whole-body box (candidates without a skeleton).
+
+/// Rows (fractions of the box height from its top) and the central width fraction of the clothing
+/// regions in a whole-body box: a person detector's box or the player mask's bounding box, for a
+/// candidate without a skeleton (not yet fitted, or a detector-only sensor). Defaults (decided,
+/// anthropometry of an upright person): shirt rows 15-50 % (below the head and neck, above the
+/// hips), trousers 50-90 % (hips to above the shoes), both over the central 60 % of the width
+/// (the torso and legs; the outer fifths are mostly arms and background).
+struct BodyBoxRegionConfig {
+  double shirt_top = 0.15;
+  double shirt_bottom = 0.50;
+  double trousers_top = 0.50;
+  double trousers_bottom = 0.90;
+  double width_fraction = 0.60;
+
+  /// True when 0 <= top < bottom <= 1 for both regions and 0 < width_fraction <= 1 (all finite).
+  [[nodiscard]] constexpr bool valid() const noexcept {
+    return shirt_top >= 0 && shirt_top < shirt_bottom && shirt_bottom <= 1 && trousers_top >= 0 &&
+           trousers_top < trousers_bottom && trousers_bottom <= 1 && width_fraction > 0 && width_fraction <= 1;
+  }
+};
+
+/// Shirt and trousers regions of a whole-body box (u right, v down, continuous pixel coordinates)
+/// in an image of width x height, by `config`'s fractions; the box-to-pixel rule and the statuses
+/// of the skeleton regions (NonFinite for a non-finite box, Degenerate for an invalid config or an
+/// empty box). noexcept, no allocation.
+[[nodiscard]] inline ClothingRegions clothing_regions_from_box(const RegionBox& body, int width, int height,
+                                                               const BodyBoxRegionConfig& config = {}) noexcept {
+  ClothingRegions out;
+  auto one = [&](double top, double bottom) {
+    ClothingRegion r;
+    if (!(std::isfinite(body.u_min) && std::isfinite(body.u_max) && std::isfinite(body.v_min) &&
+          std::isfinite(body.v_max))) {
+      r.status = ClothingRegionStatus::NonFinite;
+      return r;
+    }
+    const double h = body.v_max - body.v_min;
+    const double w = body.u_max - body.u_min;
+    const double cu = body.u_min + 0.5 * w;
+    r.box = {cu - 0.5 * config.width_fraction * w, body.v_min + top * h, cu + 0.5 * config.width_fraction * w,
+             body.v_min + bottom * h};
+    if (!config.valid() || !(h > 0) || !(w > 0)) {
+      r.status = ClothingRegionStatus::Degenerate;
+      return r;
+    }
+    return detail::box_pixels(r, width, height);
+  };
+  out.shirt = one(config.shirt_top, config.shirt_bottom);
+  out.trousers = one(config.trousers_top, config.trousers_bottom);
+  return out;
+}
 
 // ---------------------------------------------------------------------------------------------
 // Intersection with the player mask.
@@ -285,8 +344,8 @@ enum class RegionMaskStatus : std::uint8_t {
 /// Result of player_region_mask().
 struct RegionMask {
   RegionMaskStatus status = RegionMaskStatus::InvalidLabels;
-  Rect region;                  ///< the rectangle clipped to the label image (set from InvalidMask on)
-  std::int64_t pixel_count = 0; ///< pixels of the region labelled `player`
+  Rect region;                   ///< the rectangle clipped to the label image (set from InvalidMask on)
+  std::int64_t pixel_count = 0;  ///< pixels of the region labelled `player`
   [[nodiscard]] constexpr bool ok() const noexcept { return status == RegionMaskStatus::Ok; }
 };
 

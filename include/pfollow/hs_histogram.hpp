@@ -41,6 +41,22 @@
 ///   float(count) / float(total), bit-identical to float(count / total in double) for totals below
 ///   2^24 (double rounding of a quotient is innocuous since 53 >= 2 * 24 + 2), double otherwise.
 ///
+/// Illumination-robust option (off by default; not in the paper):
+/// - Achromatic value bins (v_bins > 0, after Perez, Hue, Vermaak, Gangnet, "Color-based
+///   probabilistic tracking", ECCV 2002): a pixel with S < s_min or V < v_min is not dropped but
+///   counted in value bin (V * v_bins) >> 8, stored after the h_bins x s_bins bins (bin
+///   h_bins * s_bins + v). White, grey and black clothes keep a histogram, and a pixel whose hue is
+///   noise no longer scatters over the hue bins. Perez et al. use 10 x 10 + 10 bins with S >= 0.1
+///   and V >= 0.2: kPerezSMin = 26, kPerezVMin = 51 here.
+/// - Brightness normalisation (brightness = HsBrightness::MedianValue): V is scaled per region so
+///   that the median V of its counted pixels becomes 128, V' = min(255, rint(V * 128 / median))
+///   (median 0: V' = V), before the v_min gate and the value bins. Hue and saturation are invariant
+///   to a brightness gain already (both are ratios of the channels); the gain moves only the
+///   chromatic / achromatic split and the value bins, which is where a brighter camera shows.
+///   Measured on real crops (two cameras, one much brighter), see the README.
+/// These use the scalar per-pixel path (no SIMD kernel yet). Oracle: cv::cvtColor + cv::calcHist of
+/// H, S with the mask (S >= s_min and V' >= v_min) and of V' with its complement.
+///
 /// Eq. (2): Pc(I, I^) = sum_k W_k * sum_{h,s} min(R^k, R^k^) / sum_{h,s} R^k. Deviation: the
 /// denominator is max(sum R^k, sum R^k^), which makes the score exactly symmetric; for normalised
 /// histograms both sums are 1 (up to float rounding), so it is the paper's formula and
@@ -67,6 +83,13 @@ namespace pfollow {
 inline constexpr int kMaxHsHueBins = 64;                          ///< largest h_bins
 inline constexpr int kMaxHsSatBins = 64;                          ///< largest s_bins
 inline constexpr int kMaxHsBins = kMaxHsHueBins * kMaxHsSatBins;  ///< storage of one HsHistogram
+inline constexpr int kMaxHsValueBins = 64;  ///< largest v_bins (h * s + v <= kMaxHsBins)
+
+/// Brightness normalisation per region (see the file comment).
+enum class HsBrightness : std::uint8_t {
+  None,         ///< V as measured (the paper)
+  MedianValue,  ///< V scaled so that the region's median V is 128
+};
 
 /// Per-pixel weight Q of Eq. (1) (see the file comment).
 enum class HsWeighting : std::uint8_t {
@@ -92,6 +115,9 @@ enum class HsConfigError : std::uint8_t {
   InvalidSMin,            ///< s_min outside [0, 255]
   InvalidVMin,            ///< v_min outside [0, 255]
   InvalidWeighting,       ///< not an HsWeighting value
+  InvalidValueBins,       ///< v_bins outside [0, kMaxHsValueBins] or h_bins * s_bins + v_bins >
+                          ///< kMaxHsBins
+  InvalidBrightness,      ///< not an HsBrightness value
 };
 
 [[nodiscard]] constexpr const char* to_string(HsConfigError e) noexcept {
@@ -108,6 +134,10 @@ enum class HsConfigError : std::uint8_t {
       return "InvalidVMin";
     case HsConfigError::InvalidWeighting:
       return "InvalidWeighting";
+    case HsConfigError::InvalidValueBins:
+      return "InvalidValueBins";
+    case HsConfigError::InvalidBrightness:
+      return "InvalidBrightness";
   }
   return "Unknown";
 }
@@ -117,12 +147,29 @@ enum class HsConfigError : std::uint8_t {
 struct HsHistogramConfig {
   static constexpr int kRecommendedSMin = 30;  ///< recommended s_min when gating (0..255)
   static constexpr int kRecommendedVMin = 32;  ///< recommended v_min when gating (0..255)
+  static constexpr int kPerezSMin = 26;        ///< S >= 0.1 of Perez et al. (with v_bins)
+  static constexpr int kPerezVMin = 51;        ///< V >= 0.2 of Perez et al. (with v_bins)
 
   int h_bins = 30;  ///< hue bins over H in [0, 180)
   int s_bins = 32;  ///< saturation bins over S in [0, 256)
   HsWeighting weighting = HsWeighting::Uniform;
-  int s_min = 0;  ///< pixels with S < s_min are skipped (0 = no gating)
-  int v_min = 0;  ///< pixels with V < v_min are skipped (0 = no gating)
+  int s_min = 0;   ///< pixels with S < s_min are skipped (0 = no gating)
+  int v_min = 0;   ///< pixels with V < v_min are skipped (0 = no gating)
+  int v_bins = 0;  ///< > 0: gated pixels go to value bins instead of being skipped (Perez et al.)
+  HsBrightness brightness = HsBrightness::None;  ///< per-region brightness normalisation
+
+  /// The illumination-robust configuration: Perez et al.'s 10 x 10 + 10 bins and gates, with the
+  /// brightness normalisation.
+  [[nodiscard]] static constexpr HsHistogramConfig illumination_robust() noexcept {
+    HsHistogramConfig c;
+    c.h_bins = 10;
+    c.s_bins = 10;
+    c.v_bins = 10;
+    c.s_min = kPerezSMin;
+    c.v_min = kPerezVMin;
+    c.brightness = HsBrightness::MedianValue;
+    return c;
+  }
 
   [[nodiscard]] constexpr HsConfigError validate() const noexcept {
     if (h_bins < 1 || h_bins > kMaxHsHueBins) return HsConfigError::InvalidHueBins;
@@ -132,6 +179,10 @@ struct HsHistogramConfig {
     if (weighting != HsWeighting::Uniform && weighting != HsWeighting::Epanechnikov) {
       return HsConfigError::InvalidWeighting;
     }
+    if (v_bins < 0 || v_bins > kMaxHsValueBins || h_bins * s_bins + v_bins > kMaxHsBins)
+      return HsConfigError::InvalidValueBins;
+    if (brightness != HsBrightness::None && brightness != HsBrightness::MedianValue)
+      return HsConfigError::InvalidBrightness;
     return HsConfigError::Ok;
   }
 };
@@ -166,13 +217,17 @@ enum class HsHistogramStatus : std::uint8_t {
 }
 
 /// R^k of Eq. (1): a normalised h_bins x s_bins hue-saturation histogram. Bin (h, s) is
-/// bins[h * s_bins + s] (row-major like OpenCV's 2-D calcHist output with channels {H, S}).
-/// Unless ok(), every bin is 0 and pixel_count, total_weight are 0.
+/// bins[h * s_bins + s] (row-major like OpenCV's 2-D calcHist output with channels {H, S}), then
+/// v_bins achromatic value bins (0 unless configured). Unless ok(), every bin is 0 and
+/// pixel_count, total_weight are 0. A hand-made histogram whose shape is out of range
+/// (valid_shape() false) has bin_count() 0 and is InvalidHistogram to histogram_intersection().
 struct HsHistogram {
   HsHistogramStatus status = HsHistogramStatus::InvalidImage;
   Rect region;     ///< the rectangle actually scanned (clipped); empty on EmptyRegion etc.
   int h_bins = 0;  ///< hue bins (config)
   int s_bins = 0;  ///< saturation bins (config)
+  int v_bins =
+      0;  ///< achromatic value bins after the h x s ones (config; 0 = the paper's histogram)
   std::int64_t pixel_count = 0;  ///< pixels counted (in the mask, not gated, kernel weight > 0)
   double total_weight =
       0.0;  ///< sum of Q over the counted pixels = 1 / eta (pixel_count if Uniform)
@@ -180,7 +235,21 @@ struct HsHistogram {
       bins{};  ///< normalised bins (sum 1 when ok()); unused entries are 0
 
   [[nodiscard]] constexpr bool ok() const noexcept { return status == HsHistogramStatus::Ok; }
-  [[nodiscard]] constexpr int bin_count() const noexcept { return h_bins * s_bins; }
+  /// 1 <= h_bins <= kMaxHsHueBins, 1 <= s_bins <= kMaxHsSatBins, 0 <= v_bins and h * s + v fits
+  /// the storage (checked before multiplying: no overflow for any int values).
+  [[nodiscard]] constexpr bool valid_shape() const noexcept {
+    return h_bins >= 1 && h_bins <= kMaxHsHueBins && s_bins >= 1 && s_bins <= kMaxHsSatBins &&
+           v_bins >= 0 && v_bins <= kMaxHsValueBins && h_bins * s_bins + v_bins <= kMaxHsBins;
+  }
+  /// Bins in use (h_bins * s_bins + v_bins), 0 when !valid_shape().
+  [[nodiscard]] constexpr int bin_count() const noexcept {
+    return valid_shape() ? h_bins * s_bins + v_bins : 0;
+  }
+  /// Normalised value of achromatic bin v. Precondition: 0 <= v < v_bins.
+  [[nodiscard]] float value_bin(int v) const noexcept {
+    PFOLLOW_ASSERT(valid_shape() && v >= 0 && v < v_bins);
+    return bins[static_cast<std::size_t>(h_bins * s_bins + v)];
+  }
   /// Normalised value of bin (h, s). Precondition: 0 <= h < h_bins, 0 <= s < s_bins.
   [[nodiscard]] float at(int h, int s) const noexcept {
     PFOLLOW_ASSERT(h >= 0 && h < h_bins && s >= 0 && s < s_bins);
@@ -245,6 +314,7 @@ class HsHistogrammer {
     out.region = {};
     out.h_bins = config_.h_bins;
     out.s_bins = config_.s_bins;
+    out.v_bins = config_.v_bins;
     out.pixel_count = 0;
     out.total_weight = 0.0;
     out.status = check(image, rect, mask, out.region);
@@ -268,7 +338,9 @@ class HsHistogrammer {
                     mask_data,
                     mask_stride,
                     image.format == PixelFormat::Bgr8};
-    if (config_.weighting == HsWeighting::Epanechnikov)
+    if (config_.v_bins > 0 || config_.brightness != HsBrightness::None)
+      accumulate_achromatic(scan, out);
+    else if (config_.weighting == HsWeighting::Epanechnikov)
       accumulate_weighted(scan, out);
     else
       accumulate_counts(scan, out);
@@ -279,7 +351,7 @@ class HsHistogrammer {
       out.status = HsHistogramStatus::NoPixels;
       return out.status;
     }
-    std::fill(out.bins.begin() + config_.h_bins * config_.s_bins, out.bins.end(), 0.0f);
+    std::fill(out.bins.begin() + out.bin_count(), out.bins.end(), 0.0f);
     return out.status;
   }
 
@@ -463,6 +535,88 @@ class HsHistogrammer {
           static_cast<float>(acc[static_cast<std::size_t>(k)] / total);
   }
 
+  // The illumination-robust path (v_bins, brightness): scalar, both weightings. Two passes when
+  // normalising brightness: the median V of the counted pixels, then the bins.
+  void accumulate_achromatic(const Scan& sc, HsHistogram& out) const noexcept {
+    std::array<double, kMaxHsBins> acc;
+    const int nhs = config_.h_bins * config_.s_bins;
+    const int n = nhs + config_.v_bins;
+    std::fill(acc.begin(), acc.begin() + n, 0.0);
+    const Rect& q = sc.requested;
+    const double cu = q.x + (q.width - 1) * 0.5;
+    const double cv = q.y + (q.height - 1) * 0.5;
+    const double inv_au = 2.0 / q.width;
+    const double inv_av = 2.0 / q.height;
+    const bool kernel = config_.weighting == HsWeighting::Epanechnikov;
+    auto weight_at = [&](int j, int i) noexcept {
+      if (!kernel) return 1.0;
+      const double dv = (sc.w.y + j - cv) * inv_av;
+      const double du = (sc.w.x + i - cu) * inv_au;
+      return 1.0 - dv * dv - du * du;
+    };
+    auto pixel = [&](const std::uint8_t* p) noexcept {
+      return sc.bgr ? detail::rgb_to_hsv8(p[2], p[1], p[0]) : detail::rgb_to_hsv8(p[0], p[1], p[2]);
+    };
+    // Pass 1 (MedianValue): histogram of V over the pixels that will be counted.
+    int lut_v[256];
+    for (int v = 0; v < 256; ++v) lut_v[v] = v;
+    if (config_.brightness == HsBrightness::MedianValue) {
+      std::array<std::int64_t, 256> vh{};
+      std::int64_t total = 0;
+      for (int j = 0; j < sc.w.height; ++j) {
+        const std::uint8_t* row = sc.row(j);
+        const std::uint8_t* m = sc.mask_row(j);
+        for (int i = 0; i < sc.w.width; ++i) {
+          if ((m != nullptr && m[i] == 0) || !(weight_at(j, i) > 0.0)) continue;
+          ++vh[pixel(row + 3 * i).v];
+          ++total;
+        }
+      }
+      // Lower median: the smallest V with at least half of the pixels at or below it.
+      std::int64_t below = 0;
+      int median = 0;
+      for (; median < 255; ++median) {
+        below += vh[static_cast<std::size_t>(median)];
+        if (2 * below >= total) break;
+      }
+      if (total > 0 && median > 0)
+        for (int v = 0; v < 256; ++v)
+          lut_v[v] = static_cast<int>(std::min(255.0, std::nearbyint(v * 128.0 / median)));
+    }
+    std::int64_t count = 0;
+    for (int j = 0; j < sc.w.height; ++j) {
+      const std::uint8_t* row = sc.row(j);
+      const std::uint8_t* m = sc.mask_row(j);
+      for (int i = 0; i < sc.w.width; ++i) {
+        if (m != nullptr && m[i] == 0) continue;
+        const double q_ij = weight_at(j, i);
+        if (!(q_ij > 0.0)) continue;
+        const detail::Hsv8 hsv = pixel(row + 3 * i);
+        const int v = lut_v[hsv.v];
+        int bin;
+        if (hsv.s >= config_.s_min && v >= config_.v_min) {
+          const int hb = h_bin_[hsv.h];
+          if (hb < 0) continue;
+          bin = hb * config_.s_bins + s_bin_[hsv.s];
+        } else if (config_.v_bins > 0) {
+          bin = nhs + ((v * config_.v_bins) >> 8);
+        } else {
+          continue;  // gated, no value bins: skipped as without normalisation
+        }
+        acc[static_cast<std::size_t>(bin)] += q_ij;
+        ++count;
+      }
+    }
+    double total = 0.0;
+    for (int k = 0; k < n; ++k) total += acc[static_cast<std::size_t>(k)];
+    out.pixel_count = count;
+    out.total_weight = total;
+    if (!(total > 0.0)) return;
+    for (int k = 0; k < n; ++k)
+      out.bins[static_cast<std::size_t>(k)] =
+          static_cast<float>(acc[static_cast<std::size_t>(k)] / total);
+  }
+
   Config config_;
   detail::HsKernelTables tables_{};       // per-pixel kernel tables (h_offset, h_bin, s_bin, gates)
   std::array<std::int8_t, 256> h_bin_{};  // hue bin per H value (-1 = not counted)
@@ -477,8 +631,8 @@ enum class HsIntersectionStatus : std::uint8_t {
   Ok,
   EmptyHistogram,    ///< a histogram is not ok() (nothing counted): no similarity can be measured
   BinMismatch,       ///< the two histograms have different h_bins or s_bins
-  InvalidHistogram,  ///< a bin is negative, NaN or infinite (a histogram not made by
-                     ///< HsHistogrammer)
+  InvalidHistogram,  ///< a bin is negative, NaN or infinite, or the shape is out of range
+                     ///< (valid_shape() false; a histogram not made by HsHistogrammer)
 };
 
 [[nodiscard]] constexpr const char* to_string(HsIntersectionStatus s) noexcept {
@@ -509,11 +663,15 @@ struct HsIntersection {
 [[nodiscard]] inline HsIntersection histogram_intersection(const HsHistogram& a,
                                                            const HsHistogram& b) noexcept {
   HsIntersection out;
-  if (a.h_bins != b.h_bins || a.s_bins != b.s_bins) {
+  if (a.h_bins != b.h_bins || a.s_bins != b.s_bins || a.v_bins != b.v_bins) {
     out.status = HsIntersectionStatus::BinMismatch;
     return out;
   }
   if (!a.ok() || !b.ok()) return out;
+  if (!a.valid_shape()) {  // hand-made: h_bins * s_bins beyond the storage would read past it
+    out.status = HsIntersectionStatus::InvalidHistogram;
+    return out;
+  }
   // 16 interleaved partial sums (bin k goes to lane k % 16), added up in a fixed order at the end:
   // the same result on every build, and a loop the compiler vectorises.
   constexpr int kLanes = 16;
@@ -615,7 +773,8 @@ struct ClothingSimilarity {
       out.status = ClothingSimilarityStatus::InvalidWeights;
       return out;
     }
-    if (p.candidate->h_bins != p.target->h_bins || p.candidate->s_bins != p.target->s_bins) {
+    if (p.candidate->h_bins != p.target->h_bins || p.candidate->s_bins != p.target->s_bins ||
+        p.candidate->v_bins != p.target->v_bins) {
       out.status = ClothingSimilarityStatus::BinMismatch;
       return out;
     }

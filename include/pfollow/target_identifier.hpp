@@ -176,8 +176,8 @@ struct TargetIdentifierConfig {
   std::size_t switch_frames = 5;           ///< consecutive frames a challenger must win to switch
   std::size_t reacquire_frames = 3;        ///< consecutive accepted frames to (re-)acquire when Lost
   SingleCuePolicy single_cue = SingleCuePolicy::KeepOnly;
-  double shirt_weight = 0.5;     ///< W_1 of Eq. (2)
-  double trousers_weight = 0.5;  ///< W_2 of Eq. (2) (0 = shirt only)
+  double shirt_weight = 0.5;              ///< W_1 of Eq. (2)
+  double trousers_weight = 0.5;           ///< W_2 of Eq. (2) (0 = shirt only)
   std::size_t sample_frames = 100;        ///< "Get Sample" valid frames (paper: 100)
   std::size_t min_clothing_samples = 20;  ///< frames with an ok histogram to learn a clothing region
   /// Body learner; capacity must be >= sample_frames. Decided: session_sigma_m = 0 by default,
@@ -196,9 +196,11 @@ struct TargetIdentifierConfig {
   [[nodiscard]] TargetIdentifierError validate() const noexcept {
     if (!(beta >= 0 && beta <= 1)) return TargetIdentifierError::InvalidBeta;
     if (!(accept_threshold > 0 && accept_threshold <= 1)) return TargetIdentifierError::InvalidAcceptThreshold;
-    if (!(keep_threshold >= 0 && keep_threshold <= accept_threshold)) return TargetIdentifierError::InvalidKeepThreshold;
+    if (!(keep_threshold >= 0 && keep_threshold <= accept_threshold))
+      return TargetIdentifierError::InvalidKeepThreshold;
     if (!(switch_margin >= 0 && switch_margin <= 1)) return TargetIdentifierError::InvalidSwitchMargin;
-    if (drop_frames == 0 || switch_frames == 0 || reacquire_frames == 0) return TargetIdentifierError::InvalidFrameCounts;
+    if (drop_frames == 0 || switch_frames == 0 || reacquire_frames == 0)
+      return TargetIdentifierError::InvalidFrameCounts;
     if (sample_frames == 0 || min_clothing_samples == 0 || min_clothing_samples > sample_frames)
       return TargetIdentifierError::InvalidSampleFrames;
     if (!(std::isfinite(shirt_weight) && std::isfinite(trousers_weight) && shirt_weight > 0 && trousers_weight >= 0))
@@ -221,11 +223,11 @@ using TargetIdentifierConfigf = TargetIdentifierConfig<float>;
 /// `skeleton` when both are given.
 template <typename Scalar = double>
 struct TargetCandidate {
-  std::uint64_t tracking_id = 0;                ///< SDK player / body id; 0 = unknown
-  const HsHistogram* shirt = nullptr;           ///< shirt region histogram (Eq. (1))
-  const HsHistogram* trousers = nullptr;        ///< trousers region histogram
-  const Skeleton<Scalar>* skeleton = nullptr;   ///< measured with config.body.lengths
-  const BodyLengths<Scalar>* lengths = nullptr; ///< already measured lengths
+  std::uint64_t tracking_id = 0;                 ///< SDK player / body id; 0 = unknown
+  const HsHistogram* shirt = nullptr;            ///< shirt region histogram (Eq. (1))
+  const HsHistogram* trousers = nullptr;         ///< trousers region histogram
+  const Skeleton<Scalar>* skeleton = nullptr;    ///< measured with config.body.lengths
+  const BodyLengths<Scalar>* lengths = nullptr;  ///< already measured lengths
 };
 using TargetCandidated = TargetCandidate<double>;
 using TargetCandidatef = TargetCandidate<float>;
@@ -291,10 +293,10 @@ struct SamplingResult {
 
 /// Outcome of one update() call as a whole.
 enum class IdentifyStatus : std::uint8_t {
-  Ok,                  ///< the frame was processed
-  NotSampled,          ///< no learned model yet (follow before finish_sampling() succeeded): ignored
-  TooManyCandidates,   ///< count > kMaxTargetCandidates: the frame is ignored (state unchanged)
-  InvalidInput,        ///< candidates == nullptr with count > 0: the frame is ignored
+  Ok,                 ///< the frame was processed
+  NotSampled,         ///< no learned model yet (follow before finish_sampling() succeeded): ignored
+  TooManyCandidates,  ///< count > kMaxTargetCandidates: the frame is ignored (state unchanged)
+  InvalidInput,       ///< candidates == nullptr with count > 0: the frame is ignored
 };
 
 [[nodiscard]] constexpr const char* to_string(IdentifyStatus s) noexcept {
@@ -426,6 +428,7 @@ class TargetIdentifier {
     body_model_ = BodyModel<Scalar>{};
     h_bins_ = 0;
     s_bins_ = 0;
+    v_bins_ = 0;
     frames_ = shirt_n_ = trousers_n_ = 0;
     trousers_learned_ = false;
     reset_track(IdentityState::NotSampled);
@@ -442,7 +445,9 @@ class TargetIdentifier {
     if ((shirt_ok && !histogram_usable(*c.shirt, h_bins_ == 0)) ||
         (trousers_ok && !histogram_usable(*c.trousers, h_bins_ == 0)))
       return SampleStatus::InvalidFeatures;
-    if (trousers_ok && shirt_ok && (c.trousers->h_bins != c.shirt->h_bins || c.trousers->s_bins != c.shirt->s_bins))
+    if (trousers_ok && shirt_ok &&
+        (c.trousers->h_bins != c.shirt->h_bins || c.trousers->s_bins != c.shirt->s_bins ||
+         c.trousers->v_bins != c.shirt->v_bins))
       return SampleStatus::InvalidFeatures;
     BodyLengths<Scalar> lengths;
     if (!measure(c, lengths)) return SampleStatus::InvalidFeatures;
@@ -452,6 +457,7 @@ class TargetIdentifier {
       const HsHistogram& first = shirt_ok ? *c.shirt : *c.trousers;
       h_bins_ = first.h_bins;
       s_bins_ = first.s_bins;
+      v_bins_ = first.v_bins;
     }
     if (shirt_ok) {
       accumulate(*c.shirt, store_->shirt_sum);
@@ -498,6 +504,7 @@ class TargetIdentifier {
     store_->empty = HsHistogram{};
     store_->empty.h_bins = h_bins_;
     store_->empty.s_bins = s_bins_;
+    store_->empty.v_bins = v_bins_;
     store_->trousers_model = store_->empty;
     make_model(store_->shirt_sum, shirt_n_, store_->shirt_model);
     trousers_learned_ = trousers_n_ >= config_.min_clothing_samples && config_.trousers_weight > 0;
@@ -543,7 +550,7 @@ class TargetIdentifier {
     const HsHistogram& shirt = shirt_ok ? *c.shirt : store_->empty;
     const HsHistogram& trousers = trousers_ok ? *c.trousers : store_->empty;
     const std::array<HsRegionPair, 2> pairs{{{&shirt, &store_->shirt_model, config_.shirt_weight},
-                                            {&trousers, &store_->trousers_model, config_.trousers_weight}}};
+                                             {&trousers, &store_->trousers_model, config_.trousers_weight}}};
     ClothingSimilarity cs{};
     if (shirt_ok || trousers_ok) {
       cs = clothing_similarity(pairs.data(), trousers_learned_ ? 2 : 1);
@@ -724,8 +731,8 @@ class TargetIdentifier {
 
   /// An ok() histogram with finite bins and the model's layout (or any layout when `first`).
   [[nodiscard]] bool histogram_usable(const HsHistogram& h, bool first) const noexcept {
-    if (h.h_bins < 1 || h.s_bins < 1 || h.h_bins > kMaxHsHueBins || h.s_bins > kMaxHsSatBins) return false;
-    if (!first && (h.h_bins != h_bins_ || h.s_bins != s_bins_)) return false;
+    if (!h.valid_shape()) return false;
+    if (!first && (h.h_bins != h_bins_ || h.s_bins != s_bins_ || h.v_bins != v_bins_)) return false;
     const int n = h.bin_count();
     for (int k = 0; k < n; ++k) {
       const float v = h.bins[static_cast<std::size_t>(k)];
@@ -736,9 +743,12 @@ class TargetIdentifier {
 
   /// Lengths of a candidate; false when a length claims Ok but is not finite (or negative).
   [[nodiscard]] bool measure(const Candidate& c, BodyLengths<Scalar>& out) const noexcept {
-    if (c.lengths != nullptr) out = *c.lengths;
-    else if (c.skeleton != nullptr) out = measure_body_lengths(*c.skeleton, config_.body.lengths);
-    else out = BodyLengths<Scalar>{};
+    if (c.lengths != nullptr)
+      out = *c.lengths;
+    else if (c.skeleton != nullptr)
+      out = measure_body_lengths(*c.skeleton, config_.body.lengths);
+    else
+      out = BodyLengths<Scalar>{};
     for (const auto& m : out.lengths)
       if (m.ok() && !(std::isfinite(m.length_m) && m.length_m >= 0)) return false;
     return true;
@@ -746,14 +756,16 @@ class TargetIdentifier {
 
   void accumulate(const HsHistogram& h, std::array<double, kMaxHsBins>& sum) const noexcept {
     const int n = h.bin_count();
-    for (int k = 0; k < n; ++k) sum[static_cast<std::size_t>(k)] += static_cast<double>(h.bins[static_cast<std::size_t>(k)]);
+    for (int k = 0; k < n; ++k)
+      sum[static_cast<std::size_t>(k)] += static_cast<double>(h.bins[static_cast<std::size_t>(k)]);
   }
 
   void make_model(const std::array<double, kMaxHsBins>& sum, std::size_t n, HsHistogram& out) const noexcept {
     out = HsHistogram{};
     out.h_bins = h_bins_;
     out.s_bins = s_bins_;
-    const int bins = h_bins_ * s_bins_;
+    out.v_bins = v_bins_;
+    const int bins = out.bin_count();
     double total = 0.0;
     for (int k = 0; k < bins; ++k) total += sum[static_cast<std::size_t>(k)];
     if (!(total > 0.0)) return;
@@ -771,6 +783,7 @@ class TargetIdentifier {
   Phase phase_ = Phase::Idle;
   int h_bins_ = 0;
   int s_bins_ = 0;
+  int v_bins_ = 0;
   std::size_t frames_ = 0;
   std::size_t shirt_n_ = 0;
   std::size_t trousers_n_ = 0;
