@@ -140,6 +140,30 @@ void BM_Pfollow_HsHistIntersect(benchmark::State& state) {
 BENCHMARK(BM_OpenCV_HsHistIntersect)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_HsHistIntersect)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
+// Eq. (2) alone on two 30 x 32 histograms (the target's and the region's): compareHist's
+// HISTCMP_INTERSECT beside histogram_intersection (which also checks the bins and takes the
+// symmetric denominator).
+void BM_OpenCV_CompareHist(benchmark::State& state) {
+  Fixture& f = fixture();
+  OpenCvScratch s;
+  static_cast<void>(run_opencv(f.region, s));
+  const cv::Mat probe = s.hist.clone();
+  pfollow::bench::timed_loop(state, "cv_intersection",
+                             [&] { return cv::compareHist(probe, f.target_cv, cv::HISTCMP_INTERSECT); });
+}
+
+void BM_Pfollow_Intersection(benchmark::State& state) {
+  Fixture& f = fixture();
+  pfollow::HsHistogram probe;
+  static_cast<void>(run_ours(f.region, probe));
+  pfollow::bench::timed_loop(state, "ours_intersection",
+                             [&] { return pfollow::histogram_intersection(probe, f.target).value; });
+  pfollow::bench::ratio_counter(state, "speedup_vs_opencv", "cv_intersection", "ours_intersection");
+}
+
+BENCHMARK(BM_OpenCV_CompareHist)->Unit(benchmark::kNanosecond);
+BENCHMARK(BM_Pfollow_Intersection)->Unit(benchmark::kNanosecond);
+
 using RowKernel = int (*)(const std::uint8_t*, int, bool, const std::uint8_t*,
                           const pfollow::detail::HsKernelTables&, std::uint16_t*) noexcept;
 

@@ -358,17 +358,18 @@ int run_clothes(const std::filesystem::path& root) {
   pfollow::HsHistogramConfig ep;
   ep.weighting = pfollow::HsWeighting::Epanechnikov;
   methods.push_back({"pfollow HS 30x32 Epanechnikov, full-width rows", false, ep, false});
-  const pfollow::HsHistogramConfig robust = pfollow::HsHistogramConfig::illumination_robust();
-  pfollow::HsHistogramConfig perez = robust;
-  perez.brightness = pfollow::HsBrightness::None;
-  methods.push_back({"pfollow Perez 10x10+10 value bins, full-width rows", false, perez, false});
-  methods.push_back({"pfollow Perez 10x10+10, box regions", false, perez, true});
+  const pfollow::HsHistogramConfig perez = pfollow::HsHistogramConfig::illumination_robust();
+  pfollow::HsHistogramConfig robust = perez;
+  robust.brightness = pfollow::HsBrightness::MedianValue;
   methods.push_back(
-      {"pfollow illumination_robust (Perez + median-V), box regions", false, robust, true});
+      {"pfollow illumination_robust() (Perez 10x10+10), full-width rows", false, perez, false});
+  methods.push_back(
+      {"pfollow illumination_robust() (Perez 10x10+10), box regions", false, perez, true});
+  methods.push_back({"  + MedianValue brightness, box regions", false, robust, true});
   pfollow::HsHistogramConfig robust_ep = robust;
   robust_ep.weighting = pfollow::HsWeighting::Epanechnikov;
   methods.push_back(
-      {"pfollow illumination_robust, Epanechnikov, full-width rows", false, robust_ep, false});
+      {"  + MedianValue brightness, Epanechnikov, full-width rows", false, robust_ep, false});
 
   std::printf("\n%-66s %-23s %-23s\n", "method (rank-1 / rank-5)", "within cam01 / cam02",
               "cross 02->01 / 01->02");

@@ -1053,7 +1053,7 @@ std::vector<double> cv_achromatic(const cv::Mat& bgr, const cv::Mat& region_mask
   std::vector<cv::Mat> ch;
   cv::split(hsv, ch);
   cv::Mat in = region_mask.empty() ? cv::Mat(bgr.size(), CV_8U, cv::Scalar(255)) : region_mask;
-  cv::Mat v = ch[2];
+  cv::Mat v = ch[2].clone();
   if (normalise) {
     std::vector<std::uint8_t> vals;
     for (int y = 0; y < v.rows; ++y)
@@ -1061,10 +1061,13 @@ std::vector<double> cv_achromatic(const cv::Mat& bgr, const cv::Mat& region_mask
         if (in.at<std::uint8_t>(y, x) != 0) vals.push_back(v.at<std::uint8_t>(y, x));
     std::sort(vals.begin(), vals.end());
     const int median = vals.empty() ? 0 : vals[(vals.size() - 1) / 2];
-    if (median > 0) v.convertTo(v, CV_8U, 128.0 / median);
+    if (median > 0)
+      v.convertTo(v, CV_8U,
+                  std::clamp(128.0 / median, 1.0 / c.max_brightness_gain, c.max_brightness_gain));
   }
-  cv::Mat chromatic = (ch[1] >= c.s_min) & (v >= c.v_min) & (in != 0);
-  cv::Mat achromatic = ~((ch[1] >= c.s_min) & (v >= c.v_min)) & (in != 0);
+  // The gates use the measured S and V; the value bins the normalised V.
+  cv::Mat chromatic = (ch[1] >= c.s_min) & (ch[2] >= c.v_min) & (in != 0);
+  cv::Mat achromatic = ~((ch[1] >= c.s_min) & (ch[2] >= c.v_min)) & (in != 0);
   cv::Mat hsv2;
   cv::merge(std::vector<cv::Mat>{ch[0], ch[1], v}, hsv2);
   const int hs_ch[] = {0, 1};
@@ -1135,7 +1138,7 @@ TEST_CASE("achromatic value bins and brightness normalisation equal the OpenCV o
     double achromatic = 0;
     for (int k = 0; k < c.v_bins; ++k) achromatic += ours.value_bin(k);
     CHECK(achromatic > 0.01);  // the value bins are exercised
-    CHECK(achromatic < 0.95);
+    CHECK(achromatic < 0.995);
   }
 }
 
@@ -1165,6 +1168,7 @@ TEST_CASE("brightness normalisation: a region and its darker copy get nearly one
                                   h->compute(view_of(dark, PixelFormat::Bgr8), all));
   };
   HsHistogramConfig robust = HsHistogramConfig::illumination_robust();
+  robust.brightness = HsBrightness::MedianValue;
   HsHistogramConfig raw = robust;
   raw.brightness = HsBrightness::None;
   const HsIntersection with = score(robust);
@@ -1173,7 +1177,7 @@ TEST_CASE("brightness normalisation: a region and its darker copy get nearly one
   REQUIRE(without.ok());
   INFO("normalised " << with.value << ", not normalised " << without.value);
   CHECK(with.value > 0.9);
-  CHECK(with.value > without.value + 0.1);
+  CHECK(with.value > without.value + 0.1);  // the grey patches' value bins line up again
 }
 
 TEST_CASE("hand-made histograms with out-of-range shapes are rejected, never read past the bins",
@@ -1226,5 +1230,13 @@ TEST_CASE("value-bin and brightness config validation", "[hs_histogram]") {
   c = HsHistogramConfig::illumination_robust();
   c.brightness = static_cast<HsBrightness>(7);
   CHECK(c.validate() == HsConfigError::InvalidBrightness);
+  c = HsHistogramConfig::illumination_robust();
+  c.max_brightness_gain = 0.5;
+  CHECK(c.validate() == HsConfigError::InvalidBrightness);
+  c.max_brightness_gain = 4.0;
+  CHECK(c.brightness_gain(64) == 2.0);
+  CHECK(c.brightness_gain(25) == 4.0);  // clamped
+  CHECK(c.brightness_gain(200) == Approx(0.64));
+  CHECK(c.brightness_gain(0) == 1.0);
   CHECK(std::string(to_string(HsConfigError::InvalidValueBins)) == "InvalidValueBins");
 }

@@ -1153,3 +1153,40 @@ TEMPLATE_TEST_CASE("target identifier: end to end on rendered RGB-D frames",
   CHECK(reacquired_at >= static_cast<int>(config.reacquire_frames));
   CHECK(reacquired_at <= 20);
 }
+
+TEST_CASE("target identifier: histograms with achromatic value bins (illumination_robust)") {
+  using S = double;
+  std::mt19937 rng(20261217);
+  INFO("seed 20261217");
+  const auto robust = *pfollow::HsHistogrammer::create(pfollow::HsHistogramConfig::illumination_robust());
+  const auto paper = *pfollow::HsHistogrammer::create({});
+  const cv::Scalar kBlack(25, 25, 25), kWhite(225, 225, 225);
+  Outfit target(robust, {kRed, kBlack}, rng, 8);   // black trousers: all in the value bins
+  Outfit other(robust, {kRed, kWhite}, rng, 8);    // same shirt, white trousers
+  Outfit layout(paper, {kRed, kBlack}, rng, 4);    // 30 x 32 without value bins
+  auto id = pfollow::TargetIdentifier<S>::create({});
+  REQUIRE(id);
+  id->begin_sampling();
+  Observation<S> o;
+  while (!id->sampling_full()) {
+    observe(target, Dims{}, 1, rng, o);
+    REQUIRE(id->add_sample_frame(&o.candidate, 1) == SampleStatus::Ok);
+  }
+  REQUIRE(id->finish_sampling().ok());
+  CHECK(id->trousers_model().v_bins == 10);
+  CHECK(id->trousers_model().bin_count() == 110);
+  double value_mass = 0;
+  for (int v = 0; v < 10; ++v) value_mass += id->trousers_model().value_bin(v);
+  // Black is achromatic: counted by value (not dropped, not hue noise), also with the brightness
+  // normalisation (the gates use the measured V).
+  CHECK(value_mass > 0.99);
+  observe(target, Dims{}, 1, rng, o);
+  const auto me = id->score(o.candidate);
+  observe(other, Dims{}, 2, rng, o);
+  const auto them = id->score(o.candidate);
+  INFO("target pc " << me.pc << ", white trousers pc " << them.pc);
+  CHECK(me.pc > 0.9);
+  CHECK(them.pc < 0.6);  // the trousers term tells black from white
+  observe(layout, Dims{}, 3, rng, o);
+  CHECK(id->score(o.candidate).verdict == CandidateVerdict::InvalidFeatures);
+}

@@ -48,12 +48,16 @@
 ///   h_bins * s_bins + v). White, grey and black clothes keep a histogram, and a pixel whose hue is
 ///   noise no longer scatters over the hue bins. Perez et al. use 10 x 10 + 10 bins with S >= 0.1
 ///   and V >= 0.2: kPerezSMin = 26, kPerezVMin = 51 here.
-/// - Brightness normalisation (brightness = HsBrightness::MedianValue): V is scaled per region so
-///   that the median V of its counted pixels becomes 128, V' = min(255, rint(V * 128 / median))
-///   (median 0: V' = V), before the v_min gate and the value bins. Hue and saturation are invariant
-///   to a brightness gain already (both are ratios of the channels); the gain moves only the
-///   chromatic / achromatic split and the value bins, which is where a brighter camera shows.
-///   Measured on real crops (two cameras, one much brighter), see the README.
+/// - Brightness normalisation (brightness = HsBrightness::MedianValue): the value bins use V scaled
+///   per region so that the median V of its counted pixels becomes 128, V' = min(255, rint(V * g))
+///   with g = 128 / median clamped to [1 / max_brightness_gain, max_brightness_gain] (median 0:
+///   g = 1). Decided: the gates keep the measured S and V, because whether a hue can be trusted
+///   depends on the signal the sensor got, and a per-region gain cannot tell black clothes from dim
+///   light (black must stay in the value bins). The price: a black and a white region both land
+///   around V' = 128, so it is off in illumination_robust(). Hue and saturation are invariant to a
+///   brightness gain already (ratios of the channels); the gain moves the white / grey / black
+///   value bins, which is where a brighter camera shows. Measured on real crops (two cameras), see
+///   the README.
 /// These use the scalar per-pixel path (no SIMD kernel yet). Oracle: cv::cvtColor + cv::calcHist of
 /// H, S with the mask (S >= s_min and V' >= v_min) and of V' with its complement.
 ///
@@ -117,7 +121,7 @@ enum class HsConfigError : std::uint8_t {
   InvalidWeighting,       ///< not an HsWeighting value
   InvalidValueBins,       ///< v_bins outside [0, kMaxHsValueBins] or h_bins * s_bins + v_bins >
                           ///< kMaxHsBins
-  InvalidBrightness,      ///< not an HsBrightness value
+  InvalidBrightness,      ///< not an HsBrightness value, or max_brightness_gain not in [1, 256]
 };
 
 [[nodiscard]] constexpr const char* to_string(HsConfigError e) noexcept {
@@ -157,9 +161,20 @@ struct HsHistogramConfig {
   int v_min = 0;   ///< pixels with V < v_min are skipped (0 = no gating)
   int v_bins = 0;  ///< > 0: gated pixels go to value bins instead of being skipped (Perez et al.)
   HsBrightness brightness = HsBrightness::None;  ///< per-region brightness normalisation
+  /// Bound of the brightness gain: 128 / median V is clamped to [1 / g, g] (covers a 4x change of
+  /// light; a region darker still is taken as dark, not as dimly lit).
+  double max_brightness_gain = 4.0;
 
-  /// The illumination-robust configuration: Perez et al.'s 10 x 10 + 10 bins and gates, with the
-  /// brightness normalisation.
+  /// The gain MedianValue applies to V for a region of median V `median` (1 when median is 0).
+  [[nodiscard]] double brightness_gain(int median) const noexcept {
+    if (median <= 0) return 1.0;
+    return std::clamp(128.0 / median, 1.0 / max_brightness_gain, max_brightness_gain);
+  }
+
+  /// The illumination-robust configuration: Perez et al.'s 10 x 10 + 10 bins and gates. Decided:
+  /// without the brightness normalisation, which maps black and white regions to the same value
+  /// bin (a per-region gain cannot tell black clothes from dim light); opt in to it where the light
+  /// changes more than the clothes do.
   [[nodiscard]] static constexpr HsHistogramConfig illumination_robust() noexcept {
     HsHistogramConfig c;
     c.h_bins = 10;
@@ -167,7 +182,6 @@ struct HsHistogramConfig {
     c.v_bins = 10;
     c.s_min = kPerezSMin;
     c.v_min = kPerezVMin;
-    c.brightness = HsBrightness::MedianValue;
     return c;
   }
 
@@ -182,6 +196,8 @@ struct HsHistogramConfig {
     if (v_bins < 0 || v_bins > kMaxHsValueBins || h_bins * s_bins + v_bins > kMaxHsBins)
       return HsConfigError::InvalidValueBins;
     if (brightness != HsBrightness::None && brightness != HsBrightness::MedianValue)
+      return HsConfigError::InvalidBrightness;
+    if (!(max_brightness_gain >= 1.0 && max_brightness_gain <= 256.0))
       return HsConfigError::InvalidBrightness;
     return HsConfigError::Ok;
   }
@@ -579,9 +595,10 @@ class HsHistogrammer {
         below += vh[static_cast<std::size_t>(median)];
         if (2 * below >= total) break;
       }
-      if (total > 0 && median > 0)
+      if (total > 0)
         for (int v = 0; v < 256; ++v)
-          lut_v[v] = static_cast<int>(std::min(255.0, std::nearbyint(v * 128.0 / median)));
+          lut_v[v] = static_cast<int>(
+              std::min(255.0, std::nearbyint(v * config_.brightness_gain(median))));
     }
     std::int64_t count = 0;
     for (int j = 0; j < sc.w.height; ++j) {
@@ -592,14 +609,13 @@ class HsHistogrammer {
         const double q_ij = weight_at(j, i);
         if (!(q_ij > 0.0)) continue;
         const detail::Hsv8 hsv = pixel(row + 3 * i);
-        const int v = lut_v[hsv.v];
         int bin;
-        if (hsv.s >= config_.s_min && v >= config_.v_min) {
+        if (hsv.s >= config_.s_min && hsv.v >= config_.v_min) {  // gates on the measured S, V
           const int hb = h_bin_[hsv.h];
           if (hb < 0) continue;
           bin = hb * config_.s_bins + s_bin_[hsv.s];
         } else if (config_.v_bins > 0) {
-          bin = nhs + ((v * config_.v_bins) >> 8);
+          bin = nhs + ((lut_v[hsv.v] * config_.v_bins) >> 8);  // normalised V
         } else {
           continue;  // gated, no value bins: skipped as without normalisation
         }
@@ -673,38 +689,53 @@ struct HsIntersection {
     return out;
   }
   // 16 interleaved partial sums (bin k goes to lane k % 16), added up in a fixed order at the end:
-  // the same result on every build, and a loop the compiler vectorises.
+  // the same result on every build, and a loop the compiler vectorises (no branch, no early exit).
+  // Validity without a per-bin test: a negative bin shows in the lanes' minimum, a NaN or an
+  // infinity in the sums (they cannot overflow: 4096 floats sum to far below the double maximum).
   constexpr int kLanes = 16;
   std::array<double, kLanes> part_min{};
   std::array<double, kLanes> part_a{};
   std::array<double, kLanes> part_b{};
-  constexpr float kMax = std::numeric_limits<float>::max();
-  int bad = 0;
+  std::array<float, kLanes> lowest{};
   const int n = a.bin_count();
-  for (int k0 = 0; k0 < n; k0 += kLanes) {
-    const int lanes = std::min(kLanes, n - k0);
-    for (int j = 0; j < lanes; ++j) {
-      const float x = a.bins[static_cast<std::size_t>(k0 + j)];
-      const float y = b.bins[static_cast<std::size_t>(k0 + j)];
-      // NaN would otherwise score as a perfect match.
-      bad |= static_cast<int>(!(x >= 0.0f)) | static_cast<int>(!(y >= 0.0f)) |
-             static_cast<int>(!(x <= kMax)) | static_cast<int>(!(y <= kMax));
-      part_min[static_cast<std::size_t>(j)] += static_cast<double>(std::min(x, y));
-      part_a[static_cast<std::size_t>(j)] += static_cast<double>(x);
-      part_b[static_cast<std::size_t>(j)] += static_cast<double>(y);
+  const float* x = a.bins.data();
+  const float* y = b.bins.data();
+  int k0 = 0;
+  for (; k0 + kLanes <= n; k0 += kLanes) {
+    for (int j = 0; j < kLanes; ++j) {
+      const float p = x[k0 + j];
+      const float q = y[k0 + j];
+      const float m = p < q ? p : q;
+      lowest[static_cast<std::size_t>(j)] =
+          m < lowest[static_cast<std::size_t>(j)] ? m : lowest[static_cast<std::size_t>(j)];
+      part_min[static_cast<std::size_t>(j)] += static_cast<double>(m);
+      part_a[static_cast<std::size_t>(j)] += static_cast<double>(p);
+      part_b[static_cast<std::size_t>(j)] += static_cast<double>(q);
     }
   }
-  if (bad != 0) {
-    out.status = HsIntersectionStatus::InvalidHistogram;
-    return out;
+  for (int j = 0; k0 + j < n; ++j) {
+    const float p = x[k0 + j];
+    const float q = y[k0 + j];
+    const float m = p < q ? p : q;
+    lowest[static_cast<std::size_t>(j)] =
+        m < lowest[static_cast<std::size_t>(j)] ? m : lowest[static_cast<std::size_t>(j)];
+    part_min[static_cast<std::size_t>(j)] += static_cast<double>(m);
+    part_a[static_cast<std::size_t>(j)] += static_cast<double>(p);
+    part_b[static_cast<std::size_t>(j)] += static_cast<double>(q);
   }
   double sum_min = 0.0;
   double sum_a = 0.0;
   double sum_b = 0.0;
+  float low = 0.0f;
   for (int j = 0; j < kLanes; ++j) {
     sum_min += part_min[static_cast<std::size_t>(j)];
     sum_a += part_a[static_cast<std::size_t>(j)];
     sum_b += part_b[static_cast<std::size_t>(j)];
+    low = std::min(low, lowest[static_cast<std::size_t>(j)]);
+  }
+  if (!(low >= 0.0f) || !std::isfinite(sum_a) || !std::isfinite(sum_b)) {
+    out.status = HsIntersectionStatus::InvalidHistogram;
+    return out;
   }
   const double denom = std::max(sum_a, sum_b);
   if (!(denom > 0.0)) return out;  // an ok() histogram always has mass; defensive
