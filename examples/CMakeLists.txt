@@ -9,6 +9,10 @@ foreach(src IN LISTS pfollow_example_sources)
   pfollow_project_warnings(${name})
   list(APPEND pfollow_example_targets ${name})
 endforeach()
+# eval_reid reads the (not redistributed) development data sets from here unless told otherwise.
+if(TARGET eval_reid)
+  target_compile_definitions(eval_reid PRIVATE PFOLLOW_EVAL_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+endif()
 
 # Sample data: next to the binaries in the build tree (data/) and in <prefix>/share/pfollow when
 # installed; the binaries find it relative to their own location (PFOLLOW_EXAMPLE_DATA_REL).

@@ -26,6 +26,9 @@ foreach(src IN LISTS pfollow_test_sources)
     target_link_libraries(${name} PRIVATE pfollow_test_main pfollow::pfollow Catch2::Catch2)
     set(pfollow_test_label core)
   endif()
+  # Optional real-data tests read the development sets from here (or $PFOLLOW_DATA_DIR); they skip
+  # when it is absent.
+  target_compile_definitions(${name} PRIVATE PFOLLOW_DEV_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
   pfollow_project_warnings(${name})
   catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_MODE PRE_TEST
                        PROPERTIES LABELS ${pfollow_test_label})

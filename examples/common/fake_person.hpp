@@ -1,7 +1,8 @@
 /// @file
 /// A stand-in RGB-D sensor for examples/minimal_follower.cpp: one person 2.5 m ahead (red shirt,
 /// blue trousers) drifting to the left, in a 160 x 120 RGB image, a packed Kinect v1 depth image
-/// (player 1) and the 20 joints in the Kinect frame (metres) and in the image (px).
+/// (player 1) and the 20 joints in the Kinect frame (metres; x to the sensor's left) and in the
+/// image (px, not mirrored).
 #pragma once
 
 #include <cstdint>
@@ -25,7 +26,7 @@ inline void fake_person_frame(double t_s, int w, int h, std::vector<std::uint8_t
                pack_kinect_depth(3900, 0));
   for (int j = 0; j < 20; ++j) {
     const double x = lateral + hx[j], y = hy[j] - sensor_height;
-    xyz[j][0] = static_cast<float>(x), xyz[j][1] = static_cast<float>(y),
+    xyz[j][0] = static_cast<float>(-x), xyz[j][1] = static_cast<float>(y),
     xyz[j][2] = static_cast<float>(z);
     uv[j][0] = static_cast<float>(cu + x * f_px / z),
     uv[j][1] = static_cast<float>(cv - y * f_px / z);

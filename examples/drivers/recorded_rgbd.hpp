@@ -15,7 +15,8 @@
 /// - `skeletons.csv`: header `frame,slot,tracking_id,joint,state,x_m,y_m,z_m,u_px,v_px`, then 20
 ///   lines (joints 0-19, Kinect v1 SDK order, each once) per skeleton slot 0..skeleton_count-1 of
 ///   each frame, the frames in index order; state 0 NotTracked, 1 Inferred, 2 Tracked; positions
-///   in the Kinect camera frame (x right, y up, z forward, m), image positions in px, finite or
+///   in the Kinect camera frame (x to the
+///   sensor's left, y up, z forward, m), image positions in px, finite or
 ///   `nan` (a joint without a value, e.g. an untracked hand's pixel). Doubles are written with 17
 ///   significant digits, denormals included, so a replay gives the recorded values exactly.
 /// The recorder writes the images of a frame before its index line and flushes both text files

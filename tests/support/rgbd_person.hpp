@@ -74,7 +74,8 @@ class RgbdScene {
     sk.tracking_id = p.id;
     const auto put = [&](Joint j, double x, double y) {
       const double X = p.lateral_m + x * s, Y = y * s;
-      sk.set(j, {X, Y - cam_h_, z}, {u_of(X, z), v_of(Y, z)}, TrackingState::Tracked);
+      // Kinect frame: x to the sensor's left (the image is not mirrored: u grows to the right).
+      sk.set(j, {-X, Y - cam_h_, z}, {u_of(X, z), v_of(Y, z)}, TrackingState::Tracked);
     };
     put(Joint::HipCenter, 0, 0.95), put(Joint::Spine, 0, 1.15), put(Joint::ShoulderCenter, 0, 1.44);
     put(Joint::Head, 0, 1.62);
