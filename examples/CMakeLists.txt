@@ -1,5 +1,5 @@
 # Thin example executables: one per examples/<name>.cpp, binding pfollow to OpenCV and drivers.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video)
 file(GLOB pfollow_example_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(src IN LISTS pfollow_example_sources)
   get_filename_component(name ${src} NAME_WE)
@@ -8,6 +8,7 @@ foreach(src IN LISTS pfollow_example_sources)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   pfollow_project_warnings(${name})
 endforeach()
+target_link_libraries(track_video PRIVATE opencv_video)  # cv::meanShift, cv::CamShift baselines
 
 # Command-line behaviour of the follower binaries: exit codes and messages (tests/cli/expect.cmake).
 if(PFOLLOW_BUILD_TESTS)

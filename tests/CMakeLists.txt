@@ -17,6 +17,10 @@ foreach(src IN LISTS pfollow_test_sources)
   pfollow_project_warnings(${name})
   catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_MODE PRE_TEST)
 endforeach()
+# The real-video test reads vtest.avi (optional) and runs the OpenCV tracker baselines.
+find_package(OpenCV 4 REQUIRED COMPONENTS video videoio)
+target_link_libraries(test_track_video PRIVATE opencv_video opencv_videoio)
+target_compile_definitions(test_track_video PRIVATE PFOLLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Packaging: the installed package and add_subdirectory both work for a consumer.
 add_test(NAME package:find_package

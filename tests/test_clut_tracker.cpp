@@ -16,6 +16,7 @@
 
 #include "pfollow/clut_tracker.hpp"
 #include "pfollow/opencv/image_view.hpp"
+#include "sim/synthetic_frames.hpp"
 #include "support/alloc_counter.hpp"
 
 using pfollow::Clut;
@@ -247,6 +248,13 @@ class Scene {
   std::mt19937 rng_;
   cv::Mat background_;
 };
+
+// The paper's learning (ClutModel::Paper): the tests of the paper's table as printed.
+const ClutLearnConfig kPaperLearn = [] {
+  ClutLearnConfig c;
+  c.model = pfollow::ClutModel::Paper;
+  return c;
+}();
 
 constexpr int kAx = 22;                     // disc radius used by most tracker tests (px)
 const Rect kLearnWindow{146, 106, 28, 28};  // inside the disc centred at (160, 120)
@@ -637,7 +645,7 @@ TEST_CASE("learn_clut: a multi-coloured shirt gives several intervals", "[clut]"
   CHECK(r.target.centroid_u() == Approx(29.5));
   CHECK(r.target.centroid_v() == Approx(29.5));
   // With 256 bins each colour's interval is a single value.
-  ClutLearnConfig fine;
+  ClutLearnConfig fine = kPaperLearn;
   fine.bins = 256;
   const auto r256 = pfollow::learn_clut(view_of(img, PixelFormat::Rgb8), win, fine);
   REQUIRE(r256.ok());
@@ -650,7 +658,11 @@ TEST_CASE("learn_clut: bad inputs and degenerate windows give documented statuse
   const ImageView view = view_of(img, PixelFormat::Rgb8);
   cv::Mat gray(50, 60, CV_8U, cv::Scalar(100));
   const Rect win{5, 5, 20, 20};
-  CHECK(pfollow::learn_clut(view, win).ok());
+  CHECK(pfollow::learn_clut(view, win, kPaperLearn).ok());
+  // The default model on a uniform image: the window's colour is the ring's.
+  const auto uniform = pfollow::learn_clut(view, win);
+  CHECK(uniform.status == ClutLearnStatus::NotDiscriminative);
+  CHECK(uniform.window_target_share == 0.0);  // no colour pays: the best table is empty
   CHECK(pfollow::learn_clut(ImageView{}, win).status == ClutLearnStatus::InvalidImage);
   CHECK(pfollow::learn_clut(view_of(gray, PixelFormat::Gray8), win).status ==
         ClutLearnStatus::UnsupportedFormat);
@@ -661,7 +673,7 @@ TEST_CASE("learn_clut: bad inputs and degenerate windows give documented statuse
   CHECK(pfollow::learn_clut(view, Rect{-20, -20, 20, 20}).status ==
         ClutLearnStatus::WindowOutsideImage);
   // Partly outside: clipped, and the threshold uses the clipped size.
-  const auto part = pfollow::learn_clut(view, Rect{-10, -10, 20, 20});
+  const auto part = pfollow::learn_clut(view, Rect{-10, -10, 20, 20}, kPaperLearn);
   REQUIRE(part.ok());
   CHECK(part.window == (Rect{0, 0, 10, 10}));
   CHECK(part.threshold_count == Approx(1.0));
@@ -673,7 +685,7 @@ TEST_CASE("learn_clut: bad inputs and degenerate windows give documented statuse
   const auto dark = pfollow::learn_clut(view, Rect{40, 30, 10, 10});
   CHECK(dark.status == ClutLearnStatus::NoBinSelected);
   CHECK(dark.foreground_pixels == 0);
-  ClutLearnConfig no_bg;
+  ClutLearnConfig no_bg = kPaperLearn;
   no_bg.min_intensity_sum = 29;  // S = 29 is no longer background
   CHECK(pfollow::learn_clut(view, Rect{40, 30, 10, 10}, no_bg).ok());
   // Invalid configs.
@@ -691,7 +703,8 @@ TEST_CASE("learn_clut: bad inputs and degenerate windows give documented statuse
     CHECK(pfollow::learn_clut(view, win, cfg).status == ClutLearnStatus::InvalidConfig);
   }
   CHECK((ClutLearnConfig{2, 0.0, 0}).validate() == ClutConfigError::Ok);
-  CHECK((ClutLearnConfig{256, 0.999, 765}).validate() == ClutConfigError::Ok);
+  CHECK((ClutLearnConfig{256, 0.999, 765, pfollow::ClutModel::Paper}).validate() ==
+        ClutConfigError::Ok);
 }
 
 TEST_CASE("learn_clut: selected r and g bins with no pixel in both -> NoTargetPixels", "[clut]") {
@@ -702,7 +715,7 @@ TEST_CASE("learn_clut: selected r and g bins with no pixel in both -> NoTargetPi
   img.at<cv::Vec3b>(0, 1) = cv::Vec3b(200, 50, 10);
   img.at<cv::Vec3b>(1, 0) = cv::Vec3b(10, 200, 50);
   img.at<cv::Vec3b>(1, 1) = cv::Vec3b(50, 200, 10);
-  ClutLearnConfig cfg;
+  ClutLearnConfig cfg = kPaperLearn;
   cfg.threshold_fraction = 0.3;
   const auto r = pfollow::learn_clut(view_of(img, PixelFormat::Rgb8), Rect{0, 0, 2, 2}, cfg);
   CHECK(r.status == ClutLearnStatus::NoTargetPixels);
@@ -761,7 +774,8 @@ TEMPLATE_TEST_CASE(
   const std::uint32_t seed = 1234u;
   INFO("seed " << seed);
   Scene scene(seed);
-  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  auto tracker =
+      pfollow::ClutTracker<TestType>::create(pfollow::ClutTracker<TestType>::Config::paper());
   REQUIRE(tracker.has_value());
 
   // Premise: the background alone has no target pixel; the learned model is the shirt's.
@@ -907,7 +921,8 @@ TEMPLATE_TEST_CASE(
     "centre of mass and clipped at the borders",
     "[clut]", float, double) {
   Scene scene(99u);
-  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  auto tracker =
+      pfollow::ClutTracker<TestType>::create(pfollow::ClutTracker<TestType>::Config::paper());
   REQUIRE(tracker.has_value());
   REQUIRE(tracker
               ->learn(view_of(scene.render(160.0, 120.0, kAx, kAx).image, PixelFormat::Rgb8),
@@ -930,7 +945,7 @@ TEMPLATE_TEST_CASE(
         pfollow::clip(Rect::centered(r.u, r.v, 56, 56), kSceneW, kSceneH));
 
   // search_scale 3 -> 84 x 84 window.
-  typename pfollow::ClutTracker<TestType>::Config cfg;
+  auto cfg = pfollow::ClutTracker<TestType>::Config::paper();
   cfg.search_scale = 3;
   auto t3 = pfollow::ClutTracker<TestType>::create(cfg);
   REQUIRE(t3.has_value());
@@ -973,7 +988,8 @@ TEMPLATE_TEST_CASE("ClutTracker: zero heap allocations per update (and learn) in
   std::vector<Frame> frames;
   for (int k = 0; k < 8; ++k) frames.push_back(scene.render(160.0 + 3 * k, 120.0, kAx, kAx));
   const Frame empty = scene.render(-1000.0, -1000.0, kAx, kAx);
-  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  auto tracker =
+      pfollow::ClutTracker<TestType>::create(pfollow::ClutTracker<TestType>::Config::paper());
   REQUIRE(tracker.has_value());
   const ImageView first = view_of(frames[0].image, PixelFormat::Rgb8);
   std::vector<ImageView> views;
@@ -1003,7 +1019,8 @@ TEMPLATE_TEST_CASE("ClutTracker: zero heap allocations per update (and learn) in
 TEMPLATE_TEST_CASE("ClutTracker: bad inputs give documented outcomes and leave the state unchanged",
                    "[clut]", float, double) {
   Scene scene(77u);
-  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  auto tracker =
+      pfollow::ClutTracker<TestType>::create(pfollow::ClutTracker<TestType>::Config::paper());
   REQUIRE(tracker.has_value());
   const Frame f0 = scene.render(160.0, 120.0, kAx, kAx);
   const ImageView v0 = view_of(f0.image, PixelFormat::Rgb8);
@@ -1095,7 +1112,7 @@ TEMPLATE_TEST_CASE("ClutTracker: bad inputs give documented outcomes and leave t
 
 TEMPLATE_TEST_CASE("ClutTracker: lost_growth 1 never grows the window", "[clut]", float, double) {
   Scene scene(3u);
-  typename pfollow::ClutTracker<TestType>::Config cfg;
+  auto cfg = pfollow::ClutTracker<TestType>::Config::paper();
   cfg.lost_growth = 1;
   auto tracker = pfollow::ClutTracker<TestType>::create(cfg);
   REQUIRE(tracker.has_value());
@@ -1483,7 +1500,7 @@ TEST_CASE("sigma_u / sigma_v of an axis-aligned w x h rectangle equal sqrt((w^2 
         CHECK(got.sum_vv == sum_vv);
       }
       // Through the tracker (learning window = the rectangle; the search window covers it).
-      auto tracker = pfollow::ClutTrackerd::create({});
+      auto tracker = pfollow::ClutTrackerd::create(pfollow::ClutTrackerd::Config::paper());
       REQUIRE(tracker.has_value());
       REQUIRE(tracker->learn(view, Rect{x0, y0, w, h}).ok());
       const auto r = tracker->update(view);
@@ -1589,4 +1606,330 @@ TEST_CASE("population_sd_or_nan: exact path, long-double fallback, negative valu
   CHECK(pfollow::detail::clut_sums_fit(Rect{0, 0, 1920, 1080}));
   CHECK_FALSE(pfollow::detail::clut_sums_fit(Rect{0, 0, 70000, 70000}));
   CHECK_FALSE(pfollow::detail::clut_sums_fit(Rect{0, 0, 4000000, 2}));
+}
+
+// ---- discriminative learning, confidence, size (beyond the paper)
+// -------------------------------------------------------------------------
+
+namespace {
+
+// Fills r with colour c (RGB) plus uniform noise in [-6, 6] per channel.
+void paint(cv::Mat& rgb, const cv::Rect& r, const cv::Vec3b& c, std::mt19937& rng) {
+  std::uniform_int_distribution<int> noise(-6, 6);
+  const cv::Rect in = r & cv::Rect(0, 0, rgb.cols, rgb.rows);
+  for (int v = in.y; v < in.y + in.height; ++v)
+    for (int u = in.x; u < in.x + in.width; ++u)
+      for (int k = 0; k < 3; ++k)
+        rgb.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<std::uint8_t>(c[k] + noise(rng));
+}
+
+}  // namespace
+
+TEST_CASE("learn_clut (discriminative): the ring's colours are left out, the paper's are not",
+          "[clut]") {
+  // A 40 x 40 window of the shirt colour A with a 40 x 8 stripe of colour B (a bag strap); the
+  // ring around it holds B over a third of its area and grey elsewhere. The paper's table takes
+  // both colours; the discriminative one only A. Oracle: the colours' own chromaticity bins.
+  const std::uint32_t seed = 11u;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  const cv::Vec3b a{190, 50, 40};
+  const cv::Vec3b b{60, 150, 70};
+  cv::Mat img(160, 160, CV_8UC3);
+  paint(img, {0, 0, 160, 160}, {100, 100, 100}, rng);
+  paint(img, {0, 0, 160, 60}, b, rng);  // top third of the ring: B
+  const Rect win{60, 60, 40, 40};       // ring: grown by 0.5 (gap) then by 0.5 of 80
+  paint(img, {60, 60, 40, 40}, a, rng);
+  paint(img, {60, 92, 40, 8}, b, rng);
+  const ImageView view = view_of(img, PixelFormat::Rgb8);
+
+  const auto paper = pfollow::learn_clut(view, win, kPaperLearn);
+  REQUIRE(paper.ok());
+  CHECK(paper.clut.is_target(a[0], a[1], a[2]));
+  CHECK(paper.clut.is_target(b[0], b[1], b[2]));
+
+  const auto d = pfollow::learn_clut(view, win);
+  REQUIRE(d.ok());
+  CHECK(d.model == pfollow::ClutModel::Discriminative);
+  CHECK(d.clut.is_target(a[0], a[1], a[2]));
+  CHECK_FALSE(d.clut.is_target(b[0], b[1], b[2]));
+  CHECK_FALSE(d.clut.is_target(100, 100, 100));
+  // The discriminative table is a subset of the paper's.
+  for (std::size_t x = 0; x < 256; ++x) {
+    CHECK(d.clut.r[x] <= paper.clut.r[x]);
+    CHECK(d.clut.g[x] <= paper.clut.g[x]);
+  }
+  // Shares: the window is 80 % A; the ring (inner 80 x 80 at 40,40; outer 160 x 160, 19200 px)
+  // is B in rows 0-59: 160 x 40 px above the inner box and 2 x 40 x 20 px beside it.
+  CHECK(d.inner == (Rect{40, 40, 80, 80}));
+  CHECK(d.ring_outer == (Rect{0, 0, 160, 160}));
+  CHECK(d.ring_pixels == 160 * 160 - 80 * 80);
+  CHECK(d.window_target_share == Approx(0.8).margin(0.02));
+  CHECK(d.ring_target_share < 0.01);
+  CHECK(paper.ring_target_share ==
+        Approx((160.0 * 40 + 2 * 40 * 20) / (160 * 160 - 80 * 80)).margin(0.02));
+  CHECK(paper.window_target_share == Approx(1.0).margin(0.01));
+
+  // A person box as the inner box: the ring lies around it.
+  const auto pb = pfollow::learn_clut(view, win, Rect{50, 50, 60, 60});
+  REQUIRE(pb.ok());
+  CHECK(pb.inner == (Rect{50, 50, 60, 60}));
+  CHECK(pb.ring_outer == (Rect{20, 20, 120, 120}));
+
+  // The ring all A: nothing tells the shirt from its surroundings.
+  paint(img, {0, 0, 160, 160}, a, rng);
+  const auto same = pfollow::learn_clut(view, win);
+  CHECK(same.status == ClutLearnStatus::NotDiscriminative);
+  CHECK(same.window_target_share < 0.15);
+  CHECK(pfollow::learn_clut(view, win, kPaperLearn).ring_target_share > 0.9);
+  CHECK(std::string(pfollow::to_string(ClutLearnStatus::NotDiscriminative)) == "NotDiscriminative");
+}
+
+TEST_CASE("learn_clut (discriminative): config validation", "[clut]") {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto expect = [](ClutLearnConfig c, ClutConfigError e) {
+    INFO(pfollow::to_string(e));
+    CHECK(c.validate() == e);
+  };
+  ClutLearnConfig c;
+  c.bins = 65;  // the discriminative model's cell histograms hold up to 64 x 64
+  expect(c, ClutConfigError::InvalidModel);
+  c.model = pfollow::ClutModel::Paper;
+  expect(c, ClutConfigError::Ok);
+  c = {};
+  c.ring_width_fraction = 0;
+  expect(c, ClutConfigError::InvalidRingWidth);
+  c = {};
+  c.ring_gap_fraction = nan;
+  expect(c, ClutConfigError::InvalidRingWidth);
+  c = {};
+  c.background_weight = -1;
+  expect(c, ClutConfigError::InvalidBackgroundWeight);
+  c = {};
+  c.image_background_weight = nan;
+  expect(c, ClutConfigError::InvalidBackgroundWeight);
+  c = {};
+  c.max_ring_share = 1.5;
+  expect(c, ClutConfigError::InvalidShareLimits);
+  c = {};
+  c.min_window_share = nan;
+  expect(c, ClutConfigError::InvalidShareLimits);
+  c = {};
+  c.model = static_cast<pfollow::ClutModel>(7);
+  expect(c, ClutConfigError::InvalidModel);
+}
+
+TEST_CASE("torso_window, to_rect, box_of: closed-form values", "[clut]") {
+  // A 40 x 100 person box at (10, 20): columns 20..30, rows 40..70 by the default fractions.
+  CHECK(pfollow::torso_window(Rect{10, 20, 40, 100}) == (Rect{20, 40, 20, 30}));
+  CHECK(pfollow::torso_window(Rect{10, 20, 40, 100}, {0, 1, 0, 1}) == (Rect{10, 20, 40, 100}));
+  CHECK(pfollow::torso_window(Rect{0, 0, 1, 1}).area() == 1);  // never empty
+  CHECK(pfollow::torso_window(Rect{0, 0, 0, 10}).empty());
+  CHECK(pfollow::torso_window(Rect{0, 0, 10, 10}, {0.6, 0.5, 0, 1}).empty());
+  const auto b = pfollow::box_of<double>(Rect{10, 20, 40, 100});
+  CHECK(b.u == 29.5);
+  CHECK(b.v == 69.5);
+  CHECK(pfollow::to_rect(b) == (Rect{10, 20, 40, 100}));
+  CHECK(pfollow::to_rect(pfollow::ClutBox<float>{5.2f, 7.7f, 3.4f, 2.6f}) == (Rect{4, 7, 3, 3}));
+  CHECK(pfollow::to_rect(pfollow::ClutBox<double>{}).empty());
+  CHECK(pfollow::to_rect(pfollow::ClutBox<double>{1, 1, 1e12, 5}).empty());
+}
+
+// Confidence falls and the status turns Ambiguous when the background takes the shirt's colour;
+// the box follows the blob's size.
+TEMPLATE_TEST_CASE("ClutTracker (default): confidence, Ambiguous and size", "[clut]", float,
+                   double) {
+  using Tracker = pfollow::ClutTracker<TestType>;
+  const std::uint32_t seed = 21u;
+  INFO("seed " << seed);
+  Scene scene(seed);
+  auto tracker = Tracker::create({});
+  REQUIRE(tracker.has_value());
+  Frame f0 = scene.render(160.0, 120.0, kAx, kAx);
+  const Rect person{138, 98, 45, 45};  // the disc's box
+  const auto learned = tracker->learn(view_of(f0.image, PixelFormat::Rgb8), kLearnWindow, person);
+  REQUIRE(learned.ok());
+  CHECK(learned.ring_target_share < 0.01);
+  // The box starts as the person's box.
+  CHECK(pfollow::to_rect(tracker->box()) == person);
+
+  SECTION("the shirt's colour spreads over the background around the disc") {
+    std::mt19937 rng(seed);
+    TestType last_confidence = 2;
+    bool ambiguous = false;
+    for (int k = 0; k <= 12; ++k) {
+      Frame f = scene.render(160.0, 120.0, kAx, kAx);
+      const int half = 22 + 4 * k;  // a growing square of the shirt's colour, disc on top
+      paint(f.image, {160 - half, 120 - half, 2 * half, 2 * half}, kShirt, rng);
+      const auto r = tracker->update(view_of(f.image, PixelFormat::Rgb8));
+      INFO("k " << k << " status " << pfollow::to_string(r.status) << " confidence " << r.confidence
+                << " fill " << r.fill_fraction);
+      CHECK(std::isfinite(static_cast<double>(r.confidence)));
+      if (k >= 3) CHECK(r.confidence <= last_confidence + TestType(0.05));
+      if (k >= 3) CHECK(r.confidence < TestType(0.9));
+      if (r.status == ClutTrackStatus::Ambiguous) {
+        ambiguous = true;
+        CHECK(r.fill_fraction > TestType(0.5));
+        CHECK(std::isnan(r.u));
+      }
+      if (k >= 8) CHECK(r.status != ClutTrackStatus::Tracking);  // the window is full
+      last_confidence = r.confidence;
+    }
+    CHECK(ambiguous);
+  }
+
+  SECTION("the disc grows by 1.5 over 20 frames: the scale follows, at most 5 % a frame") {
+    TestType previous = tracker->scale();
+    for (int k = 1; k <= 20; ++k) {
+      const int ax = static_cast<int>(std::lround(kAx * (1.0 + 0.5 * k / 20.0)));
+      const Frame f = scene.render(160.0, 120.0, ax, ax);
+      const auto r = tracker->update(view_of(f.image, PixelFormat::Rgb8));
+      INFO("k " << k << " radius " << ax << " scale " << r.scale);
+      REQUIRE(r.status == ClutTrackStatus::Tracking);
+      CHECK(r.scale <= previous * TestType(1.05) + TestType(1e-5));
+      CHECK(r.scale >= previous * TestType(0.95) - TestType(1e-5));
+      CHECK(std::abs(static_cast<double>(r.u) - f.true_u) <= 1.0);
+      CHECK(r.box.width == Approx(static_cast<double>(45 * r.scale)).epsilon(1e-5));
+      previous = r.scale;
+    }
+    for (int k = 0; k < 10; ++k) {  // settle at radius 33
+      const Frame f = scene.render(160.0, 120.0, 33, 33);
+      (void)tracker->update(view_of(f.image, PixelFormat::Rgb8));
+    }
+    // The learned blob's spread was measured in the core window (1.5 x 28 px), which cut the disc
+    // of radius 22 a little; at 33 the core window has grown with the scale.
+    CHECK(static_cast<double>(tracker->scale()) == Approx(1.5).margin(0.12));
+  }
+}
+
+TEMPLATE_TEST_CASE("ClutTracker (default): zero allocations, also through Lost and reacquiring",
+                   "[clut]", float, double) {
+  Scene scene(6u);
+  std::vector<Frame> frames;
+  for (int k = 0; k < 6; ++k) frames.push_back(scene.render(160.0 + 3 * k, 120.0, kAx, kAx));
+  const Frame empty = scene.render(-1000.0, -1000.0, kAx, kAx);
+  const Frame far = scene.render(60.0, 60.0, kAx, kAx);
+  auto tracker = pfollow::ClutTracker<TestType>::create({});
+  REQUIRE(tracker.has_value());
+  const ImageView first = view_of(frames[0].image, PixelFormat::Rgb8);
+  std::vector<ImageView> views;
+  for (const Frame& f : frames) views.push_back(view_of(f.image, PixelFormat::Rgb8));
+  pfollow::test::AllocationCounter counter;
+  const bool learned_ok = tracker->learn(first, kLearnWindow).ok();
+  int tracking = 0;
+  int lost = 0;
+  for (const ImageView& v : views) tracking += tracker->update(v).ok() ? 1 : 0;
+  for (int k = 0; k < 4; ++k)
+    lost += tracker->update(view_of(empty.image, PixelFormat::Rgb8)).status == ClutTrackStatus::Lost
+                ? 1
+                : 0;
+  bool found = false;
+  for (int k = 0; k < 6 && !found; ++k)
+    found = tracker->update(view_of(far.image, PixelFormat::Rgb8)).ok();
+  const std::int64_t allocations = counter.allocations();
+  REQUIRE(learned_ok);
+  CHECK(tracking == 6);
+  CHECK(lost == 4);
+  CHECK(found);  // reacquired by the candidate search in the grown window
+  CHECK(std::abs(static_cast<double>(tracker->centre_u()) - far.true_u) < 2.0);
+  CHECK(allocations == 0);
+}
+
+TEMPLATE_TEST_CASE("ClutTracker (default): new config fields validate", "[clut]", float, double) {
+  using Config = typename pfollow::ClutTracker<TestType>::Config;
+  const TestType nan = std::numeric_limits<TestType>::quiet_NaN();
+  auto expect = [](Config c, ClutConfigError e) {
+    INFO(pfollow::to_string(e));
+    CHECK(c.validate() == e);
+    CHECK_FALSE(pfollow::ClutTracker<TestType>::create(c).has_value());
+  };
+  CHECK(Config::paper().validate() == ClutConfigError::Ok);
+  CHECK(Config::paper().learning.model == pfollow::ClutModel::Paper);
+  Config c;
+  c.max_size_step = 1;
+  expect(c, ClutConfigError::InvalidSizeLimits);
+  c = {};
+  c.min_size_scale = nan;
+  expect(c, ClutConfigError::InvalidSizeLimits);
+  c = {};
+  c.max_excess_fill = 0;
+  expect(c, ClutConfigError::InvalidAmbiguityLimits);
+  c = {};
+  c.max_count_ratio = TestType(0.5);
+  expect(c, ClutConfigError::InvalidAmbiguityLimits);
+  c = {};
+  c.min_reacquire_confidence = nan;
+  expect(c, ClutConfigError::InvalidAmbiguityLimits);
+  c = {};
+  c.mean_shift_iterations = 11;
+  expect(c, ClutConfigError::InvalidMeanShift);
+  c = {};
+  c.velocity_gain = 1;
+  expect(c, ClutConfigError::InvalidMeanShift);
+  c = {};
+  c.reacquire_candidates = 9;
+  expect(c, ClutConfigError::InvalidMeanShift);
+  c = {};
+  c.model_update_rate = 2;
+  expect(c, ClutConfigError::InvalidModelUpdate);
+  CHECK(std::string(pfollow::to_string(ClutTrackStatus::Ambiguous)) == "Ambiguous");
+}
+
+// The tracker either follows the person or says Lost / Ambiguous, never Tracking on the background.
+TEST_CASE("ClutTracker (default): simulated hallway, a poster close to the shirt's colour",
+          "[clut]") {
+  // sim::hallway_tiles with a 128 x 96 px poster of a red close to the shirt's (BGR 60, 70, 170:
+  // normalised r 145 against the shirt's 173, their noisy bins overlap) or of the shirt's own red
+  // (BGR 40, 50, 190). The shirt (sim::paint_red_shirt, 120 x 200 px) walks from x = 160 to 480
+  // across the poster's lower edge, then leaves the image for 15 frames.
+  const std::uint32_t seed = GENERATE(31u, 32u);
+  const bool same_colour = GENERATE(false, true);
+  INFO("seed " << seed << (same_colour ? ", poster of the shirt's colour" : ", close colour"));
+  std::mt19937 rng(seed);
+  const cv::Mat tiles = pfollow::sim::hallway_tiles(6, rng);
+  std::uniform_int_distribution<int> noise(-10, 10);
+  const cv::Vec3b poster = same_colour ? cv::Vec3b(40, 50, 190) : cv::Vec3b(60, 70, 170);
+  const cv::Rect poster_box(380, 40, 128, 96);
+  auto frame = [&](int cx, bool present) {
+    cv::Mat f = tiles.clone();
+    for (int v = poster_box.y; v < poster_box.y + poster_box.height; ++v)
+      for (int u = poster_box.x; u < poster_box.x + poster_box.width; ++u)
+        for (int k = 0; k < 3; ++k)
+          f.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<std::uint8_t>(poster[k] + noise(rng));
+    if (present) pfollow::sim::paint_red_shirt(f, cv::Point(cx, 240), rng);
+    return f;
+  };
+  auto bgr = [](const cv::Mat& m) {
+    return ImageView{m.ptr<std::uint8_t>(0), m.cols, m.rows, static_cast<std::ptrdiff_t>(m.step[0]),
+                     PixelFormat::Bgr8};
+  };
+  auto tracker = pfollow::ClutTrackerd::create({});
+  REQUIRE(tracker.has_value());
+  const Rect person{100, 140, 121, 201};
+  const cv::Mat f0 = frame(160, true);
+  const auto learned = tracker->learn(bgr(f0), pfollow::torso_window(person), person);
+  INFO("learning " << pfollow::to_string(learned.status) << ": window "
+                   << learned.window_target_share << ", ring " << learned.ring_target_share
+                   << ", image " << learned.image_target_share);
+  if (!same_colour) REQUIRE(learned.ok());  // the close colour is told apart
+  int tracking = 0;
+  int present_frames = 0;
+  for (int k = 1; k <= 47; ++k) {
+    const bool present = k <= 32;
+    const int cx = 160 + 10 * std::min(k, 32);
+    const cv::Mat f = frame(cx, present);
+    const auto r = tracker->update(bgr(f));
+    INFO("frame " << k << " shirt at " << (present ? std::to_string(cx) : "none") << ": "
+                  << pfollow::to_string(r.status) << " at (" << r.u << ", " << r.v
+                  << "), confidence " << r.confidence);
+    if (r.status == ClutTrackStatus::Tracking) {
+      CHECK(present);
+      CHECK(std::abs(r.u - cx) <= 15.0);
+      CHECK(std::abs(r.v - 240.0) <= 25.0);
+      ++tracking;
+    }
+    present_frames += present ? 1 : 0;
+  }
+  // With the close colour it follows the person (nearly) throughout.
+  if (!same_colour) CHECK(tracking >= present_frames - 2);
 }

@@ -188,9 +188,13 @@ TEST_CASE("paper 1 scenarios, short form", "[stereo_scenarios]") {
   }
 
   SECTION("distance-table: Table I at 1-2.5 m no worse than the paper's") {
+    // Both trackers: paper 1's as printed and the library's default.
+    const auto model = GENERATE(pfollow::ClutModel::Paper, pfollow::ClutModel::Discriminative);
+    INFO("tracker model " << pfollow::to_string(model));
     sim::ManualClock clock;
     ex::SimStereoRig rig({}, clock, 2);
     ex::DistanceTableConfig cfg;
+    cfg.clut_model = model;
     cfg.distances_m = kFull ? std::vector<double>{1.0, 1.5, 2.0, 2.5} : std::vector<double>{2.5};
     cfg.frames = kFull ? 20 : 3;
     cfg.warmup_frames = kFull ? 10 : 3;
@@ -225,7 +229,10 @@ TEST_CASE("paper 1 scenarios, short form", "[stereo_scenarios]") {
   }
 
   SECTION("follow-stereo: the true following distance within 10 cm of 1.5 m, sd under 13 cm") {
+    const auto model = GENERATE(pfollow::ClutModel::Paper, pfollow::ClutModel::Discriminative);
+    INFO("tracker model " << pfollow::to_string(model));
     ex::FollowStereoConfig cfg;
+    cfg.clut_model = model;
     cfg.scene.stand_s = 2.5;
     cfg.duration_s = kFull ? 8.0 : 0.2;
     cfg.settle_s = kFull ? 3.0 : -2.0;

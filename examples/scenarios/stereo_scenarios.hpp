@@ -118,7 +118,13 @@ struct CameraCalibrationConfig {
   double border_margin_px = 36;
   int settle_frames = 3;  ///< the tracker needs a frame or two to re-centre its window after a jump
   double search_scale = 2.5;
+  ClutModel clut_model = ClutModel::Discriminative;  ///< Paper: ClutTrackerd::Config::paper()
 };
+
+/// The tracker config of the scenarios: the library's default, or paper 1's tracker as printed.
+[[nodiscard]] inline ClutTrackerd::Config scenario_tracker_config(ClutModel model) {
+  return model == ClutModel::Paper ? ClutTrackerd::Config::paper() : ClutTrackerd::Config{};
+}
 
 struct CameraCalibration {
   bool ok = false;
@@ -167,7 +173,7 @@ struct CameraCalibration {
   cc.tilt_min_rad = lim.tilt_min_rad, cc.tilt_max_rad = lim.tilt_max_rad;
   if (lim.pan_step_rad > 0) cc.position_tolerance_rad = lim.pan_step_rad;
   auto calibration = LutCalibration<double>::create(cc);
-  ClutTrackerd::Config tc;
+  ClutTrackerd::Config tc = scenario_tracker_config(cfg.clut_model);
   tc.search_scale = cfg.search_scale;
   auto tracker = ClutTrackerd::create(tc);
   if (!calibration) {
@@ -362,6 +368,7 @@ class StereoTrack {
   [[nodiscard]] StereoCamera& camera(int i) { return cams_[static_cast<std::size_t>(i)]; }
   [[nodiscard]] const TriangulationConfigd& rig() const { return rig_; }
   void set_target_shape(TargetShape s) { shape_ = s; }
+  void set_clut_model(ClutModel m) { clut_model_ = m; }
   [[nodiscard]] TargetShape target_shape() const { return shape_; }
 
   /// Learns the colour in `window[i]` of a fresh frame of each camera (the operator's window, paper
@@ -371,7 +378,7 @@ class StereoTrack {
     for (std::size_t i = 0; i < 2; ++i) {
       StereoCamera& cam = cams_[i];
       CameraTrack& ct = tracks_[i];
-      ClutTrackerd::Config tc;
+      ClutTrackerd::Config tc = scenario_tracker_config(clut_model_);
       tc.search_scale = search_scale;
       ct.tracker = ClutTrackerd::create(tc);
       ct.have_last = false;
@@ -424,6 +431,7 @@ class StereoTrack {
   std::array<drivers::ColourFrame, 2> last_frames_;
   TriangulationConfigd rig_;
   TargetShape shape_ = TargetShape::Round;
+  ClutModel clut_model_ = ClutModel::Discriminative;
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -534,6 +542,7 @@ struct LutScenarioConfig {
   int residual_cell_px = 20;  ///< residual map resolution
   std::uint64_t seed = 1;
   sim::StereoRigSpec rig;
+  ClutModel clut_model = ClutModel::Discriminative;
 };
 
 /// Pointing residual of one method over the image (px): where the pixel's target lands after one
@@ -651,6 +660,7 @@ inline void pointing_residuals(const sim::PtuCameraModel& model, const PtuLutd& 
     CameraCalibrationConfig cc;
     cc.grid_step_px = cfg.grid_step_px;
     cc.learning_window = *lw;
+    cc.clut_model = cfg.clut_model;
     StereoCamera sc = bind(cam);
     rep.calibration = calibrate_camera(sc, cc, progress, stop);
     rep.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -692,6 +702,7 @@ struct DistanceTableConfig {
   /// triangulate() as in paper 1. Both are reported (DistanceTableRow::estimate / uncorrected).
   TargetShape shape = TargetShape::Flat;
   std::uint64_t seed = 1;
+  ClutModel clut_model = ClutModel::Discriminative;
 };
 
 struct DistanceTableRow {
@@ -731,6 +742,7 @@ struct DistanceTableResult {
     scene.sheets.push_back(sheet);
     StereoTrack st(bind(rig.left), bind(rig.right), rig.spec.baseline_m);
     st.set_target_shape(cfg.shape);
+    st.set_clut_model(cfg.clut_model);
     std::array<Rect, 2> windows;
     const auto b = predict_bearings(st.rig(), d, 0.0);
     for (int i = 0; i < 2; ++i) {
@@ -1008,6 +1020,7 @@ struct FollowStereoConfig {
   TargetShape shape = TargetShape::Round;
   sim::StereoRigSpec rig;
   std::uint64_t seed = 1;
+  ClutModel clut_model = ClutModel::Discriminative;
   double fail_left_at_s = -1, fail_right_at_s = -1,
          fail_base_at_s = -1;  ///< simulated failures (< 0: none)
 };
@@ -1063,6 +1076,7 @@ struct FollowStereoResult {
   }
   StereoTrack st(bind(rig.left), bind(rig.right), cfg.rig.baseline_m);
   st.set_target_shape(cfg.shape);
+  st.set_clut_model(cfg.clut_model);
   // The operator points both cameras at the standing target and draws the learning window on the
   // shirt.
   const sim::PersonState p0 = world.person(0);
