@@ -1808,7 +1808,8 @@ TEMPLATE_TEST_CASE("ClutTracker (default): zero allocations, also through Lost a
   std::vector<Frame> frames;
   for (int k = 0; k < 6; ++k) frames.push_back(scene.render(160.0 + 3 * k, 120.0, kAx, kAx));
   const Frame empty = scene.render(-1000.0, -1000.0, kAx, kAx);
-  const Frame far = scene.render(60.0, 60.0, kAx, kAx);
+  // 55 px from where it was lost: inside the grown window (max_lost_growth 3), not at its centre.
+  const Frame far = scene.render(130.0, 110.0, kAx, kAx);
   auto tracker = pfollow::ClutTracker<TestType>::create({});
   REQUIRE(tracker.has_value());
   const ImageView first = view_of(frames[0].image, PixelFormat::Rgb8);
@@ -1870,7 +1871,7 @@ TEMPLATE_TEST_CASE("ClutTracker (default): new config fields validate", "[clut]"
   c.reacquire_candidates = 9;
   expect(c, ClutConfigError::InvalidMeanShift);
   c = {};
-  c.model_update_rate = 2;
+  c.model_update_min_confidence = 2;
   expect(c, ClutConfigError::InvalidModelUpdate);
   CHECK(std::string(pfollow::to_string(ClutTrackStatus::Ambiguous)) == "Ambiguous");
 }
@@ -1932,4 +1933,55 @@ TEST_CASE("ClutTracker (default): simulated hallway, a poster close to the shirt
   }
   // With the close colour it follows the person (nearly) throughout.
   if (!same_colour) CHECK(tracking >= present_frames - 2);
+}
+
+TEST_CASE("ClutTracker (default): the guarded model update follows a slow change of light",
+          "[clut]") {
+  // The shirt's red turns orange over 60 frames (RGB 190, 50, 40 -> 170, 110, 30: normalised g
+  // from 45 to 91, far outside the learned g run). Without the update the tracker loses it; with an
+  // update after every 3 confident frames it follows. Oracle: the disc's rendered centre.
+  const std::uint32_t seed = 41u;
+  INFO("seed " << seed);
+  const int interval = GENERATE(0, 3);
+  INFO("model_update_interval " << interval);
+  Scene scene(seed);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> noise(-6, 6);
+  auto shirt_frame = [&](double t, double cx) {
+    Frame f = scene.render(cx, 120.0, kAx, kAx);  // the disc's pixels, then recoloured
+    const cv::Vec3d c = cv::Vec3d(190, 50, 40) * (1 - t) + cv::Vec3d(170, 110, 30) * t;
+    cv::Mat mask(f.image.size(), CV_8U, cv::Scalar(0));
+    cv::circle(mask, cv::Point(static_cast<int>(std::lround(cx)), 120), kAx - 1, cv::Scalar(255),
+               cv::FILLED);
+    for (int v = 0; v < mask.rows; ++v)
+      for (int u = 0; u < mask.cols; ++u)
+        if (mask.at<std::uint8_t>(v, u) != 0)
+          for (int k = 0; k < 3; ++k)
+            f.image.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<std::uint8_t>(c[k] + noise(rng));
+    return f;
+  };
+  pfollow::ClutTrackerd::Config cfg;
+  cfg.model_update_interval = interval;
+  auto tracker = pfollow::ClutTrackerd::create(cfg);
+  REQUIRE(tracker.has_value());
+  const Frame f0 = shirt_frame(0, 160);
+  REQUIRE(
+      tracker->learn(view_of(f0.image, PixelFormat::Rgb8), kLearnWindow, {138, 98, 45, 45}).ok());
+  int tracking_late = 0;
+  int updates = 0;
+  for (int k = 1; k <= 60; ++k) {
+    const double cx = 160 + 20 * std::sin(k / 10.0);
+    const Frame f = shirt_frame(k / 60.0, cx);
+    const auto r = tracker->update(view_of(f.image, PixelFormat::Rgb8));
+    updates += r.model_updated ? 1 : 0;
+    if (r.ok()) CHECK(std::abs(r.u - cx) <= 2.0);  // never Tracking off the disc
+    if (k > 50) tracking_late += r.ok() ? 1 : 0;
+  }
+  if (interval == 0) {
+    CHECK(updates == 0);
+    CHECK(tracking_late == 0);  // the orange disc is no longer the learned colour
+  } else {
+    CHECK(updates >= 5);
+    CHECK(tracking_late == 10);
+  }
 }

@@ -88,8 +88,13 @@ TEST_CASE(
     WARN("skipped: " << video << " not found (set PFOLLOW_VTEST)");
     return;
   }
-  const std::string sequence =
-      GENERATE(as<std::string>{}, "red_jacket", "navy_red_jacket", "dark_coat");
+  // The first three were labelled while the tracker was developed; light_blue_jacket was labelled
+  // afterwards and held out. On it (a pale, low-chroma jacket, lost behind the sign at 145-150 and
+  // then taken for another pedestrian of similar colours) the two strict properties do not hold:
+  // measured P20 0.37, 7 confident frames more than 50 px off. It still beats the baseline.
+  const std::string sequence = GENERATE(as<std::string>{}, "red_jacket", "navy_red_jacket",
+                                        "dark_coat", "light_blue_jacket");
+  const bool held_out = sequence == "light_blue_jacket";
   std::ifstream in(std::string(PFOLLOW_SOURCE_DIR) + "/examples/data/vtest_labels/" + sequence +
                    ".csv");
   REQUIRE(in);
@@ -108,10 +113,12 @@ TEST_CASE(
                 << p.precision_20px << " CE " << p.mean_centre_error << " AUC " << p.success_auc
                 << "; OpenCV ratio meanShift P20 " << m.precision_20px << " AUC " << m.success_auc);
   REQUIRE(run.learned.ok());
-  // The person stays visible in every labelled sequence.
-  CHECK(p.precision_20px >= 0.90);
   CHECK(p.precision_20px > m.precision_20px + 0.2);
   CHECK(p.success_auc > m.success_auc);
-  // Never Tracking with high confidence while more than 50 px off the person.
-  CHECK(ex::confident_misses(run.pfollow, truth.boxes, 0.5, 50.0) == 0);
+  if (!held_out) {
+    // The person stays visible in every labelled sequence.
+    CHECK(p.precision_20px >= 0.90);
+    // Never Tracking with high confidence while more than 50 px off the person.
+    CHECK(ex::confident_misses(run.pfollow, truth.boxes, 0.5, 50.0) == 0);
+  }
 }

@@ -13,19 +13,22 @@
 /// - "More than 1 % of the learning window size": bin count > threshold_fraction * (pixel count of
 ///   the clipped learning window, background pixels included).
 /// - A frame with too few target pixels (min_pixels) is "lost"; the search window then keeps its
-///   centre and grows by lost_growth per frame until it covers the whole image, so the person is
-///   found again wherever they reappear. The paper has no lost state.
+///   centre and grows by lost_growth per frame, in Config::paper() until it covers the whole
+///   image, so the person is found again wherever they reappear. The paper has no lost state. By
+///   default the centre moves on with the predicted velocity, the window grows to at most
+///   max_lost_growth times its size, and the most confident of the densest candidate blobs in it
+///   is taken back.
 /// - Tracking starts at the centre of mass of the learned target pixels in the learning window.
 /// - As in the paper, the r and g tables are separable: a pixel whose r8 lies in one colour's
 ///   interval and whose g8 lies in another's passes too (see the multi-coloured shirt test).
 /// - The paper learns the target's colours without looking at the background, so on real video a
 ///   table of the torso's colours labels most of the surroundings too (greys, skin, floor). The
 ///   default model (ClutModel::Discriminative) also learns the colours of a ring around the
-///   learning window and keeps only the colours where the target clearly outnumbers the ring
-///   (Swain and Ballard's ratio histogram; Collins, Liu and Leordeanu's online feature selection),
-///   still as the paper's two separable tables, so the per-pixel kernel and its speed are
-///   unchanged. Learning fails (NotDiscriminative) when no such table exists. ClutModel::Paper
-///   keeps the paper's table for its figures.
+///   person's box and of the rest of the image, and keeps only the colours where the target
+///   clearly outnumbers them (Swain and Ballard's ratio histogram; Collins, Liu and Leordeanu's
+///   online feature selection), still as the paper's two separable tables, so the per-pixel
+///   kernel and its speed are unchanged. Learning fails (NotDiscriminative) when no such table
+///   exists. ClutModel::Paper keeps the paper's table for its figures.
 /// - The paper's tracker has no confidence and no size; ClutTracker reports a box that follows the
 ///   blob's second moments (CamShift), a confidence that falls when the blob grows over the
 ///   background as well as when it shrinks, and Ambiguous when the search window fills up.
@@ -65,7 +68,7 @@ enum class ClutConfigError : std::uint8_t {
   InvalidSearchScale,        ///< search_scale < 1, NaN or infinite
   InvalidMinPixelsFraction,  ///< min_pixels_fraction outside [0, 1] or NaN
   InvalidMinPixelsFloor,     ///< min_pixels_floor < 1
-  InvalidLostGrowth,         ///< lost_growth < 1, NaN or infinite
+  InvalidLostGrowth,         ///< lost_growth < 1, NaN or infinite, or max_lost_growth < 1 or NaN
   InvalidRingWidth,  ///< ring_width_fraction outside (0, 4] or ring_gap_fraction outside [0, 4]
   InvalidBackgroundWeight,  ///< background_weight / image_background_weight < 0, NaN or infinite,
                             ///< or background_prior_fraction not in [0, 1]
@@ -78,7 +81,7 @@ enum class ClutConfigError : std::uint8_t {
                        ///< [0, 100], reacquire_candidates
                        ///< not in [0, 8], velocity_gain not in [0, 1), max_predicted_frames or
                        ///< reference_frames < 0
-  InvalidModelUpdate,  ///< model_update_rate outside [0, 1] or the guard outside [0, 1]
+  InvalidModelUpdate,  ///< model_update_interval < 0 or model_update_min_confidence not in [0, 1]
 };
 
 [[nodiscard]] constexpr const char* to_string(ClutConfigError e) noexcept {
@@ -141,15 +144,16 @@ enum class ClutModel : std::uint8_t {
   /// Paper 1, Sec. V: every r (g) bin holding more than threshold_fraction of the learning
   /// window's pixels. Looks at the target only.
   Paper,
-  /// The paper's table cut down to the colours that tell the target from a ring around it: the
-  /// r runs x g runs (at most two of each) that maximise sum over their (r, g) cells of
-  /// T(cell) - background_weight * B(cell), with T and B the learning window's and the ring's
-  /// pixel counts (B plus a prior count, ClutLearnConfig::background_prior_fraction), over bins the
-  /// paper's 1 % rule selects. A cell is worth taking when its
-  /// likelihood ratio T / B exceeds background_weight (Swain and Ballard's ratio histogram); with
-  /// the default ring (the search window of search_scale 2 minus the learning window) the counts
-  /// are those the tracker meets in its search window, so the objective is the target pixels
-  /// gained minus background_weight times the background pixels let in.
+  /// The paper's table cut down to the colours that tell the target from its surroundings: the
+  /// r runs x g runs (at most two of each) that maximise the sum over their (r, g) cells of
+  /// T(cell) - background_weight * B(cell), over bins the paper's 1 % rule selects. T counts the
+  /// learning window's pixels; B the ring's around the person's box, plus the rest of the image's
+  /// scaled to the ring's pixel count (image_background_weight) and an optional prior count
+  /// (background_prior_fraction). A cell is worth taking when its likelihood ratio T / B exceeds
+  /// background_weight (Swain and Ballard's ratio histogram); B is in the proportions of the
+  /// ring, which is about what the tracker's search window holds around the target, so the
+  /// objective is the target pixels gained minus background_weight times the background pixels
+  /// let in.
   Discriminative,
 };
 
@@ -845,6 +849,8 @@ struct ClutTrackResult {
   Scalar scale = 1;
   /// Target pixels / pixels of the (clipped) search window, first pass; 0 for an empty window.
   Scalar fill_fraction = 0;
+  /// This frame relearned the table (Config::model_update_interval).
+  bool model_updated = false;
 
   [[nodiscard]] constexpr bool ok() const noexcept { return status == ClutTrackStatus::Tracking; }
 };
@@ -872,7 +878,11 @@ class ClutTracker {
     Scalar min_pixels_fraction =
         Scalar(0.1);            ///< Lost below this fraction of the learned target pixel count...
     int min_pixels_floor = 10;  ///< ...or below this many pixels (the larger of the two applies)
-    Scalar lost_growth = Scalar(1.5);  ///< search window growth per Lost frame (1 = no growth)
+    Scalar lost_growth = Scalar(1.5);  ///< search window growth per Lost frame (1 = no growth)...
+    /// ...up to this many times the tracking window, >= 1 (paper: infinity, i.e. until the window
+    /// covers the image). A person does not cross the image in a few frames; a window over the
+    /// whole image finds whoever else wears the colour.
+    Scalar max_lost_growth = Scalar(3);
     /// Box size follows the blob's spread (false: the learned size throughout, as in the paper).
     bool adapt_size = true;
     Scalar max_size_step = Scalar(0.05);  ///< largest relative size change per frame, in [0, 1)
@@ -907,15 +917,17 @@ class ClutTracker {
     /// ...or this many reference spreads (sigma) if more, >= 0 (a flat target larger than its
     /// learning window is then measured whole: its spread feeds triangulate_planar_target()).
     Scalar core_sigmas = Scalar(4);
-    /// Model update: every frame with confidence >= model_update_min_confidence, the tracker
-    /// relearns (learn_clut(), same config) from its current learning window and person box and
-    /// takes the new table when it learns Ok, blended through the learned pixel count and spread
-    /// by this rate (0: never update, the default).
-    Scalar model_update_rate = 0;
+    /// Slow model update (0: never, the default): after every model_update_interval consecutive
+    /// Tracking frames with confidence >= model_update_min_confidence (the guard: a doubtful frame
+    /// would teach the background), the tracker relearns (learn_clut(), same config) on the
+    /// current frame from its learning window and person box, placed and scaled as the box is,
+    /// and takes the new table only when it learns Ok (it still tells the person from the ring
+    /// and the image). The reference blob is kept. For slowly changing light.
+    int model_update_interval = 0;
+    Scalar model_update_min_confidence = Scalar(0.8);  ///< in [0, 1]
     /// Confidence from the blob's agreement with the learned one (ClutTrackResult::confidence);
     /// false: the pixel share min(1, n / learned count).
     bool blob_confidence = true;
-    Scalar model_update_min_confidence = Scalar(0.8);
 
     /// Paper 1 as printed: the paper's table, fixed size, one centre of mass per frame, no
     /// ambiguity, confidence = pixel share.
@@ -931,6 +943,7 @@ class ClutTracker {
       c.blob_confidence = false;
       c.reacquire_candidates = 0;
       c.velocity_gain = 0;
+      c.max_lost_growth = std::numeric_limits<Scalar>::infinity();
       return c;
     }
 
@@ -942,7 +955,7 @@ class ClutTracker {
       if (!(min_pixels_fraction >= 0 && min_pixels_fraction <= 1))
         return ClutConfigError::InvalidMinPixelsFraction;
       if (min_pixels_floor < 1) return ClutConfigError::InvalidMinPixelsFloor;
-      if (!(lost_growth >= 1 && std::isfinite(lost_growth)))
+      if (!(lost_growth >= 1 && std::isfinite(lost_growth)) || !(max_lost_growth >= 1))
         return ClutConfigError::InvalidLostGrowth;
       if (!(max_size_step >= 0 && max_size_step < 1) ||
           !(min_size_scale > 0 && min_size_scale <= 1) ||
@@ -958,7 +971,7 @@ class ClutTracker {
           reacquire_candidates > 8 || !(velocity_gain >= 0 && velocity_gain < 1) ||
           max_predicted_frames < 0 || reference_frames < 0)
         return ClutConfigError::InvalidMeanShift;
-      if (!(model_update_rate >= 0 && model_update_rate <= 1) ||
+      if (model_update_interval < 0 ||
           !(model_update_min_confidence >= 0 && model_update_min_confidence <= 1))
         return ClutConfigError::InvalidModelUpdate;
       return ClutConfigError::Ok;
@@ -1023,10 +1036,11 @@ class ClutTracker {
     box_dv_ = b.v - m.v;
     box_w_ = b.width;
     box_h_ = b.height;
-    person_box_offset_ = person_box.empty()
-                             ? Rect{}
-                             : Rect{person_box.x - r.window.x, person_box.y - r.window.y,
-                                    person_box.width, person_box.height};
+    has_person_box_ = !person_box.empty();
+    const ClutBox<Scalar> wb = box_of<Scalar>(r.window);
+    win_du_ = wb.u - m.u;
+    win_dv_ = wb.v - m.v;
+    update_streak_ = 0;
     scale_ = 1;
     growth_ = 1;
     lost_frames_ = 0;
@@ -1147,8 +1161,14 @@ class ClutTracker {
     out.lost_frames = 0;
     out.box = box_at(m.u, m.v);
     out.scale = scale_;
-    if (config_.model_update_rate > 0 && out.confidence >= config_.model_update_min_confidence)
-      update_model(image);
+    if (config_.model_update_interval > 0) {
+      update_streak_ =
+          out.confidence >= config_.model_update_min_confidence ? update_streak_ + 1 : 0;
+      if (update_streak_ >= config_.model_update_interval) {
+        update_streak_ = 0;
+        out.model_updated = update_model(image);
+      }
+    }
     return out;
   }
 
@@ -1232,7 +1252,7 @@ class ClutTracker {
       prev_u_ += vel_u_;
       prev_v_ += vel_v_;
     }
-    if (!covers_image()) growth_ *= config_.lost_growth;
+    if (!covers_image()) growth_ = std::min(growth_ * config_.lost_growth, config_.max_lost_growth);
     if (lost_frames_ < std::numeric_limits<int>::max()) ++lost_frames_;
     out.lost_frames = lost_frames_;
     out.box = box();
@@ -1401,33 +1421,20 @@ class ClutTracker {
 
   /// Relearns from the current learning window (and person box) and blends the learned blob
   /// statistics; keeps the old table unless the new one learns Ok.
-  void update_model(const ImageView& image) noexcept {
-    const Scalar lw = static_cast<Scalar>(learn_width_) * scale_;
-    const Scalar lh = static_cast<Scalar>(learn_height_) * scale_;
+  /// Relearns on `image` from the learning window and person box where the box is now; true
+  /// when the new table was taken.
+  [[nodiscard]] bool update_model(const ImageView& image) noexcept {
+    const int lw =
+        std::max(1, static_cast<int>(std::lround(static_cast<double>(scale_) * learn_width_)));
+    const int lh =
+        std::max(1, static_cast<int>(std::lround(static_cast<double>(scale_) * learn_height_)));
     const Rect window =
-        Rect::centered(centre_u_, centre_v_, std::max(1, static_cast<int>(std::lround(lw))),
-                       std::max(1, static_cast<int>(std::lround(lh))));
-    Rect person{};
-    if (!person_box_offset_.empty()) {
-      const ClutBox<Scalar> b = box();
-      person = to_rect(b);
-    }
+        Rect::centered(prev_u_ + win_du_ * scale_, prev_v_ + win_dv_ * scale_, lw, lh);
+    const Rect person = has_person_box_ ? to_rect(box()) : Rect{};
     const ClutLearnResult r = learn_clut(image, window, person, config_.learning);
-    if (!r.ok()) return;
-    const Scalar a = config_.model_update_rate;
-    if (a >= 1) {
-      clut_ = r.clut;
-    } else {
-      // A 0/1 table cannot be blended: take the new one only where both agree or the rate
-      // decides (rate >= 0.5: the new table; below: the intersection, which can only shrink the
-      // set of colours, never let the background in).
-      for (std::size_t x = 0; x < 256; ++x) {
-        clut_.r[x] =
-            static_cast<std::uint8_t>(a >= Scalar(0.5) ? r.clut.r[x] : (clut_.r[x] & r.clut.r[x]));
-        clut_.g[x] =
-            static_cast<std::uint8_t>(a >= Scalar(0.5) ? r.clut.g[x] : (clut_.g[x] & r.clut.g[x]));
-      }
-    }
+    if (!r.ok()) return false;
+    clut_ = r.clut;
+    return true;
   }
 
   Config config_;
@@ -1454,7 +1461,10 @@ class ClutTracker {
   Scalar box_dv_ = 0;
   Scalar box_w_ = 0;
   Scalar box_h_ = 0;
-  Rect person_box_offset_{};
+  bool has_person_box_ = false;
+  Scalar win_du_ = 0;  ///< learning window centre - blob centre at learning (px, scale 1)
+  Scalar win_dv_ = 0;
+  int update_streak_ = 0;
   Scalar prev_u_ = 0;  ///< last Tracking centre of mass (px), the box's anchor
   Scalar prev_v_ = 0;
   Scalar vel_u_ = 0;  ///< predicted centre motion per frame (px)
