@@ -1,5 +1,5 @@
 # Thin example executables: one per examples/<name>.cpp, binding pfollow to OpenCV and drivers.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video)
 file(GLOB pfollow_example_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(src IN LISTS pfollow_example_sources)
   get_filename_component(name ${src} NAME_WE)
@@ -27,6 +27,7 @@ if(PFOLLOW_INSTALL_EXAMPLES)
           COMPONENT examples)
   install(FILES data/wheel_motor_log.csv DESTINATION ${pfollow_example_data_dir} COMPONENT examples)
 endif()
+target_link_libraries(track_video PRIVATE opencv_video)  # cv::meanShift, cv::CamShift baselines
 
 # Command-line behaviour of the follower binaries: exit codes and messages (tests/cli/expect.cmake).
 if(PFOLLOW_BUILD_TESTS)

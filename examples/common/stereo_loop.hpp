@@ -80,7 +80,13 @@ struct CameraCalibrationConfig {
   double border_margin_px = 36;
   int settle_frames = 3;  ///< the tracker needs a frame or two to re-centre its window after a jump
   double search_scale = 2.5;
+  ClutModel clut_model = ClutModel::Discriminative;  ///< Paper: ClutTrackerd::Config::paper()
 };
+
+/// The tracker config of a CLUT model: the library's default, or paper 1's tracker as printed.
+[[nodiscard]] inline ClutTrackerd::Config tracker_config_for(ClutModel model) {
+  return model == ClutModel::Paper ? ClutTrackerd::Config::paper() : ClutTrackerd::Config{};
+}
 
 struct CameraCalibration {
   bool ok = false;
@@ -118,7 +124,7 @@ struct CameraCalibration {
   cc.tilt_min_rad = lim.tilt_min_rad, cc.tilt_max_rad = lim.tilt_max_rad;
   if (lim.pan_step_rad > 0) cc.position_tolerance_rad = lim.pan_step_rad;
   auto calibration = LutCalibration<double>::create(cc);
-  ClutTrackerd::Config tc;
+  ClutTrackerd::Config tc = tracker_config_for(cfg.clut_model);
   tc.search_scale = cfg.search_scale;
   auto tracker = ClutTrackerd::create(tc);
   if (!calibration) {
@@ -252,6 +258,7 @@ class StereoTrack {
     config_.max_skew_s = 0.02;
   }
   void set_target_shape(TargetShape s) { config_.shape = s; }
+  void set_clut_model(ClutModel m) { clut_model_ = m; }
   [[nodiscard]] TargetShape target_shape() const { return config_.shape; }
   [[nodiscard]] const TriangulationConfigd& rig() const { return config_.rig; }
   [[nodiscard]] StereoCamera& camera(int i) { return cams_[static_cast<std::size_t>(i)]; }
@@ -264,6 +271,7 @@ class StereoTrack {
                                   double search_scale, std::optional<DeviceFailure>& device) {
     std::array<PtuTrackerConfigd, 2> tc;
     for (std::size_t i = 0; i < 2; ++i) {
+      tc[i].tracker = tracker_config_for(clut_model_);
       tc[i].tracker.search_scale = search_scale;
       tc[i].bearing_offset_rad = luts.offset_rad(static_cast<int>(i));
       tc[i].range = range_of(cams_[i].ptu->limits());
@@ -334,6 +342,7 @@ class StereoTrack {
   std::array<StereoCamera, 2> cams_;
   std::array<drivers::ColourFrame, 2> frames_;
   StereoConfigd config_;
+  ClutModel clut_model_ = ClutModel::Discriminative;
   std::optional<StereoFollowerd> follower_;
 };
 

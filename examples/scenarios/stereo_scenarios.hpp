@@ -173,6 +173,7 @@ struct LutScenarioConfig {
   int residual_cell_px = 20;  ///< residual map resolution
   std::uint64_t seed = 1;
   sim::StereoRigSpec rig;
+  ClutModel clut_model = ClutModel::Discriminative;
 };
 
 /// Pointing residual of one method over the image (px): where the pixel's target lands after one
@@ -290,6 +291,7 @@ inline void pointing_residuals(const sim::PtuCameraModel& model, const PtuLutd& 
     CameraCalibrationConfig cc;
     cc.grid_step_px = cfg.grid_step_px;
     cc.learning_window = *lw;
+    cc.clut_model = cfg.clut_model;
     StereoCamera sc = bind(cam);
     rep.calibration = calibrate_camera(sc, cc, progress, stop);
     rep.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -331,6 +333,7 @@ struct DistanceTableConfig {
   /// triangulate() as in paper 1. Both are reported (DistanceTableRow::estimate / uncorrected).
   TargetShape shape = TargetShape::Flat;
   std::uint64_t seed = 1;
+  ClutModel clut_model = ClutModel::Discriminative;
 };
 
 struct DistanceTableRow {
@@ -370,6 +373,7 @@ struct DistanceTableResult {
     scene.sheets.push_back(sheet);
     StereoTrack st(bind(rig.left), bind(rig.right), rig.spec.baseline_m);
     st.set_target_shape(cfg.shape);
+    st.set_clut_model(cfg.clut_model);
     std::array<Rect, 2> windows;
     const auto b = predict_bearings(st.rig(), d, 0.0);
     for (int i = 0; i < 2; ++i) {
@@ -459,6 +463,7 @@ struct FollowStereoConfig {
   TargetShape shape = TargetShape::Round;
   sim::StereoRigSpec rig;
   std::uint64_t seed = 1;
+  ClutModel clut_model = ClutModel::Discriminative;
   double fail_left_at_s = -1, fail_right_at_s = -1,
          fail_base_at_s = -1;  ///< simulated failures (< 0: none)
 };
@@ -513,6 +518,7 @@ struct FollowStereoResult {
   if (cfg.fail_base_at_s >= 0) base.fail_at(cfg.fail_base_at_s);
   StereoTrack st(bind(rig.left), bind(rig.right), cfg.rig.baseline_m);
   st.set_target_shape(cfg.shape);
+  st.set_clut_model(cfg.clut_model);
   // The operator points both cameras at the standing target and draws the learning window on the
   // shirt.
   const sim::PersonState p0 = world.person(0);
