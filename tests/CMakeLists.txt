@@ -14,7 +14,7 @@ list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
 foreach(src IN LISTS pfollow_test_sources)
   get_filename_component(name ${src} NAME_WE)
   file(STRINGS ${src} pfollow_integration_includes
-       REGEX "^#include [<\"](opencv2/|pfollow/opencv/|sim/|scenarios/|drivers/|common/)")
+       REGEX "^#include [<\"](opencv2/|pfollow/opencv/|sim/|scenarios/|drivers/|common/|datasets/)")
   add_executable(${name} ${src})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   if(pfollow_integration_includes)
