@@ -1,4 +1,4 @@
-// Tests for the paper-2 side of issue 5: scenario follow-rgbd
+// Tests for paper 2's scenario follow-rgbd
 // (examples/scenarios/rgbd_scenarios.hpp) in its short form, the per-frame pipeline and wheel loop
 // (common/rgbd_loop.hpp), the simulated Kinect (examples/sim/sim_rgbd.hpp) and recorded sessions
 // (examples/drivers/recorded_rgbd.hpp).
@@ -65,7 +65,7 @@ TEST_CASE("follow-rgbd (short form): identity, re-identification, no distractor 
           "[rgbd][scenario]") {
   // Seed 2. Over seeds 1-5 the short form gave 91.3, 98.0, 91.9, 98.0, 92.6 % (re-identified after
   // 3 to 40 frames: side views on the way back give one cue only, which may not re-acquire), never
-  // a distractor frame; see the report of issue 5.
+  // a distractor frame.
   ex::FollowRgbdConfig cfg = ex::FollowRgbdConfig::short_form();
   cfg.seed = 2;
   INFO("seed " << cfg.seed);
@@ -85,7 +85,7 @@ TEST_CASE("follow-rgbd (short form): identity, re-identification, no distractor 
   // The events happened: distractors beside the target, the target out of view and back.
   CHECK(crowded >= 30);
   REQUIRE(r.absences >= 1);
-  // Figures of issue 5.
+  // The scenario's figures.
   CHECK(r.distractor_frames == 0);
   CHECK(r.identification_accuracy >= ex::kPaperIdentificationAccuracy);
   CHECK(r.reidentified == r.absences);

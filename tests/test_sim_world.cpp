@@ -1,4 +1,4 @@
-// Tests for the simulated world of issue 5: examples/sim/world.hpp (motors, kinematics, persons,
+// Tests for the simulated world: examples/sim/world.hpp (motors, kinematics, persons,
 // scenes), body_pose.hpp (joints vs. pfollow::measure_body_lengths), scene_renderer.hpp (labels,
 // depth, the base frame) and sim_base.hpp (drivers::RobotBase, failures), against closed forms.
 #include <catch2/catch.hpp>

@@ -1,11 +1,11 @@
 // Tests for examples/sim/sim_stereo.hpp and examples/scenarios/stereo_scenarios.hpp: the simulated
 // EVI-D100 cameras, and paper 1's scenarios in a short form (coarse calibration grid, fewer frames,
-// a short walk) against the figures: the LUT beats a single gain, Table I at 1-2.5 m no
+// a short walk) against the target figures: the LUT beats a single gain, Table I at 1-2.5 m no
 // worse than the paper's, the following distance within 10 cm of 1.5 m with a standard deviation
 // under 13 cm.
 // The renderer is ~100x slower in the ASan + UBSan Debug build (10-25 us per pixel): without NDEBUG
 // a smoke form runs (no rendered calibration; Table I, following, failures and stop with the oracle
-// LUT model_lut and a few frames each) and the figures are asserted only in optimised
+// LUT model_lut and a few frames each) and the target figures are asserted only in optimised
 // builds.
 #include <catch2/catch.hpp>
 
@@ -219,7 +219,7 @@ TEST_CASE("paper 1 scenarios, short form", "[stereo_scenarios]") {
       CHECK(row.uncorrected.n == static_cast<std::size_t>(cfg.frames));
       CHECK(row.frames_failed == 0);
       CHECK(std::abs(raw_err - bias) < 0.005);
-      // The figure, row by row: mean error and standard deviation no worse than the
+      // The target figure, row by row: mean error and standard deviation no worse than the
       // paper's. Measured (calibrated, grid 80): +0.03 / +0.11 / -0.06 / -0.07 cm, sd <= 0.04 cm.
       CHECK(std::abs(err) <= std::abs(paper_err));
       CHECK(row.estimate.sd <= row.paper->sd_m);

@@ -10,7 +10,7 @@
 ///
 /// Frames: the rig is mounted on the robot base (REP-103); the cameras' pan axes stand at
 /// (forward_m, +-baseline_m / 2, height_m) in the base frame (README: "stereo rig").
-/// Decided (the issue gives no numbers): frames every 1/30 s on the Clock, both cameras exposed at
+/// Decided (no numbers are given): frames every 1/30 s on the Clock, both cameras exposed at
 /// the same instants (frame k at k / 30 s); a PTU command takes effect at once (no VISCA latency)
 /// and the head moves at the commanded fraction of the maximum speed, without acceleration limit.
 #pragma once

@@ -1,5 +1,5 @@
 /// @file
-/// The simulated world of the follower binaries (issue 5): a hallway, persons walking scripted
+/// The simulated world of the follower binaries: a hallway, persons walking scripted
 /// paths and a differential-drive robot with inertia, advanced by SimWorld::sleep_until (it is the
 /// run's drivers::Clock). Deterministic by seed. The sensors (sim_stereo.hpp, sim_rgbd.hpp) render
 /// scene_in_base_frame() with their own camera models; the base driver is sim_base.hpp.
@@ -593,7 +593,7 @@ struct FollowSceneOptions {
   return {{t_s - half, x_m, -side * y}, {t_s + half, x_m, side * y}};
 }
 
-/// The follow scenes of issue 5: person 0 is the target walking `o.path`, starting at
+/// The follow scenes: person 0 is the target walking `o.path`, starting at
 /// (start_distance_m, 0) in front of the robot (origin, facing +x). With o.distractors, person 1
 /// (the target's outfit, stature target + distractor_height_delta_m, every length scaled) crosses
 /// the hallway right-to-left at first_crossing_s and person 2 (the target's body, other_outfit)
