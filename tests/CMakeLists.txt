@@ -11,6 +11,15 @@ list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
 # Core tests link pfollow::pfollow alone (Eigen + the standard library: no OpenCV, no examples/).
 # A test that includes OpenCV, the OpenCV adapters or the simulator / drivers of examples/ is an
 # integration test: it also links OpenCV and sees examples/. Labels: core, integration.
+# A sanitizer build runs what memory and UB errors can hide in: every core test, the fuzz replays
+# and the integration tests of parsers, drivers and whole frames; not the rendered scenarios, whose
+# figures the optimised build checks (they take minutes each under ASan).
+option(PFOLLOW_SANITIZER_TEST_SET "Leave out the rendered-scenario tests (sanitizer builds)" OFF)
+if(PFOLLOW_SANITIZER_TEST_SET)
+  foreach(heavy test_stereo_scenarios test_sim_world test_track_video)
+    list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/${heavy}.cpp)
+  endforeach()
+endif()
 foreach(src IN LISTS pfollow_test_sources)
   get_filename_component(name ${src} NAME_WE)
   file(STRINGS ${src} pfollow_integration_includes
