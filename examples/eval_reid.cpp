@@ -28,7 +28,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include "common/cli.hpp"
+#include "common/options.hpp"
 #include "datasets/msr_action3d.hpp"
 
 #include "pfollow/body_model.hpp"
@@ -273,28 +273,28 @@ int run_clothes(const std::filesystem::path& root);
 }  // namespace
 
 int main(int argc, char** argv) {
-  pfollow::examples::cli::ArgScanner args(argc, argv);
-  std::string option, data;
-  while (args.next_option(option)) {
-    if (option == "--data") {
-      if (!args.take_value(data)) {
-        std::fprintf(stderr, "eval_reid: --data needs a value\n");
-        return 2;
-      }
-    } else {
-      std::fprintf(stderr, "eval_reid: unknown option %s\n", option.c_str());
-      return 2;
-    }
+  const pfollow::examples::cli::OptionParser parser(
+      "eval_reid", "Re-identification on the real development sets (by path; not shipped).",
+      {{"skeleton", "", "The body model across sessions (MSR Action3D) beside nearest neighbour."},
+       {"clothes", "", "Clothing histograms within and across cameras (PKU-Reid) beside OpenCV."},
+       {"all", "", "Both."}},
+      {{"data", "DIR", "the data folder (default: the development data beside the project)"}},
+      "skeleton");
+  std::string error;
+  const auto p = parser.parse(argc, argv, error);
+  if (!p) {
+    std::fprintf(stderr, "eval_reid: %s (see --help)\n", error.c_str());
+    return 2;
   }
-  if (args.help()) {
-    std::printf("usage: eval_reid skeleton|clothes|all [--data DIR]\n");
+  if (p->help) {
+    std::fputs(parser.help(p->command).c_str(), stdout);
     return 0;
   }
+  const std::string data = p->get("data");
   const std::filesystem::path root =
       data.empty() ? pfollow::datasets::data_dir(PFOLLOW_EVAL_DEFAULT_DATA_DIR)
                    : std::filesystem::path(data);
-  const auto& pos = args.positional();
-  const std::string what = pos.empty() ? "skeleton" : pos[0];
+  const std::string& what = p->command;
   if (what == "skeleton") return run_skeleton(root);
   if (what == "clothes") return run_clothes(root);
   if (what == "all") {

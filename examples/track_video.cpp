@@ -26,7 +26,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "common/cli.hpp"
+#include "common/options.hpp"
 #include "common/track_sequence.hpp"
 #include "common/tracking_eval.hpp"
 
@@ -104,10 +104,27 @@ void print_scores(const char* name, const ex::TrackingScores& s) {
 
 int main(int argc, char** argv) {
   Options o;
-  pfollow::examples::cli::ArgScanner args(argc, argv);
-  std::string opt, val;
-  while (args.next_option(opt)) {
-    if (!args.take_value(val)) return fail(opt + " needs a value");
+  static const ex::cli::OptionParser parser(
+      "track_video", "The CLUT tracker on a video (see usage()).", {},
+      {{"video", "FILE", "a video file"},
+       {"images", "DIR", "an image folder"},
+       {"otb", "DIR", "an OTB sequence: groundtruth_rect.txt + img/"},
+       {"labels", "FILE", "ground-truth boxes"},
+       {"out", "DIR", "output folder"},
+       {"annotate", "DIR", "annotated frames here"},
+       {"model", "M", "discriminative or paper"},
+       {"box", "X,Y,W,H", "the first frame's box"},
+       {"first", "N", "first frame"},
+       {"last", "N", "last frame"}});
+  std::string error;
+  const auto parsed = parser.parse(argc, argv, error);
+  if (!parsed) return fail(error);
+  if (parsed->help) {
+    usage();
+    return 0;
+  }
+  for (const auto& [name, val] : parsed->values) {
+    const std::string opt = "--" + name;
     if (opt == "--video")
       o.video = val;
     else if (opt == "--images")
@@ -131,15 +148,8 @@ int main(int argc, char** argv) {
       const auto v = parse_int(val);
       if (!v) return fail(opt + ": not a non-negative integer: " + val);
       (opt == "--first" ? o.first : o.last) = *v;
-    } else {
-      return fail("unknown option " + opt);
     }
   }
-  if (args.help()) {
-    usage();
-    return 0;
-  }
-  if (!args.positional().empty()) return fail("unexpected argument " + args.positional()[0]);
   const int sources = !o.video.empty() + !o.images.empty() + !o.otb.empty();
   if (sources != 1) return fail("give exactly one of --video, --images, --otb (--help)");
 
