@@ -43,9 +43,11 @@ foreach(src IN LISTS pfollow_test_sources)
                        PROPERTIES LABELS ${pfollow_test_label})
 endforeach()
 # The real-video test reads vtest.avi (optional) and runs the OpenCV tracker baselines.
-find_package(OpenCV 4 REQUIRED COMPONENTS video videoio)
-target_link_libraries(test_track_video PRIVATE opencv_video opencv_videoio)
-target_compile_definitions(test_track_video PRIVATE PFOLLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(TARGET test_track_video)
+  find_package(OpenCV 4 REQUIRED COMPONENTS video videoio)
+  target_link_libraries(test_track_video PRIVATE opencv_video opencv_videoio)
+  target_compile_definitions(test_track_video PRIVATE PFOLLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
 
 # Fuzz targets: replayed on their seed corpus here; libFuzzer builds with PFOLLOW_BUILD_FUZZERS.
 add_subdirectory(fuzz)
