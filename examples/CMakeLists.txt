@@ -63,7 +63,7 @@ if(PFOLLOW_BUILD_TESTS)
     pfollow_cli_test(rgbd_follower_config_missing 2 "--config /nonexistent/pfollow.yaml: cannot open"
                      ${rf} --config /nonexistent/pfollow.yaml)
     pfollow_cli_test(rgbd_follower_sigterm 130 "interrupted \\(Ctrl-C or SIGTERM\\): base stopped"
-                     timeout --preserve-status -s TERM 3 ${rf} --resolution 160x120 --out ${pfollow_cli_out}/rgbd_term)
+                     timeout --preserve-status -s TERM 3 ${rf} --stdin --resolution 160x120 --out ${pfollow_cli_out}/rgbd_term)
     pfollow_cli_test(rgbd_follower_sensor_failure 3 "device failure, base stopped: simulated RGB-D sensor"
                      ${rf} --sim-fail sensor@1 --resolution 160x120 --out ${pfollow_cli_out}/rgbd_sensor_fail)
     pfollow_cli_test(rgbd_follower_base_failure 3 "sim base: wheel_speeds: device disconnected"
