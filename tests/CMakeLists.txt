@@ -11,9 +11,10 @@ list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
 # Core tests link pfollow::pfollow alone (Eigen + the standard library: no OpenCV, no examples/).
 # A test that includes OpenCV, the OpenCV adapters or the simulator / drivers of examples/ is an
 # integration test: it also links OpenCV and sees examples/. Labels: core, integration.
-# A sanitizer build runs what memory and UB errors can hide in: every core test, the fuzz replays
-# and the integration tests of parsers, drivers and whole frames; not the rendered scenarios, whose
-# figures the optimised build checks (they take minutes each under ASan).
+# A sanitizer build runs what memory and UB errors can hide in: every core test and the integration
+# tests of parsers, drivers and whole frames; not the rendered scenarios, whose figures the
+# optimised build checks (they take minutes each under ASan), nor the fuzz replays (scripts/fuzz.sh
+# runs the same targets under ASan + UBSan).
 option(PFOLLOW_SANITIZER_TEST_SET "Leave out the rendered-scenario tests (sanitizer builds)" OFF)
 if(PFOLLOW_SANITIZER_TEST_SET)
   foreach(heavy test_stereo_scenarios test_sim_world test_track_video)
@@ -50,7 +51,10 @@ if(TARGET test_track_video)
 endif()
 
 # Fuzz targets: replayed on their seed corpus here; libFuzzer builds with PFOLLOW_BUILD_FUZZERS.
-add_subdirectory(fuzz)
+# (A sanitizer build leaves the replays to scripts/fuzz.sh, which runs them under ASan + UBSan.)
+if(NOT PFOLLOW_SANITIZER_TEST_SET)
+  add_subdirectory(fuzz)
+endif()
 
 # Packaging: the installed package and add_subdirectory both work for a consumer.
 add_test(NAME package:find_package
