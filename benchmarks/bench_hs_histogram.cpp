@@ -148,16 +148,18 @@ void BM_OpenCV_CompareHist(benchmark::State& state) {
   OpenCvScratch s;
   static_cast<void>(run_opencv(f.region, s));
   const cv::Mat probe = s.hist.clone();
-  pfollow::bench::timed_loop(state, "cv_intersection",
-                             [&] { return cv::compareHist(probe, f.target_cv, cv::HISTCMP_INTERSECT); });
+  pfollow::bench::timed_loop(state, "cv_intersection", [&] {
+    return cv::compareHist(probe, f.target_cv, cv::HISTCMP_INTERSECT);
+  });
 }
 
 void BM_Pfollow_Intersection(benchmark::State& state) {
   Fixture& f = fixture();
   pfollow::HsHistogram probe;
   static_cast<void>(run_ours(f.region, probe));
-  pfollow::bench::timed_loop(state, "ours_intersection",
-                             [&] { return pfollow::histogram_intersection(probe, f.target).value; });
+  pfollow::bench::timed_loop(state, "ours_intersection", [&] {
+    return pfollow::histogram_intersection(probe, f.target).value;
+  });
   pfollow::bench::ratio_counter(state, "speedup_vs_opencv", "cv_intersection", "ours_intersection");
 }
 

@@ -30,8 +30,8 @@
 #include <string>
 #include <vector>
 
-#include "drivers/interfaces.hpp"
 #include "common/rgbd_loop.hpp"
+#include "drivers/interfaces.hpp"
 #include "sim/sim_base.hpp"
 #include "sim/sim_rgbd.hpp"
 #include "sim/world.hpp"

@@ -476,8 +476,8 @@ struct FollowTracePoint {
   double robot_x_m, robot_y_m, robot_yaw_rad, person_x_m, person_y_m;
   double v_mps, omega_rad_s, left_set_mps, right_set_mps, left_mps, right_mps;
   bool tracked_left, tracked_right;
-  FollowState state;  ///< the controller's
-  double step_us;     ///< wall time of the library's pair step
+  FollowState state;   ///< the controller's
+  double step_us;      ///< wall time of the library's pair step
   double step_cpu_us;  ///< its thread CPU time
 };
 
