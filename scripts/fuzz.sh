@@ -3,11 +3,14 @@
 # for a fixed budget from its committed seed corpus; fails on the first finding (crash, sanitizer
 # report, invariant violation, leak, timeout or out-of-memory).
 # Usage: bash scripts/fuzz.sh [seconds per target (default 20)] [target ...]
+# PFOLLOW_FUZZ_SEED (default 1) fixes libFuzzer's seed, so a run is reproducible: a shorter or
+# slower run executes a prefix of a longer one's inputs. Set it to 0 for a random seed.
 # Findings are written to build/fuzz/findings/<target>/ (crash-*, leak-*, timeout-*); new inputs
 # found go to build/fuzz/corpus/<target>/ (the committed corpus is only read).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 budget="${1:-20}"
+seed="${PFOLLOW_FUZZ_SEED:-1}"
 shift || true
 all_targets=(steering_serial lut_yaml recorded_session csv_log lut triangulation clut depth hs pid
              identification steering)
@@ -28,8 +31,8 @@ failed=()
 for t in "${targets[@]}"; do
   corpus=build/fuzz/corpus/$t findings=build/fuzz/findings/$t
   mkdir -p "$corpus" "$findings"
-  echo "== fuzz_$t: ${budget} s"
-  if ! build/fuzz/tests/fuzz/fuzz_"$t" -max_total_time="$budget" -timeout=10 -rss_limit_mb=2048 \
+  echo "== fuzz_$t: ${budget} s, seed ${seed}"
+  if ! build/fuzz/tests/fuzz/fuzz_"$t" -max_total_time="$budget" -seed="$seed" -timeout=10 -rss_limit_mb=2048 \
       -max_len=4096 -print_final_stats=1 -artifact_prefix="$findings/" \
       "$corpus" tests/fuzz/corpus/"$t" >"build/fuzz/fuzz_$t.log" 2>&1; then
     echo "fuzz_$t: FINDING (log: build/fuzz/fuzz_$t.log, input: $findings/)" >&2

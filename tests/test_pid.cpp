@@ -656,6 +656,8 @@ TEMPLATE_TEST_CASE("Pid config: validate() names each bad field", "[pid]", float
       {[](C& c) { c.output_max = s_nan; }, PidConfigError::InvalidOutputLimits},
       {[](C& c) { c.integral_min = 1, c.integral_max = 0; }, PidConfigError::InvalidIntegralLimits},
       {[](C& c) { c.integral_min = s_nan; }, PidConfigError::InvalidIntegralLimits},
+      {[](C& c) { c.integral_min = s_inf; }, PidConfigError::InvalidIntegralLimits},
+      {[](C& c) { c.integral_max = -s_inf; }, PidConfigError::InvalidIntegralLimits},
       {[](C& c) { c.derivative_filter_s = -0.01f; }, PidConfigError::InvalidDerivativeFilter},
       {[](C& c) { c.derivative_filter_s = s_inf; }, PidConfigError::InvalidDerivativeFilter},
       {[](C& c) { c.tracking_time_s = -1; }, PidConfigError::InvalidTrackingTime},

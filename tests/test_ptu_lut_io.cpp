@@ -155,6 +155,21 @@ TEMPLATE_TEST_CASE("LUT YAML: in-memory round trip is exact", "[ptu_lut_io]", fl
   }
 }
 
+TEST_CASE("LUT YAML: camera names with YAML structure characters round-trip") {
+  // cv::FileStorage's operator<< would read a leading '{', '[', '}' or ']' as structure syntax
+  // (and throw on a closing one); the encoder writes the name as a plain string.
+  const PtuLut<double> lut = random_lut<double>(kSmall, 7u);
+  for (const std::string name : {"}left", "{left}", "[0]", "]", "a: b", "# c", "x\"y", "-"}) {
+    INFO("name " << name);
+    std::string text;
+    REQUIRE_NOTHROW(text = encode_lut_yaml(lut, name));
+    const auto r = decode_lut_yaml<double>(text, kSmall);
+    INFO("message: " << r.message);
+    REQUIRE(r.ok());
+    CHECK(r.camera_name == name);
+  }
+}
+
 TEST_CASE("LUT YAML: awkward double values survive bit-exactly (-0.0 as +0.0)") {
   PtuLutData<double> d;
   d.grid = kSmall;

@@ -30,7 +30,7 @@ enum class PidConfigError : std::uint8_t {
   InvalidKi,  ///< ki NaN, infinite or < 0
   InvalidKd,  ///< kd NaN, infinite or < 0
   InvalidOutputLimits,  ///< a limit NaN, or not output_min < output_max (infinite limits are fine)
-  InvalidIntegralLimits,    ///< a limit NaN, or integral_min > integral_max
+  InvalidIntegralLimits,    ///< a limit NaN, integral_min > integral_max, min +inf or max -inf
   InvalidDerivativeFilter,  ///< derivative_filter_s NaN, infinite or < 0
   InvalidTrackingTime,      ///< tracking_time_s NaN, infinite or < 0
   InvalidSampleTime,        ///< sample_time_s NaN, infinite or < 0
@@ -171,7 +171,9 @@ struct PidConfig {
     if (!nonneg(ki)) return PidConfigError::InvalidKi;
     if (!nonneg(kd)) return PidConfigError::InvalidKd;
     if (!(output_min < output_max)) return PidConfigError::InvalidOutputLimits;
-    if (!(integral_min <= integral_max)) return PidConfigError::InvalidIntegralLimits;
+    // [+inf, +inf] or [-inf, -inf] would clamp every integral to an infinity.
+    if (!(integral_min <= integral_max && integral_min < kInf && integral_max > -kInf))
+      return PidConfigError::InvalidIntegralLimits;
     if (!nonneg(derivative_filter_s)) return PidConfigError::InvalidDerivativeFilter;
     if (!nonneg(tracking_time_s)) return PidConfigError::InvalidTrackingTime;
     if (!nonneg(sample_time_s)) return PidConfigError::InvalidSampleTime;

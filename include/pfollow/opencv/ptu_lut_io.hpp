@@ -364,7 +364,8 @@ template <typename Scalar>
   fs.writeComment("that brings the node pixel to the image centre ((W-1)/2, (H-1)/2).");
   fs << "format" << lut_format_name;
   fs << "version" << lut_format_version;
-  fs << "camera_name" << camera_name;
+  // cv::write, not operator<<: the latter reads a leading '{', '[', '}' or ']' as structure syntax.
+  cv::write(fs, "camera_name", camera_name);
   fs << "image_width" << g.image_width;
   fs << "image_height" << g.image_height;
   fs << "grid_step_px" << g.step_px;
