@@ -14,6 +14,8 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/LU>
+#include <Eigen/QR>
 
 #include "pfollow/ptu_lut.hpp"
 #include "sim/ptu_camera_model.hpp"
@@ -749,6 +751,120 @@ TEMPLATE_TEST_CASE("PtuLutBuilder: nothing, one, two and collinear measured node
     std::vector<std::pair<int, int>> diag;
     for (int k = 0; k < 14; ++k) diag.push_back({k, k});  // nodes (10k, 10k): collinear
     check_nearest(diag);
+  }
+}
+
+TEMPLATE_TEST_CASE("PtuLutBuilder: few measured nodes against a brute-force oracle", "[ptu_lut]",
+                   float, double) {
+  using S = TestType;
+  // Uneven last spacing in both axes (the last node column / row sits at width - 1).
+  const LutGrid g{203, 147, 10};
+  const unsigned seed = 20261217u;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> iu(0, g.nodes_u() - 1), iv(0, g.nodes_v() - 1);
+  std::uniform_real_distribution<double> val(-0.5, 0.5);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int m = 1 + trial % 6;  // 1..6 measured nodes
+    std::vector<std::pair<int, int>> nodes;
+    if (trial % 5 == 4) {  // collinear on a random line through two nodes
+      const int i0 = iu(rng), j0 = iv(rng);
+      for (int n = 0; n < m; ++n) {
+        const int i = std::min(i0 + 2 * n, g.nodes_u() - 1), j = std::min(j0 + n, g.nodes_v() - 1);
+        if (i == i0 + 2 * n && j == j0 + n) nodes.push_back({i, j});
+      }
+    } else {
+      while (static_cast<int>(nodes.size()) < m) {
+        const std::pair<int, int> nd{iu(rng), iv(rng)};
+        if (std::find(nodes.begin(), nodes.end(), nd) == nodes.end()) nodes.push_back(nd);
+      }
+    }
+    INFO("trial " << trial << ", " << nodes.size() << " nodes");
+    PtuLutBuilder<S> b(g);
+    std::vector<PanTiltd> values;
+    for (const auto& nd : nodes) {
+      values.push_back({val(rng), val(rng)});
+      REQUIRE(b.set_node(
+          nd.first, nd.second,
+          {static_cast<S>(values.back().pan_rad), static_cast<S>(values.back().tilt_rad)}));
+    }
+    bool collinear = nodes.size() < 3;
+    if (!collinear) {
+      collinear = true;
+      for (const auto& nd : nodes)
+        if ((g.node_u(nd.first) - g.node_u(nodes[0].first)) *
+                (g.node_v(nodes[1].second) - g.node_v(nodes[0].second)) !=
+            (g.node_v(nd.second) - g.node_v(nodes[0].second)) *
+                (g.node_u(nodes[1].first) - g.node_u(nodes[0].first)))
+          collinear = false;  // collinear in pixels
+    }
+    const auto lut = b.build_lut();
+    REQUIRE(lut.has_value());
+    int wrong = 0;
+    for (int j = 0; j < g.nodes_v(); ++j)
+      for (int i = 0; i < g.nodes_u(); ++i) {
+        if (b.is_measured(i, j)) continue;
+        const PanTilt<S> got = lut->node(i, j);
+        if (collinear) {  // the value of a nearest measured node (pixels)
+          double best = 1e300;
+          for (const auto& nd : nodes)
+            best = std::min(best, std::hypot(g.node_u(nd.first) - g.node_u(i),
+                                             g.node_v(nd.second) - g.node_v(j)));
+          bool match = false;
+          for (std::size_t n = 0; n < nodes.size(); ++n)
+            if (std::hypot(g.node_u(nodes[n].first) - g.node_u(i),
+                           g.node_v(nodes[n].second) - g.node_v(j)) <= best + 1e-9 &&
+                got.pan_rad == static_cast<S>(values[n].pan_rad) &&
+                got.tilt_rad == static_cast<S>(values[n].tilt_rad))
+              match = true;
+          if (!match) ++wrong;
+        } else {  // the 1/d^2-weighted plane through all measured nodes, by QR of the weighted rows
+          Eigen::MatrixXd X(static_cast<Eigen::Index>(nodes.size()), 3);
+          Eigen::MatrixXd y(static_cast<Eigen::Index>(nodes.size()), 2);
+          for (std::size_t n = 0; n < nodes.size(); ++n) {
+            const double du = g.node_u(nodes[n].first) - g.node_u(i),
+                         dv = g.node_v(nodes[n].second) - g.node_v(j);
+            const double sw = 1.0 / std::hypot(du, dv);
+            const auto r = static_cast<Eigen::Index>(n);
+            X.row(r) << sw, sw * du, sw * dv;
+            y.row(r) << sw * values[n].pan_rad, sw * values[n].tilt_rad;
+          }
+          const Eigen::MatrixXd coef = X.colPivHouseholderQr().solve(y);
+          const double tol = std::is_same<S, float>::value ? 1e-4 : 1e-9;
+          if (!(std::abs(static_cast<double>(got.pan_rad) - coef(0, 0)) <=
+                    tol * (1 + std::abs(coef(0, 0))) &&
+                std::abs(static_cast<double>(got.tilt_rad) - coef(0, 1)) <=
+                    tol * (1 + std::abs(coef(0, 1)))))
+            ++wrong;
+        }
+      }
+    CHECK(wrong == 0);
+  }
+}
+
+TEST_CASE("PtuLutBuilder: one or three measured nodes in a 1024 x 1024 grid build in linear time") {
+  // A million nodes: a fill that searched the whole grid for every node would not finish.
+  const LutGrid g{1024, 1024, 1};
+  for (const int m : {1, 3}) {
+    PtuLutBuilder<double> b(g);
+    REQUIRE(b.set_node(10, 20, {0.1, -0.1}));
+    if (m == 3) {
+      REQUIRE(b.set_node(1000, 30, {0.2, -0.1}));
+      REQUIRE(b.set_node(500, 900, {0.1, -0.3}));
+    }
+    const auto lut = b.build_lut();
+    REQUIRE(lut.has_value());
+    if (m == 1) {
+      CHECK(lut->node(1023, 1023).pan_rad == 0.1);
+      CHECK(lut->node(0, 0).tilt_rad == -0.1);
+    } else {
+      // Three nodes: any weighted least-squares plane is the exact plane through them.
+      Eigen::Matrix3d X;
+      X << 1, 10, 20, 1, 1000, 30, 1, 500, 900;
+      const Eigen::Vector3d pan = X.lu().solve(Eigen::Vector3d(0.1, 0.2, 0.1));
+      for (const auto& [u, v] : {std::pair<int, int>{1023, 0}, {0, 1023}, {512, 512}})
+        CHECK(lut->node(u, v).pan_rad == Approx(pan(0) + pan(1) * u + pan(2) * v).margin(1e-9));
+    }
   }
 }
 

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -344,10 +345,12 @@ class PtuLut {
 /// Filling: each unmeasured node gets, per component, a plane a + b u + c v fitted by weighted
 /// least squares (weights 1 / distance^2) to the measured nodes in the smallest square
 /// neighbourhood that holds at least 6 of them, not all on one line; the neighbourhood grows up to
-/// the whole grid. With fewer than 3 non-collinear measured nodes the nearest measured value is
-/// copied. A plane, unlike averaging, extrapolates the LUT's slope to unreachable border nodes. A
-/// plane value that is not finite or beyond the Scalar range (measured values near the range's
-/// ends) is replaced by the nearest measured value too, so every filled node is finite.
+/// the whole grid. With fewer than 3 measured nodes, or all of them on one line, each node takes
+/// its nearest measured node's value (an exact distance transform, O(nodes)); with at most 6, the
+/// plane is fitted to all of them directly (O(nodes x measured)). A plane, unlike averaging,
+/// extrapolates the LUT's slope to unreachable border nodes. A plane value that is not finite or
+/// beyond the Scalar range (measured values near the range's ends) is replaced by the nearest
+/// measured value too, so every filled node is finite.
 template <typename Scalar = double>
 class PtuLutBuilder {
  public:
@@ -398,9 +401,22 @@ class PtuLutBuilder {
     }
     PtuLutData<Scalar> out{grid_, pan_, tilt_, measured_, reference_};
     const int nu = grid_.nodes_u(), nv = grid_.nodes_v();
-    for (int j = 0; j < nv; ++j)
-      for (int i = 0; i < nu; ++i)
-        if (!is_measured(i, j)) fill(i, j, out);
+    std::vector<int> measured_nodes;  // grid indices, row-major
+    for (int k = 0; k < grid_.node_count(); ++k)
+      if (measured_[static_cast<std::size_t>(k)] != 0) measured_nodes.push_back(k);
+    if (collinear(measured_nodes)) {
+      fill_nearest(out);  // no plane anywhere: O(nodes)
+    } else if (measured_nodes.size() <= kMinPlaneNodes) {
+      // The square neighbourhood would grow to the whole grid for every node: fit all of them
+      // directly, O(nodes x measured) instead of O(nodes^2).
+      for (int j = 0; j < nv; ++j)
+        for (int i = 0; i < nu; ++i)
+          if (!is_measured(i, j)) fill_from_list(i, j, measured_nodes, out);
+    } else {
+      for (int j = 0; j < nv; ++j)
+        for (int i = 0; i < nu; ++i)
+          if (!is_measured(i, j)) fill(i, j, out);
+    }
     if (const LutError e = out.validate(); e != LutError::Ok) {  // defensive: fill() keeps finite
       if (error) *error = e;
       return std::nullopt;
@@ -419,32 +435,166 @@ class PtuLutBuilder {
   }
 
  private:
+  static constexpr std::size_t kMinPlaneNodes = 6;  // measured nodes a neighbourhood must hold
+
+  // Fewer than 3 measured nodes, or all on one line (exact, in pixels): no plane can be fitted.
+  bool collinear(const std::vector<int>& nodes) const noexcept {
+    if (nodes.size() < 3) return true;
+    const int nu = grid_.nodes_u();
+    const auto px = [&](int k) {
+      return std::pair<long long, long long>{grid_.node_u(k % nu), grid_.node_v(k / nu)};
+    };
+    const auto [u0, v0] = px(nodes.front());
+    const auto [u1, v1] = px(nodes.back());  // distinct from the first node
+    for (const int k : nodes) {
+      const auto [u, v] = px(k);
+      if ((u - u0) * (v1 - v0) != (v - v0) * (u1 - u0)) return false;
+    }
+    return true;
+  }
+
+  // Every unmeasured node takes the value of its nearest measured node in pixels: an exact
+  // Euclidean distance transform with nearest-node labels (Felzenszwalb & Huttenlocher), separable
+  // into a column pass and a lower envelope of parabolas per row; the last column / row may be
+  // closer than one step (LutGrid), so positions are in pixels. O(nodes).
+  void fill_nearest(PtuLutData<Scalar>& out) const {
+    const int nu = grid_.nodes_u(), nv = grid_.nodes_v();
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    // Column pass: per node, the nearest measured node in its column (d2 in px^2, its row).
+    std::vector<double> col_d2(static_cast<std::size_t>(grid_.node_count()), kInf);
+    std::vector<int> col_row(col_d2.size(), -1);
+    for (int i = 0; i < nu; ++i) {
+      int above = -1;
+      for (int j = 0; j < nv; ++j) {
+        if (is_measured(i, j)) above = j;
+        const auto k = static_cast<std::size_t>(grid_.index(i, j));
+        if (above >= 0) {
+          const double d = grid_.node_v(j) - grid_.node_v(above);
+          col_d2[k] = d * d, col_row[k] = above;
+        }
+      }
+      int below = -1;
+      for (int j = nv - 1; j >= 0; --j) {
+        if (is_measured(i, j)) below = j;
+        const auto k = static_cast<std::size_t>(grid_.index(i, j));
+        if (below >= 0) {
+          const double d = grid_.node_v(below) - grid_.node_v(j);
+          if (d * d < col_d2[k]) col_d2[k] = d * d, col_row[k] = below;
+        }
+      }
+    }
+    // Row pass: the lower envelope of the parabolas (u - u_q)^2 + col_d2(q) over the row's columns
+    // q.
+    std::vector<int> hull(static_cast<std::size_t>(nu));
+    std::vector<double> from(static_cast<std::size_t>(nu) + 1);
+    for (int j = 0; j < nv; ++j) {
+      const auto f = [&](int q) { return col_d2[static_cast<std::size_t>(grid_.index(q, j))]; };
+      const auto meet = [&](int q, int r) {  // u where parabolas q < r are equal
+        const double uq = grid_.node_u(q), ur = grid_.node_u(r);
+        return ((f(r) + ur * ur) - (f(q) + uq * uq)) / (2.0 * (ur - uq));
+      };
+      int n = 0;
+      for (int q = 0; q < nu; ++q) {
+        if (!(f(q) < kInf)) continue;
+        while (n > 0 && meet(hull[static_cast<std::size_t>(n - 1)], q) <=
+                            from[static_cast<std::size_t>(n - 1)])
+          --n;
+        from[static_cast<std::size_t>(n)] =
+            n == 0 ? -kInf : meet(hull[static_cast<std::size_t>(n - 1)], q);
+        hull[static_cast<std::size_t>(n)] = q;
+        ++n;
+      }
+      if (n == 0) continue;  // cannot happen: some column holds a measured node
+      int h = 0;
+      for (int i = 0; i < nu; ++i) {
+        const double u = grid_.node_u(i);
+        while (h + 1 < n && from[static_cast<std::size_t>(h + 1)] <= u) ++h;
+        if (is_measured(i, j)) continue;
+        const int q = hull[static_cast<std::size_t>(h)];
+        const auto src = static_cast<std::size_t>(
+            grid_.index(q, col_row[static_cast<std::size_t>(grid_.index(q, j))]));
+        const auto k = static_cast<std::size_t>(grid_.index(i, j));
+        out.delta_pan_rad[k] = pan_[src];
+        out.delta_tilt_rad[k] = tilt_[src];
+      }
+    }
+  }
+
+  // The plane of fill() fitted to the given measured nodes (all of them), else the nearest one.
+  void fill_from_list(int i0, int j0, const std::vector<int>& nodes,
+                      PtuLutData<Scalar>& out) const {
+    PlaneFit fit(grid_, i0, j0);
+    for (const int k : nodes) fit.add(k % grid_.nodes_u(), k / grid_.nodes_u(), pan_, tilt_);
+    fit.finish(grid_.index(i0, j0), pan_, tilt_, out);
+  }
+
+  // Weighted least-squares plane a + b du + c dv around node (i0, j0) (weights 1 / d^2), in
+  // centred, step-scaled coordinates that keep the normal equations well conditioned.
+  struct PlaneFit {
+    const LutGrid& grid;
+    double x0, y0;
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d bp = Eigen::Vector3d::Zero(), bt = Eigen::Vector3d::Zero();
+    std::size_t count = 0;
+    double nearest_d2 = 1e300;
+    std::size_t nearest = 0;
+
+    PlaneFit(const LutGrid& g, int i0, int j0) : grid(g), x0(g.node_u(i0)), y0(g.node_v(j0)) {}
+
+    void add(int i, int j, const std::vector<Scalar>& pan, const std::vector<Scalar>& tilt) {
+      const auto k = static_cast<std::size_t>(grid.index(i, j));
+      const double du = (grid.node_u(i) - x0) / grid.step_px,
+                   dv = (grid.node_v(j) - y0) / grid.step_px;
+      const double d2 = du * du + dv * dv;
+      const double w = 1.0 / d2;
+      const Eigen::Vector3d x(1.0, du, dv);
+      A += w * x * x.transpose();
+      bp += w * static_cast<double>(pan[k]) * x;
+      bt += w * static_cast<double>(tilt[k]) * x;
+      ++count;
+      if (d2 < nearest_d2) nearest_d2 = d2, nearest = k;
+    }
+
+    enum class Plane { Written, Degenerate, Unrepresentable };
+
+    // Writes the plane's value at the centre node k0 when the plane is well posed and
+    // representable.
+    Plane try_plane(int k0, PtuLutData<Scalar>& out) const {
+      if (count < 3) return Plane::Degenerate;
+      // Well-posed plane: the weighted covariance of the node positions is not (near) singular.
+      const double mu = A(0, 1) / A(0, 0), mv = A(0, 2) / A(0, 0);
+      const double cuu = A(1, 1) / A(0, 0) - mu * mu, cvv = A(2, 2) / A(0, 0) - mv * mv;
+      const double cuv = A(1, 2) / A(0, 0) - mu * mv;
+      if (!(cuu * cvv - cuv * cuv > 1e-6)) return Plane::Degenerate;
+      const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
+      const double pan = ldlt.solve(bp)(0), tilt = ldlt.solve(bt)(0);
+      // Finite and representable (a double -> float conversion out of range is undefined).
+      constexpr double kMax = static_cast<double>(std::numeric_limits<Scalar>::max());
+      if (!(std::abs(pan) <= kMax && std::abs(tilt) <= kMax)) return Plane::Unrepresentable;
+      out.delta_pan_rad[static_cast<std::size_t>(k0)] = static_cast<Scalar>(pan);
+      out.delta_tilt_rad[static_cast<std::size_t>(k0)] = static_cast<Scalar>(tilt);
+      return Plane::Written;
+    }
+
+    // The plane, or else the nearest measured value (ties: the first added).
+    void finish(int k0, const std::vector<Scalar>& pan, const std::vector<Scalar>& tilt,
+                PtuLutData<Scalar>& out) const {
+      if (try_plane(k0, out) == Plane::Written) return;
+      out.delta_pan_rad[static_cast<std::size_t>(k0)] = pan[nearest];
+      out.delta_tilt_rad[static_cast<std::size_t>(k0)] = tilt[nearest];
+    }
+  };
+
   // The square neighbourhood grows one ring per pass, so each measured node is accumulated once
   // (O(R^2) per filled node rather than O(R^3)); it stops at the radius that covers the whole grid.
   void fill(int i0, int j0, PtuLutData<Scalar>& out) const {
     const int nu = grid_.nodes_u(), nv = grid_.nodes_v();
     const int max_radius = std::max(std::max(i0, nu - 1 - i0), std::max(j0, nv - 1 - j0));
-    const double x0 = grid_.node_u(i0), y0 = grid_.node_v(j0);
-    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d bp = Eigen::Vector3d::Zero(), bt = Eigen::Vector3d::Zero();
-    int count = 0;
-    double nearest_d2 = 1e300;
-    std::size_t nearest = 0;
+    PlaneFit fit(grid_, i0, j0);
     const auto add = [&](int i, int j) {
-      if (i < 0 || j < 0 || i >= nu || j >= nv || !is_measured(i, j)) return;
-      const auto k = static_cast<std::size_t>(grid_.index(i, j));
-      // Centred, step-scaled coordinates keep the normal equations well conditioned.
-      const double du = (grid_.node_u(i) - x0) / grid_.step_px, dv = (grid_.node_v(j) - y0) / grid_.step_px;
-      const double d2 = du * du + dv * dv;
-      const double w = 1.0 / d2;
-      const Eigen::Vector3d x(1.0, du, dv);
-      A += w * x * x.transpose();
-      bp += w * static_cast<double>(pan_[k]) * x;
-      bt += w * static_cast<double>(tilt_[k]) * x;
-      ++count;
-      if (d2 < nearest_d2) nearest_d2 = d2, nearest = k;
+      if (i >= 0 && j >= 0 && i < nu && j < nv && is_measured(i, j)) fit.add(i, j, pan_, tilt_);
     };
-    const auto k0 = static_cast<std::size_t>(grid_.index(i0, j0));
+    const int k0 = grid_.index(i0, j0);
     for (int radius = 1; radius <= max_radius; ++radius) {
       for (int i = i0 - radius; i <= i0 + radius; ++i) {
         add(i, j0 - radius);
@@ -455,32 +605,15 @@ class PtuLutBuilder {
         add(i0 + radius, j);
       }
       const bool last = radius == max_radius;
-      if (count < 6 && !last) continue;
-      // Well-posed plane: the weighted covariance of the node positions is not (near) singular.
-      if (count >= 3) {
-        const double mu = A(0, 1) / A(0, 0), mv = A(0, 2) / A(0, 0);
-        const double cuu = A(1, 1) / A(0, 0) - mu * mu, cvv = A(2, 2) / A(0, 0) - mv * mv;
-        const double cuv = A(1, 2) / A(0, 0) - mu * mv;
-        if (cuu * cvv - cuv * cuv > 1e-6) {
-          const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
-          const double pan = ldlt.solve(bp)(0), tilt = ldlt.solve(bt)(0);
-          // Finite and representable (a double -> float conversion out of range is undefined);
-          // else the nearest measured value below.
-          constexpr double kMax = static_cast<double>(std::numeric_limits<Scalar>::max());
-          if (std::abs(pan) <= kMax && std::abs(tilt) <= kMax) {
-            out.delta_pan_rad[k0] = static_cast<Scalar>(pan);
-            out.delta_tilt_rad[k0] = static_cast<Scalar>(tilt);
-            return;
-          }
-          break;
-        }
-      }
-      if (last) break;
+      if (fit.count < kMinPlaneNodes && !last) continue;
+      const auto plane = fit.try_plane(k0, out);
+      if (plane == PlaneFit::Plane::Written) return;
+      if (plane == PlaneFit::Plane::Unrepresentable || last) break;  // the nearest value below
     }
-    // Fewer than 3 non-collinear measured nodes in the whole grid: nearest measured value
-    // (ties: the first met, inner rings first).
-    out.delta_pan_rad[k0] = pan_[nearest];
-    out.delta_tilt_rad[k0] = tilt_[nearest];
+    // No well-posed, representable plane: nearest measured value (ties: the first met, inner rings
+    // first).
+    out.delta_pan_rad[static_cast<std::size_t>(k0)] = pan_[fit.nearest];
+    out.delta_tilt_rad[static_cast<std::size_t>(k0)] = tilt_[fit.nearest];
   }
 
   LutGrid grid_;
