@@ -1,10 +1,11 @@
 /// @file
 /// soak: both followers on the simulator for a long unattended run, episode after episode (people
 /// come, are sampled, walk away, leave and return, distractors cross; every episode a new seed),
-/// with one RgbdFollower and one wheel loop kept for the whole run. Reports the peak and the
-/// growth of the resident memory after the first minute, the library steps' per-frame latency
-/// percentiles (thread CPU time, and wall time), and the count of every status seen. Exit 1 when
-/// the memory grew after the first minute or a frame's CPU time was more than 10x the median.
+/// with one RgbdFollower and one wheel loop kept for the whole run. Reports the growth of the heap
+/// in use after the first minute, the resident memory and its peak, the library steps' per-frame
+/// latency percentiles (thread CPU time, and wall time), and the count of every status seen.
+/// Exit 1 when the heap grew after the first minute or a frame's CPU time was more than 10x the
+/// median.
 
 #include <algorithm>
 #include <chrono>
@@ -14,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include "common/options.hpp"
@@ -32,6 +34,12 @@ long rss_kib() {  // resident set size of this process
   long pages = 0, resident = 0;
   f >> pages >> resident;
   return resident * (sysconf(_SC_PAGESIZE) / 1024);
+}
+/// Heap bytes in use (glibc's mallinfo2): unlike the resident set, it does not keep what the
+/// allocator holds on to after a free (glibc raises its mmap threshold after the first large
+/// frees, so later frames come from a heap that does not shrink: a plateau, not a leak).
+long heap_in_use_kib() {
+  return static_cast<long>(mallinfo2().uordblks / 1024);
 }
 long peak_rss_kib() {
   std::ifstream f("/proc/self/status");
@@ -52,6 +60,10 @@ struct Stats {
     const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
     std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
     return v[k];
+  }
+  /// Heap held by this tool's own sample arrays (they grow by design).
+  [[nodiscard]] long own_kib() const {
+    return static_cast<long>((step_us.capacity() + wall_us.capacity()) * sizeof(float) / 1024);
   }
   [[nodiscard]] double max() const {
     return step_us.empty() ? 0 : *std::max_element(step_us.begin(), step_us.end());
@@ -158,31 +170,39 @@ int main(int argc, char** argv) {
   const ex::StereoLuts luts(*l, *r);
   Stats rgbd, stereo;
   const auto t0 = Clock::now();
-  long rss_first_minute = -1;
+  // The baseline: after the first minute and the first full round of episodes (every follower's
+  // buffers have been allocated once by then).
+  long rss_baseline = -1, heap_baseline = -1;
+  const auto heap_kib = [&] { return heap_in_use_kib() - rgbd.own_kib() - stereo.own_kib(); };
   std::uint64_t seed = 100;
   const auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
   while (elapsed() < duration_s && !ex::stop_requested()) {
     if (which != "stereo") rgbd_episode(++seed, *follower, *wheels, rgbd, rgbd_cfg);
     if (which != "rgbd" && elapsed() < duration_s) stereo_episode(++seed, luts, stereo);
-    if (rss_first_minute < 0 && elapsed() >= 60) rss_first_minute = rss_kib();
-    std::fprintf(stderr, "  %.0f s: rgbd %zu frames, stereo %zu frames, rss %ld KiB\n", elapsed(),
-                 rgbd.step_us.size(), stereo.step_us.size(), rss_kib());
+    if (heap_baseline < 0 && elapsed() >= 60) heap_baseline = heap_kib(), rss_baseline = rss_kib();
+    std::fprintf(stderr,
+                 "  %.0f s: rgbd %zu frames, stereo %zu frames, heap %ld KiB, rss %ld KiB\n",
+                 elapsed(), rgbd.step_us.size(), stereo.step_us.size(), heap_kib(), rss_kib());
   }
-  const long rss_end = rss_kib();
+  const long rss_end = rss_kib(), heap_end = heap_kib();
+  const auto or_na = [](long x) {
+    return x < 0 ? std::string("n/a (a shorter run)") : std::to_string(x);
+  };
+  std::printf("soak: %.0f s wall\n", elapsed());
   std::printf(
-      "soak: %.0f s wall; resident memory (KiB): after the first minute %s, at the end %ld, "
-      "peak %ld\n",
-      elapsed(),
-      rss_first_minute < 0 ? "n/a (a shorter run)" : std::to_string(rss_first_minute).c_str(),
-      rss_end, peak_rss_kib());
+      "  heap in use (KiB, without the tool's sample arrays): after the first minute %s, at the "
+      "end "
+      "%ld\n",
+      or_na(heap_baseline).c_str(), heap_end);
+  std::printf("  resident memory (KiB): after the first minute %s, at the end %ld, peak %ld\n",
+              or_na(rss_baseline).c_str(), rss_end, peak_rss_kib());
   if (which != "stereo") rgbd.print("rgbd_follower");
   if (which != "rgbd") stereo.print("stereo_follower");
-  bool ok =
-      rss_first_minute < 0 || rss_end - rss_first_minute <= 2048;  // 2 MiB: the allocator's slack
+  bool ok = heap_baseline < 0 || heap_end - heap_baseline <= 2048;  // 2 MiB of slack
   for (const Stats* s : {&rgbd, &stereo})
     if (!s->step_us.empty() && s->max() > 10 * s->pct(0.5)) ok = false;
   std::printf(
-      "soak: %s (memory growth after the first minute <= 2 MiB, no frame over 10x the median)\n",
+      "soak: %s (heap growth after the first minute <= 2 MiB, no frame over 10x the median)\n",
       ok ? "PASSED" : "FAILED");
   return ok ? 0 : 1;
 }

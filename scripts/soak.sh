@@ -2,7 +2,7 @@
 # A long unattended run of both followers on the simulator (not in CI): builds examples/soak.cpp and
 # runs it for --duration-s S (default 1800 s = 30 min) of wall time, episode after episode, then
 # writes its report between the soak markers of benchmarks/README.md (--no-readme: only print it).
-# Exit status: soak's (1 when the memory grew after the first minute or a frame took > 10x the
+# Exit status: soak's (1 when the heap grew after the first minute or a frame took > 10x the
 # median CPU time).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."

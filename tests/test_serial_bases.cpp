@@ -91,6 +91,9 @@ TEST_CASE("duty protocol: the D line byte for byte, rounding to 3 decimals", "[s
   auto str = [](const auto& a) { return std::string(a.data(), a.size()); };
   CHECK(str(encode_duty_command(0.5, -0.25)) == "D +0.500 -0.250\n");
   CHECK(str(encode_duty_command(1.0, -1.0)) == "D +1.000 -1.000\n");
+  // Saturated; NaN writes 0 (DutyBase refuses both before encoding).
+  CHECK(str(encode_duty_command(7.0, -1e300)) == "D +1.000 -1.000\n");
+  CHECK(str(encode_duty_command(std::nan(""), 0.0)) == "D +0.000 +0.000\n");
   CHECK(str(encode_duty_command(0.0, 0.0)) == "D +0.000 +0.000\n");
   CHECK(str(encode_duty_command(0.12349, -0.0006)) == "D +0.123 -0.001\n");
   CHECK(str(encode_duty_command(0.9996, 0.0004)) == "D +1.000 +0.000\n");

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <random>
 #include <thread>
@@ -147,6 +148,10 @@ TEST_CASE("visca count mapping: sign, both modes, speed codes", "[visca]") {
   for (int c = -1440; c <= 1440; ++c)
     if (v::pan_rad_to_counts(v::pan_counts_to_rad(c, d100), d100) != c) ++mismatches;
   CHECK(mismatches == 0);
+  // Saturated at the mode's limits; NaN gives 0 (lround of NaN or of a huge value is not defined).
+  CHECK(v::pan_rad_to_counts(-1e300, d100) == 1440);
+  CHECK(v::tilt_rad_to_counts(std::numeric_limits<double>::infinity(), d30) == -300);
+  CHECK(v::pan_rad_to_counts(std::numeric_limits<double>::quiet_NaN(), d100) == 0);
   CHECK(v::speed_code(1.0, v::kMaxPanSpeedCode) == 0x18);
   CHECK(v::speed_code(1.0, v::kMaxTiltSpeedCode) == 0x14);
   CHECK(v::speed_code(1e-6, v::kMaxPanSpeedCode) == 0x01);

@@ -196,10 +196,6 @@ class OptionParser {
       return p;
     }
     if (p.command.empty()) p.command = default_command_;
-    if (false) {
-      p.values = given;
-      return p;
-    }
     if (p.command.empty() && !commands_.empty())
       return fail(error, "missing command (" + command_list() + ")");
     std::set<std::string> from_file;

@@ -60,8 +60,10 @@ inline constexpr std::size_t kDutyLineMax = 63;
 /// Size of a `D` command line, LF included.
 inline constexpr std::size_t kDutyCommandBytes = 16;
 
-/// Writes `x` (in [-1, 1], rounded to 3 decimals) as sign, digit, '.', 3 digits into out[0..5].
+/// Writes `x` (in [-1, 1], rounded to 3 decimals) as sign, digit, '.', 3 digits into out[0..5];
+/// values outside [-1, 1] saturate and NaN writes 0 (DutyBase refuses both before this).
 inline void format_duty(double x, char* out) noexcept {
+  if (!(std::abs(x) <= 1.0)) x = x > 0 ? 1.0 : (x < 0 ? -1.0 : 0.0);
   long m = std::lround(x * 1000.0);
   out[0] = m < 0 ? '-' : '+';
   if (m < 0) m = -m;
@@ -73,7 +75,7 @@ inline void format_duty(double x, char* out) noexcept {
   out[5] = static_cast<char>('0' + m % 10);
 }
 
-/// The `D` line of duties left, right (each in [-1, 1]; not checked here).
+/// The `D` line of duties left, right (each in [-1, 1]; saturated as format_duty).
 [[nodiscard]] inline std::array<char, kDutyCommandBytes> encode_duty_command(
     double left, double right) noexcept {
   std::array<char, kDutyCommandBytes> b{};

@@ -332,13 +332,22 @@ struct PositionScale {
 
 inline constexpr double kDegPerRad = 180.0 / M_PI;
 
-/// pfollow pan (left positive) [rad] -> Sony pan counts (right positive), nearest count.
-[[nodiscard]] inline long pan_rad_to_counts(double pan_rad, const PositionScale& s) noexcept {
-  return std::lround(-pan_rad * kDegPerRad * s.pan_counts_per_deg);
+namespace detail {
+/// Nearest count of `c`, saturated at +-max (NaN gives 0): lround stays defined.
+[[nodiscard]] inline long saturated_count(double c, int max) noexcept {
+  if (!(std::abs(c) <= max)) return c > 0 ? max : (c < 0 ? -max : 0);
+  return std::lround(c);
 }
-/// pfollow tilt (down positive) [rad] -> Sony tilt counts (up positive), nearest count.
+}  // namespace detail
+
+/// pfollow pan (left positive) [rad] -> Sony pan counts (right positive), nearest count, saturated
+/// at the mode's limits (NaN gives 0; the driver refuses NaN and out-of-range moves before this).
+[[nodiscard]] inline long pan_rad_to_counts(double pan_rad, const PositionScale& s) noexcept {
+  return detail::saturated_count(-pan_rad * kDegPerRad * s.pan_counts_per_deg, s.pan_max_counts);
+}
+/// pfollow tilt (down positive) [rad] -> Sony tilt counts (up positive), as pan_rad_to_counts.
 [[nodiscard]] inline long tilt_rad_to_counts(double tilt_rad, const PositionScale& s) noexcept {
-  return std::lround(-tilt_rad * kDegPerRad * s.tilt_counts_per_deg);
+  return detail::saturated_count(-tilt_rad * kDegPerRad * s.tilt_counts_per_deg, s.tilt_max_counts);
 }
 [[nodiscard]] inline double pan_counts_to_rad(long counts, const PositionScale& s) noexcept {
   return -static_cast<double>(counts) / s.pan_counts_per_deg / kDegPerRad;
