@@ -872,6 +872,28 @@ TEMPLATE_TEST_CASE("score_body_lengths: weights of 1e308 (sum inf) give the P_B 
   for (const auto& ls : r.lengths) CHECK(ls.weight == Approx(1.0 / 3).epsilon(1e-6));
 }
 
+TEMPLATE_TEST_CASE("score_body_lengths: a denormal sigma or an extreme mean keeps z finite",
+                   "[body_model]", float, double) {
+  using S = TestType;
+  const Dims d;
+  auto model = model_of<S>(d, 0.02, 0.015, 0.012);
+  model[pfollow::BodyLength::Height].sigma_m = std::numeric_limits<S>::denorm_min();  // valid: > 0
+  model[pfollow::BodyLength::Arm].mean_m = std::numeric_limits<S>::max();
+  model[pfollow::BodyLength::Arm].sigma_m = std::numeric_limits<S>::min();
+  REQUIRE(model.validate() == BodyModelError::Ok);
+  const auto r = pfollow::score_body_lengths(
+      model, lengths_of<S>(d.height() - 0.01, d.arm_right(), d.shoulder_width()));
+  REQUIRE(r.ok());
+  const S z_max = std::sqrt(std::numeric_limits<S>::max()) / S(4);
+  CHECK(r[pfollow::BodyLength::Height].z == -z_max);  // L - mu = -1 cm: saturated, sign kept
+  CHECK(r[pfollow::BodyLength::Arm].z == -z_max);
+  CHECK(r[pfollow::BodyLength::Height].score == S(0));
+  CHECK(std::isfinite(r.mean_z2));
+  CHECK(std::isfinite(r.score));
+  // Only the shoulder width matches: P_B is its weighted share.
+  CHECK(r.score == Approx(1.0 / 3).epsilon(1e-4));
+}
+
 TEMPLATE_TEST_CASE("BodyModelLearner::fit: extreme samples never give an Ok model that fails validate()",
                    "[body_model]", float, double) {
   using S = TestType;
@@ -953,6 +975,8 @@ TEMPLATE_TEST_CASE("measure_body_lengths: quality of Inferred joints weighs the 
   CHECK(sc[BodyLength::Height].weight == Approx(1 / 2.25).epsilon(1e-5));
   pfollow::BodyModelConfig<S> bad;
   bad.lengths.inferred_quality = 0;
+  CHECK(bad.validate() == BodyModelError::InvalidLengthConfig);
+  bad.lengths.inferred_quality = 7.5e-314;  // > 0, but 0 as a float quality
   CHECK(bad.validate() == BodyModelError::InvalidLengthConfig);
   bad = {};
   bad.session_sigma_m[1] = -1;

@@ -118,8 +118,8 @@ struct BodyLengthConfig {
   /// Accept Inferred joints (Kinect's guesses for occluded joints). Default false: a wrong length
   /// is worse than a missing one, since Eq. (4) is renormalised over the available lengths.
   bool allow_inferred = false;
-  /// Quality of a length with an Inferred joint (allow_inferred), in (0, 1]; Tracked-only lengths
-  /// have quality 1. Scales the length's weight in Eq. (4).
+  /// Quality of a length with an Inferred joint (allow_inferred), in [1e-6, 1] (smaller would be
+  /// 0 in float); Tracked-only lengths have quality 1. Scales the length's weight in Eq. (4).
   double inferred_quality = 0.5;
   /// Longest plausible length (m); longer (and non-positive) lengths are OutOfRange.
   double max_length_m = 3.0;
@@ -310,15 +310,15 @@ template <typename Scalar>
 /// Why a BodyModelConfig or BodyModel is invalid (Ok = valid).
 enum class BodyModelError : std::uint8_t {
   Ok,
-  InvalidCapacity,      ///< capacity == 0
-  InvalidMinSamples,    ///< min_samples == 0 or > capacity
-  InvalidSigmaFloor,    ///< sigma_floor_m not finite or not > 0
-  InvalidInlierK,       ///< inlier_k NaN, < 0, or in (0, 1) (0 = no refinement; +inf = all samples)
-  InvalidWeights,       ///< a weight is negative or not finite, or all are 0
-  InvalidStats,         ///< BodyModel only: a learned length with non-finite mean or sigma not in (0, inf)
+  InvalidCapacity,    ///< capacity == 0
+  InvalidMinSamples,  ///< min_samples == 0 or > capacity
+  InvalidSigmaFloor,  ///< sigma_floor_m not finite or not > 0
+  InvalidInlierK,     ///< inlier_k NaN, < 0, or in (0, 1) (0 = no refinement; +inf = all samples)
+  InvalidWeights,     ///< a weight is negative or not finite, or all are 0
+  InvalidStats,  ///< BodyModel only: a learned length with non-finite mean or sigma not in (0, inf)
   InvalidSessionSigma,  ///< a session_sigma_m is negative or not finite
-  InvalidLengthConfig,  ///< lengths.inferred_quality not in (0, 1] or lengths.max_length_m not in
-                        ///< (0, inf)
+  InvalidLengthConfig,  ///< lengths.inferred_quality not in [1e-6, 1] or lengths.max_length_m not
+                        ///< in (0, inf)
 };
 
 [[nodiscard]] constexpr const char* to_string(BodyModelError e) noexcept {
@@ -359,7 +359,7 @@ template <typename Scalar>
 }
 
 [[nodiscard]] inline bool valid_length_config(const BodyLengthConfig& c) noexcept {
-  return c.inferred_quality > 0 && c.inferred_quality <= 1 && c.max_length_m > 0 &&
+  return c.inferred_quality >= 1e-6 && c.inferred_quality <= 1 && c.max_length_m > 0 &&
          c.max_length_m <= std::numeric_limits<double>::max();
 }
 }  // namespace detail
@@ -424,7 +424,7 @@ struct LengthScore {
   LengthStatus status = LengthStatus::NotLearned;
   BodySide side = BodySide::None;
   Scalar length_m = 0;  ///< L_i (m)
-  Scalar z = 0;         ///< (L_i - mu_i) / sigma_i
+  Scalar z = 0;         ///< (L_i - mu_i) / sigma_i, saturated at +-sqrt(max()) / 4
   Scalar score = 0;     ///< P_i = exp(-z^2 / 2), in [0, 1]
   Scalar weight = 0;    ///< alpha_i q_i / (sum of alpha q over the scored lengths)
   [[nodiscard]] constexpr bool scored() const noexcept { return status == LengthStatus::Ok; }
@@ -490,13 +490,17 @@ template <typename Scalar>
       ls.status = LengthStatus::ZeroWeight;
     } else {
       ls.status = LengthStatus::Ok;
-      ls.z = (m.length_m - st.mean_m) / st.sigma_m;
-      const Scalar z2 = std::isfinite(ls.z) ? ls.z * ls.z : std::numeric_limits<Scalar>::max();
+      // z saturates at +-sqrt(max) / 4 (a denormal sigma or an extreme mean would make it
+      // infinite), so z, z^2 and their weighted mean stay finite; P_i is 0 long before.
+      const Scalar z_max = std::sqrt(std::numeric_limits<Scalar>::max()) / Scalar(4);
+      const Scalar z = (m.length_m - st.mean_m) / st.sigma_m;
+      ls.z = std::abs(z) <= z_max ? z : std::copysign(z_max, z);
+      const Scalar z2 = ls.z * ls.z;
       ls.score = std::exp(Scalar(-0.5) * z2);
       w[i] = alpha[i] * q;
       weight_sum += w[i];
       weighted += w[i] * ls.score;
-      weighted_z2 += w[i] * std::min(z2, std::numeric_limits<Scalar>::max() / 4);
+      weighted_z2 += w[i] * z2;
       ++out.scored_count;
     }
   }
@@ -508,7 +512,7 @@ template <typename Scalar>
     if (out.lengths[i].scored()) out.lengths[i].weight = w[i] / weight_sum;
   out.status = BodyScoreStatus::Ok;
   out.score = std::clamp(weighted / weight_sum, Scalar(0), Scalar(1));
-  out.mean_z2 = std::min(weighted_z2 / weight_sum, std::numeric_limits<Scalar>::max());
+  out.mean_z2 = weighted_z2 / weight_sum;
   return out;
 }
 

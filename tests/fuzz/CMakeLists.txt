@@ -5,7 +5,8 @@
 # libFuzzer executables fuzz_<name> with ASan + UBSan: see scripts/fuzz.sh.
 set(pfollow_fuzz_targets
   steering_serial lut_yaml recorded_session csv_log
-  lut triangulation clut depth hs pid identification steering visca duty_base options)
+  lut triangulation clut depth hs pid identification steering visca duty_base options
+  body_model)
 set(pfollow_fuzz_opencv_targets lut_yaml recorded_session options duty_base)
 
 function(pfollow_fuzz_link target name)
