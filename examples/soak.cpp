@@ -53,6 +53,12 @@ struct Stats {
   std::vector<float> wall_us;  // its wall time (includes the machine's other load)
   std::map<std::string, long> statuses;
   long episodes = 0;
+  std::string worst;  // where the slowest frame was
+  void sample(double cpu_us, double wall_time_us, const std::string& where) {
+    if (step_us.empty() || cpu_us > max()) worst = where;
+    step_us.push_back(static_cast<float>(cpu_us));
+    wall_us.push_back(static_cast<float>(wall_time_us));
+  }
   void count(const std::string& s) { ++statuses[s]; }
   [[nodiscard]] double pct(double q, bool wall = false) const {
     if (step_us.empty()) return 0;
@@ -74,6 +80,7 @@ struct Stats {
         "  library step, thread CPU (us): p50 %.0f  p90 %.0f  p99 %.0f  p99.9 %.0f  max %.0f "
         "(%.1fx the median)\n",
         pct(0.5), pct(0.9), pct(0.99), pct(0.999), max(), max() / std::max(1.0, pct(0.5)));
+    std::printf("  slowest frame: %s\n", worst.c_str());
     std::printf(
         "  library step, wall (us):       p50 %.0f  p90 %.0f  p99 %.0f  p99.9 %.0f  max %.0f\n",
         pct(0.5, true), pct(0.9, true), pct(0.99, true), pct(0.999, true), pct(1.0, true));
@@ -94,6 +101,7 @@ void rgbd_episode(std::uint64_t seed, pfollow::RgbdFollowerd& follower,
                           1.0 / cfg.sensor.frame_rate_hz);
   follower.begin_sampling();
   bool retargeted = false;
+  long frame = 0;
   while (world.now_s() < cfg.scene.duration_s && !ex::stop_requested()) {
     const ex::StepResult s = session.step();
     if (s.status != ex::StepStatus::Ok) {
@@ -102,8 +110,11 @@ void rgbd_episode(std::uint64_t seed, pfollow::RgbdFollowerd& follower,
       break;
     }
     const auto& r = s.report;
-    st.step_us.push_back(static_cast<float>(s.step_cpu_us));
-    st.wall_us.push_back(static_cast<float>(s.step_us));
+    st.sample(s.step_cpu_us, s.step_us,
+              "episode " + std::to_string(st.episodes + 1) + ", frame " + std::to_string(frame) +
+                  ", mode " + pfollow::to_string(r.mode) + ", identity " +
+                  pfollow::to_string(r.identity.state));
+    ++frame;
     st.count(std::string("step ") + pfollow::to_string(r.status));
     st.count(std::string("mode ") + pfollow::to_string(r.mode));
     if (r.mode == pfollow::RgbdFollowerMode::Following) {
@@ -132,9 +143,11 @@ void stereo_episode(std::uint64_t seed, const ex::StereoLuts& luts, Stats& st) {
   cfg.follow.controller.lost_policy = pfollow::LostTargetPolicy::Search;
   cfg.follow.head_search.enabled = true;
   const auto r = ex::run_follow_stereo(luts, cfg, {}, ex::stop_requested);
+  long frame = 0;
   for (const auto& q : r.trace) {
-    st.step_us.push_back(static_cast<float>(q.step_cpu_us));
-    st.wall_us.push_back(static_cast<float>(q.step_us));
+    st.sample(q.step_cpu_us, q.step_us,
+              "episode " + std::to_string(st.episodes + 1) + ", frame " + std::to_string(frame++) +
+                  ", " + pfollow::to_string(q.state));
     st.count(std::string("left ") + (q.tracked_left ? "Tracking" : "not tracking"));
     st.count(std::string("right ") + (q.tracked_right ? "Tracking" : "not tracking"));
     st.count(std::string("follow ") + pfollow::to_string(q.state));

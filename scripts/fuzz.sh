@@ -13,7 +13,7 @@ budget="${1:-20}"
 seed="${PFOLLOW_FUZZ_SEED:-1}"
 shift || true
 all_targets=(steering_serial lut_yaml recorded_session csv_log lut triangulation clut depth hs pid
-             identification steering visca duty_base options body_model)
+             identification steering visca duty_base options body_model calibration)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all_targets[@]}")
 

@@ -1068,11 +1068,20 @@ TEMPLATE_TEST_CASE("LutCalibration: non-finite frames are counted and ignored", 
     f.current = {0, nan};
     cmd = cal->step(f);
     CHECK(cmd.kind == CalibrationCommandKind::Wait);
-    CHECK(cal->progress().bad_frames == 3);
-    CHECK(cal->progress().frames_used == 3);
+    f.current = {0, 0};
+    f.blob = pfollow::BlobCentroid<Scalar>{std::numeric_limits<Scalar>::max(),
+                                           100};  // outside the image
+    cmd = cal->step(f);
+    CHECK(cmd.kind == CalibrationCommandKind::Wait);
+    f.blob = pfollow::BlobCentroid<Scalar>{100, static_cast<Scalar>(2 * c.grid.image_height + 1)};
+    cmd = cal->step(f);
+    CHECK(cmd.kind == CalibrationCommandKind::Wait);
+    f.current = {0, nan};
+    CHECK(cal->progress().bad_frames == 5);
+    CHECK(cal->progress().frames_used == 5);
     CHECK(cal->phase() == CalibrationPhase::Probing);
     // Only bad frames: the setup budget ends it.
-    int n = 3;
+    int n = 5;
     while (cal->step(f).kind == CalibrationCommandKind::Wait) ++n;
     CHECK(n + 1 == c.max_setup_frames);
     CHECK(cal->failure() == CalibrationFailure::SetupTimedOut);
@@ -1096,6 +1105,53 @@ TEMPLATE_TEST_CASE("LutCalibration: non-finite frames are counted and ignored", 
     CHECK(res->counts.measured == res->lut.grid().node_count());
     CHECK(lut_errors(res->lut, exact_lut(w, res->lut.grid())).measured_max_deg <= 0.1);
   }
+}
+
+TEMPLATE_TEST_CASE("LutCalibration: the setup budget holds when every frame is an event",
+                   "[ptu_calibration]", float, double) {
+  // One frame per measurement, no settling, no lost frames tolerated: every frame samples, loses
+  // the blob or times a move out. In an image 18 px tall a tilt probe that moves the blob the
+  // 8 px asked for pushes it out, the halved probe moves it too little: probing grew and shrank
+  // the step for ever before the budget was checked on every frame.
+  using Scalar = TestType;
+  LutCalibrationConfig<Scalar> c;
+  c.grid = {47, 18, 15};
+  c.frames_to_average = 1;
+  c.reference_frames = 1;
+  c.settle_frames = 0;
+  c.max_iterations_per_node = 2;
+  c.max_frames_per_node = 27;
+  c.move_timeout_frames = 5;
+  c.max_lost_frames = 0;
+  c.max_setup_frames = 51;
+  c.min_measured_nodes = 1;
+  REQUIRE(c.validate() == pfollow::CalibrationError::Ok);
+  auto cal = LutCalibration<Scalar>::create(c);
+  REQUIRE(cal);
+  const double f_px_per_rad = 100;
+  PanTilt<Scalar> pose{};
+  int setup_frames = 0;
+  pfollow::CalibrationCommand<Scalar> cmd;
+  do {
+    CalibrationFrame<Scalar> fr;
+    fr.current = pose;
+    const double u = c.grid.centre_u() - f_px_per_rad * static_cast<double>(pose.pan_rad);
+    const double v = c.grid.centre_v() + f_px_per_rad * static_cast<double>(pose.tilt_rad);
+    if (u >= 0 && v >= 0 && u <= c.grid.image_width - 1 && v <= c.grid.image_height - 1)
+      fr.blob = pfollow::BlobCentroid<Scalar>{static_cast<Scalar>(u), static_cast<Scalar>(v)};
+    cmd = cal->step(fr);
+    if (cmd.kind == CalibrationCommandKind::MoveTo) pose = cmd.target;
+    if (cal->phase() == CalibrationPhase::Probing || cal->phase() == CalibrationPhase::Centering ||
+        (cal->phase() == CalibrationPhase::Failed && cal->progress().node_i < 0))
+      ++setup_frames;
+  } while (
+      (cmd.kind == CalibrationCommandKind::Wait || cmd.kind == CalibrationCommandKind::MoveTo) &&
+      setup_frames <= 10 * c.max_setup_frames);
+  INFO("phase " << pfollow::to_string(cal->phase()) << ", failure "
+                << pfollow::to_string(cal->failure()));
+  CHECK(setup_frames <= c.max_setup_frames);
+  CHECK(cmd.kind != CalibrationCommandKind::Wait);
+  CHECK(cmd.kind != CalibrationCommandKind::MoveTo);
 }
 
 TEMPLATE_TEST_CASE("LutCalibration: step() after Finished; result() and outcome() preconditions", "[ptu_calibration]",

@@ -200,7 +200,9 @@ struct BlobCentroid {
 };
 
 /// What the driver feeds per frame: the tracker's blob centroid (nullopt when the blob is not seen)
-/// and the PTU's read-back angles at (about) the frame's time, rad.
+/// and the PTU's read-back angles at (about) the frame's time, rad. A frame with a non-finite
+/// read-back, or a centroid not finite or outside [-W, 2W] x [-H, 2H] (more than one image size
+/// beyond the border), is counted as bad and ignored.
 template <typename Scalar = double>
 struct CalibrationFrame {
   std::optional<BlobCentroid<Scalar>> blob;
@@ -309,7 +311,8 @@ struct CalibrationProgress {
   int node_i = -1;
   int node_j = -1;
   std::int64_t frames_used = 0;  ///< frames fed while not finished/failed (bad ones included)
-  std::int64_t bad_frames = 0;   ///< frames with a non-finite read-back or centroid
+  std::int64_t bad_frames =
+      0;  ///< frames with a non-finite read-back, or a centroid not finite or far outside the image
 };
 
 /// The product of a finished calibration.
@@ -350,15 +353,28 @@ class LutCalibration {
     Event ev = Event::None;
     if (!frame_ok(frame)) ++bad_frames_;
     else ev = advance(frame);
+    Command out{CalibrationCommandKind::Wait, command_};
     switch (ev) {
-      case Event::Sampled: return on_sample();
-      case Event::BlobLost: return on_lost();
-      case Event::MoveTimedOut: return on_move_timeout();
+      case Event::Sampled:
+        out = on_sample();
+        break;
+      case Event::BlobLost:
+        out = on_lost();
+        break;
+      case Event::MoveTimedOut:
+        out = on_move_timeout();
+        break;
       case Event::None: break;
     }
+    if (out.kind == CalibrationCommandKind::Finished || out.kind == CalibrationCommandKind::Failed)
+      return out;
+    // The frame budgets hold whatever the frame brought (a probe that loses the blob on every
+    // frame would otherwise cycle for ever). A node that just ended has its counter reset.
     if (in_nodes && node_frames_ >= config_.max_frames_per_node) return end_node(NodeOutcome::TimedOut);
-    if (!in_nodes && setup_frames_ >= config_.max_setup_frames) return fail(CalibrationFailure::SetupTimedOut);
-    return {CalibrationCommandKind::Wait, command_};
+    if (!in_nodes && phase_ != CalibrationPhase::CollectingNodes &&
+        setup_frames_ >= config_.max_setup_frames)
+      return fail(CalibrationFailure::SetupTimedOut);
+    return out;
   }
 
   [[nodiscard]] CalibrationProgress progress() const noexcept {
@@ -428,9 +444,16 @@ class LutCalibration {
 
   // ---- frame handling -------------------------------------------------------------------------
 
-  static bool frame_ok(const Frame& f) noexcept {
+  // A read-back that is not finite, or a centroid that is not finite or more than one image size
+  // beyond the image's border (no tracker reports one there; a simulator's projected centre may
+  // lie just outside), is a bad frame.
+  bool frame_ok(const Frame& f) const noexcept {
     if (!f.current.finite()) return false;
-    return !f.blob || (std::isfinite(f.blob->u_px) && std::isfinite(f.blob->v_px));
+    if (!f.blob) return true;
+    const Scalar w = static_cast<Scalar>(config_.grid.image_width),
+                 h = static_cast<Scalar>(config_.grid.image_height);
+    return f.blob->u_px >= -w && f.blob->u_px <= 2 * w && f.blob->v_px >= -h &&
+           f.blob->v_px <= 2 * h;  // NaN fails
   }
 
   bool near_command(const PanTilt<Scalar>& p) const noexcept {

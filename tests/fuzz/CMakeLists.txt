@@ -6,7 +6,7 @@
 set(pfollow_fuzz_targets
   steering_serial lut_yaml recorded_session csv_log
   lut triangulation clut depth hs pid identification steering visca duty_base options
-  body_model)
+  body_model calibration)
 set(pfollow_fuzz_opencv_targets lut_yaml recorded_session options duty_base)
 
 function(pfollow_fuzz_link target name)
