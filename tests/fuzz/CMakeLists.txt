@@ -17,8 +17,11 @@ function(pfollow_fuzz_link target name)
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/examples)
 endfunction()
 
+# The replay driver is compiled once for every target.
+add_library(pfollow_fuzz_replay_main OBJECT replay_main.cpp)
+pfollow_project_warnings(pfollow_fuzz_replay_main)
 foreach(name IN LISTS pfollow_fuzz_targets)
-  add_executable(fuzz_replay_${name} fuzz_${name}.cpp replay_main.cpp)
+  add_executable(fuzz_replay_${name} fuzz_${name}.cpp $<TARGET_OBJECTS:pfollow_fuzz_replay_main>)
   pfollow_fuzz_link(fuzz_replay_${name} ${name})
   pfollow_project_warnings(fuzz_replay_${name})
   set(mutations 64)
