@@ -18,6 +18,30 @@ include(PfollowWarnings)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
+# libfreenect (Debian libfreenect-dev): the Kinect v1 driver of the examples (examples/drivers/
+# freenect_rgbd.hpp) and its tests on fakenect, the replay library it ships. Optional: without it
+# the project builds and rgbd_follower says the source is not built.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(LIBFREENECT QUIET IMPORTED_TARGET libfreenect)
+endif()
+option(PFOLLOW_WITH_FREENECT "Build the libfreenect Kinect v1 driver (examples, tests)" ${LIBFREENECT_FOUND})
+if(PFOLLOW_WITH_FREENECT)
+  if(NOT LIBFREENECT_FOUND)
+    message(FATAL_ERROR "PFOLLOW_WITH_FREENECT=ON but libfreenect was not found (apt install libfreenect-dev)")
+  endif()
+  pkg_get_variable(LIBFREENECT_LIBDIR libfreenect libdir)
+  # fakenect: a libfreenect.so of the same soname that replays a folder (FAKENECT_PATH).
+  if(EXISTS "${LIBFREENECT_LIBDIR}/fakenect/libfreenect.so")
+    set(PFOLLOW_FAKENECT_DIR "${LIBFREENECT_LIBDIR}/fakenect")
+  else()
+    set(PFOLLOW_FAKENECT_DIR "")
+  endif()
+  message(STATUS "pfollow: libfreenect ${LIBFREENECT_VERSION} found; fakenect: '${PFOLLOW_FAKENECT_DIR}'")
+else()
+  message(STATUS "pfollow: libfreenect not used: the Kinect v1 driver is not built")
+endif()
+
 # Core: Eigen + the standard library, no I/O.
 add_library(pfollow INTERFACE)
 add_library(pfollow::pfollow ALIAS pfollow)

@@ -9,6 +9,7 @@ packages=(
   libopencv-dev          # pfollow::opencv adapters, examples, test oracles, benchmark baselines
   catch2                 # tests (Catch2 v2)
   libbenchmark-dev       # benchmarks (Google Benchmark)
+  libfreenect-dev        # optional: the Kinect v1 driver (examples/drivers/freenect_rgbd.hpp) and fakenect for its tests
   clang libclang-rt-14-dev  # fuzzing (scripts/fuzz.sh: libFuzzer + ASan + UBSan)
 )
 

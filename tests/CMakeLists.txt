@@ -21,6 +21,10 @@ if(PFOLLOW_SANITIZER_TEST_SET)
     list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/${heavy}.cpp)
   endforeach()
 endif()
+# The libfreenect driver's test needs libfreenect (it runs against fakenect: see below).
+if(NOT PFOLLOW_WITH_FREENECT)
+  list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/test_freenect_rgbd.cpp)
+endif()
 foreach(src IN LISTS pfollow_test_sources)
   get_filename_component(name ${src} NAME_WE)
   file(STRINGS ${src} pfollow_integration_includes
@@ -43,6 +47,16 @@ foreach(src IN LISTS pfollow_test_sources)
   catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_MODE PRE_TEST
                        PROPERTIES LABELS ${pfollow_test_label})
 endforeach()
+# The libfreenect driver's test: linked to libfreenect, run on fakenect (the run path names the
+# fakenect folder first, so the loader takes fakenect's libfreenect.so.0.5); it skips with the reason
+# when fakenect is absent.
+if(TARGET test_freenect_rgbd)
+  target_link_libraries(test_freenect_rgbd PRIVATE PkgConfig::LIBFREENECT)
+  if(PFOLLOW_FAKENECT_DIR)
+    set_target_properties(test_freenect_rgbd PROPERTIES BUILD_RPATH "${PFOLLOW_FAKENECT_DIR}")
+    target_link_options(test_freenect_rgbd PRIVATE "LINKER:--enable-new-dtags")
+  endif()
+endif()
 # The real-video test reads vtest.avi (optional) and runs the OpenCV tracker baselines.
 if(TARGET test_track_video)
   find_package(OpenCV 4 REQUIRED COMPONENTS video videoio)
