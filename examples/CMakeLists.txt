@@ -28,6 +28,11 @@ if(PFOLLOW_INSTALL_EXAMPLES)
   install(FILES data/wheel_motor_log.csv DESTINATION ${pfollow_example_data_dir} COMPONENT examples)
 endif()
 target_link_libraries(track_video PRIVATE opencv_video)  # cv::meanShift, cv::CamShift baselines
+# --source freenect: the Kinect v1 through libfreenect (examples/drivers/freenect_rgbd.hpp).
+if(PFOLLOW_WITH_FREENECT)
+  target_link_libraries(rgbd_follower PRIVATE PkgConfig::LIBFREENECT)
+  target_compile_definitions(rgbd_follower PRIVATE PFOLLOW_HAVE_FREENECT=1)
+endif()
 
 # Command-line behaviour of the follower binaries: exit codes and messages (tests/cli/expect.cmake).
 if(PFOLLOW_BUILD_TESTS)
@@ -44,7 +49,21 @@ if(PFOLLOW_BUILD_TESTS)
     pfollow_cli_test(rgbd_follower_help 0 "Usage|usage" ${rf} --help)
     pfollow_cli_test(rgbd_follower_bad_option 2 "unknown option --bogus" ${rf} --bogus)
     pfollow_cli_test(rgbd_follower_bad_seed 2 "--seed: not a non-negative integer: x" ${rf} --seed x)
-    pfollow_cli_test(rgbd_follower_real_source 2 "not built in this version" ${rf} --source kinect)
+    pfollow_cli_test(rgbd_follower_unknown_source 2 "--source: must be sim, recorded:DIR or freenect\\[:N\\]: kinect"
+                     ${rf} --source kinect)
+    pfollow_cli_test(rgbd_follower_freenect_needs_rig 2 "--rig: needed with --source freenect"
+                     ${rf} --source freenect:0)
+    pfollow_cli_test(rgbd_follower_freenect_bad_index 2 "--source: freenect:N needs a device number N of 0 to 63: freenect:x"
+                     ${rf} --source freenect:x --rig ${PROJECT_SOURCE_DIR}/examples/config/rig.yaml)
+    pfollow_cli_test(rgbd_follower_base_needs_freenect 2 "--base: drives a real base: needs --source freenect: /dev/ttyACM0"
+                     ${rf} --base /dev/ttyACM0)
+    pfollow_cli_test(rgbd_follower_missing_rig 2 "rig file /nonexistent/rig.yaml: cannot open"
+                     ${rf} check --rig /nonexistent/rig.yaml --out ${pfollow_cli_out}/rgbd_missing_rig)
+    file(READ ${PROJECT_SOURCE_DIR}/examples/config/rig.yaml pfollow_rig_text)
+    string(REPLACE "  watchdog_ms: 500" "" pfollow_rig_text "${pfollow_rig_text}")
+    file(WRITE ${pfollow_cli_out}/rig_no_watchdog.yaml "${pfollow_rig_text}")
+    pfollow_cli_test(rgbd_follower_rig_missing_field 2 "rig file .*rig_no_watchdog.yaml: missing field base.watchdog_ms"
+                     ${rf} check --rig ${pfollow_cli_out}/rig_no_watchdog.yaml --out ${pfollow_cli_out}/rgbd_rig_field)
     pfollow_cli_test(rgbd_follower_missing_recording 2 "cannot open" ${rf} --source recorded:/nonexistent/pfollow)
     pfollow_cli_test(rgbd_follower_bad_scenario 2 "scenario: unknown NAME 'foo'" ${rf} scenario foo)
     pfollow_cli_test(rgbd_follower_bad_resolution 2 "" ${rf} --resolution 1x1)
@@ -139,4 +158,23 @@ if(PFOLLOW_BUILD_TESTS AND PFOLLOW_INSTALL_EXAMPLES)
             "-DEXAMPLES=${pfollow_example_targets}"
             -P ${PROJECT_SOURCE_DIR}/tests/package/run_consumer.cmake)
   set_tests_properties(package:examples PROPERTIES LABELS package)
+endif()
+
+# rgbd_follower on the real-robot drivers without the robot: --source freenect on fakenect and
+# --base on the base emulator's pseudo-terminal (tests/cli/rgbd_follower_freenect.cpp).
+if(PFOLLOW_BUILD_TESTS AND TARGET rgbd_follower AND PFOLLOW_WITH_FREENECT)
+  find_package(Catch2 2 REQUIRED)
+  include(Catch)
+  add_executable(test_rgbd_follower_freenect ${PROJECT_SOURCE_DIR}/tests/cli/rgbd_follower_freenect.cpp)
+  target_link_libraries(test_rgbd_follower_freenect PRIVATE pfollow_test_main pfollow::opencv
+                        opencv_imgcodecs Catch2::Catch2)
+  target_include_directories(test_rgbd_follower_freenect PRIVATE ${PROJECT_SOURCE_DIR}/tests
+                             ${CMAKE_CURRENT_SOURCE_DIR} ${LIBFREENECT_INCLUDE_DIRS})
+  target_compile_definitions(test_rgbd_follower_freenect PRIVATE
+    PFOLLOW_RGBD_FOLLOWER="$<TARGET_FILE:rgbd_follower>"
+    PFOLLOW_FAKENECT_DIR="${PFOLLOW_FAKENECT_DIR}" PFOLLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(test_rgbd_follower_freenect rgbd_follower)
+  pfollow_project_warnings(test_rgbd_follower_freenect)
+  catch_discover_tests(test_rgbd_follower_freenect TEST_PREFIX "cli:rgbd_follower_freenect:"
+                       DISCOVERY_MODE PRE_TEST PROPERTIES LABELS cli)
 endif()

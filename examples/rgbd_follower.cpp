@@ -6,6 +6,7 @@
 ///
 ///   rgbd_follower [follow]               Get Sample, then Follow me (or typed commands: --stdin)
 ///   rgbd_follower scenario follow-rgbd   the scenario with distractors, leaving and returning
+///   rgbd_follower check --rig FILE       opens every device, prints what it found, stops
 ///
 /// Options, driver construction (simulator or recording), the loop and its log. Every per-frame
 /// decision is the library's (pfollow::RgbdFollower, pfollow::WheelSpeedLoop).
@@ -22,7 +23,13 @@
 #include "common/output.hpp"
 #include "common/plot.hpp"
 #include "common/stdin_commands.hpp"
+#include "common/rig_file.hpp"
 #include "drivers/recorded_rgbd.hpp"
+#include "drivers/steady_clock.hpp"
+#include "drivers/steering_base.hpp"
+#ifdef PFOLLOW_HAVE_FREENECT
+#include "drivers/freenect_rgbd.hpp"
+#endif
 #include "scenarios/rgbd_report.hpp"
 #include "scenarios/rgbd_scenarios.hpp"
 
@@ -48,9 +55,21 @@ const cli::OptionParser& parser() {
         "NAME",
         "The scenario with two distractors and the target leaving and returning;\n"
         "prints the identification accuracy beside the paper's 92 %.",
-        {"follow-rgbd"}}},
+        {"follow-rgbd"}},
+       {"check", "",
+        "Open every device (the sensor, the base), print what was found (frame size,\n"
+        "depth mode, accelerometer pitch / roll beside the rig's, the base's reply) and stop."}},
       {{"source", "SRC",
-        "sim (the simulated hallway, default) or recorded:DIR (a --record folder)"},
+        "sim (the simulated hallway, default), recorded:DIR (a --record folder) or\n"
+        "freenect[:N] (Kinect v1 number N through libfreenect, default 0; needs --rig)"},
+       {"rig", "FILE",
+        "the robot's rig file (YAML: mount height, pitch, sensor offset, devices;\n"
+        "examples/config/rig.yaml); needed by --source freenect",
+        {"follow", "check"}},
+       {"base", "DEV",
+        "with --source freenect: the H<pos># steering base on serial port DEV\n"
+        "(default: the rig file's base.device; none: drive no base)",
+        {"follow", "check"}},
        {"stdin",
         "",
         "read the commands from stdin (the simulator then runs at wall-clock pace)",
@@ -68,7 +87,8 @@ const cli::OptionParser& parser() {
 }
 
 struct Options {
-  std::string command, source = "sim", record_dir, out_dir;
+  std::string command, source = "sim", record_dir, out_dir, rig_file, base_device;
+  int freenect_index = -1;  ///< --source freenect[:N]
   bool use_stdin = false, short_form = false;
   std::uint64_t seed = 1;
   double duration_s = 0;
@@ -82,9 +102,28 @@ std::optional<Options> options(const cli::Parsed& p, std::string& error) {
   cli::Values v(p);
   o.command = p.command;
   o.source = v.text("source", "sim");
-  if (o.source != "sim" && (o.source.rfind("recorded:", 0) != 0 || o.source.size() == 9))
-    v.fail("source", "must be sim or recorded:DIR (real drivers are not built in this version)",
+  if (o.source == "freenect" || o.source.rfind("freenect:", 0) == 0) {
+    const std::string n = o.source == "freenect" ? "0" : o.source.substr(9);
+    char* end = nullptr;
+    const long i = std::strtol(n.c_str(), &end, 10);
+    if (n.empty() || *end != '\0' || i < 0 || i > 63)
+      v.fail("source", "freenect:N needs a device number N of 0 to 63", o.source);
+    o.freenect_index = static_cast<int>(i);
+#ifndef PFOLLOW_HAVE_FREENECT
+    v.fail("source",
+           "freenect is not built in this binary (libfreenect-dev was not found when it was "
+           "configured)",
            o.source);
+#endif
+  } else if (o.source != "sim" && (o.source.rfind("recorded:", 0) != 0 || o.source.size() == 9)) {
+    v.fail("source", "must be sim, recorded:DIR or freenect[:N]", o.source);
+  }
+  o.rig_file = v.text("rig", "");
+  o.base_device = v.text("base", "");
+  if (o.freenect_index >= 0 && o.rig_file.empty())
+    v.fail("rig", "needed with --source freenect (see examples/config/rig.yaml)", "missing");
+  if (!o.base_device.empty() && o.freenect_index < 0)
+    v.fail("base", "drives a real base: needs --source freenect", o.base_device);
   if (o.command == "scenario" && o.source != "sim")
     v.fail("source", "the scenario runs on the simulator only", o.source);
   o.record_dir = v.text("record", "");
@@ -139,11 +178,53 @@ struct Drivers {
   std::unique_ptr<drv::RecordedRgbdSource> recorded;
   drv::ReplayBase replay_base;
   drv::ReplayClock replay_clock;
+  std::optional<ex::Rig> rig;
+#ifdef PFOLLOW_HAVE_FREENECT
+  std::unique_ptr<drv::FreenectRgbdSource> kinect;
+#endif
+  std::unique_ptr<drv::SteeringBase> steering;
+  drv::SteadyClock steady_clock;
   drv::RgbdSource* source = nullptr;
   drv::RobotBase* base = nullptr;
   drv::Clock* clock = nullptr;
   double end_s = 1e300;
 };
+
+/// Opens the real devices of --source freenect (the sensor, then the base). Returns 0, 2 (the rig
+/// file) or 3 (a device: `error` names it).
+int make_real_drivers(const Options& o, Drivers& d, std::string& error) {
+  if (!o.rig_file.empty() && !(d.rig = ex::load_rig(o.rig_file, error))) return 2;
+  if (o.freenect_index < 0) return 0;
+#ifdef PFOLLOW_HAVE_FREENECT
+  drv::FreenectConfig fc;
+  fc.device_index = o.freenect_index;
+  fc.tilt_rad = d.rig->tilt_motor_rad;
+  drv::DeviceStatus st{};
+  if (!(d.kinect = drv::FreenectRgbdSource::open(fc, st, error))) {
+    error = "device failure: " + error + " (" + drv::to_string(st) + ")";
+    return 3;
+  }
+  d.source = d.kinect.get(), d.clock = &d.steady_clock, d.base = &d.replay_base;
+  d.end_s = o.duration_s > 0 ? d.clock->now_s() + o.duration_s : 1e300;
+  const std::string dev = o.base_device.empty() ? d.rig->base_device : o.base_device;
+  if (dev == "none") return 0;
+  drv::SteeringBaseConfig bc;
+  bc.name = "steering base " + dev;
+  bc.serial = {dev, d.rig->base_baud};
+  bc.track_width_m = d.rig->track_width_m;
+  bc.watchdog_ms = d.rig->watchdog_ms;
+  d.steering = std::make_unique<drv::SteeringBase>(bc);
+  if (const drv::DeviceStatus bs = d.steering->start(); bs != drv::DeviceStatus::Ok) {
+    error = "device failure: " + d.steering->last_error() + " (" + drv::to_string(bs) + ")";
+    return 3;
+  }
+  d.base = d.steering.get();
+  return 0;
+#else
+  error = "--source freenect: not built";
+  return 2;
+#endif
+}
 
 bool make_drivers(const Options& o, Drivers& d, std::string& error) {
   d.cfg.seed = o.seed;
@@ -188,7 +269,11 @@ bool execute(const std::string& c, pfollow::RgbdFollowerd& follower, drv::RobotB
 int run_follower(const Options& o, ex::OutputDir& out) {
   Drivers d;
   std::string error;
-  if (!make_drivers(o, d, error))
+  if (o.freenect_index >= 0 || !o.rig_file.empty()) {
+    if (const int rc = make_real_drivers(o, d, error); rc != 0)
+      return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), rc;
+  }
+  if (o.freenect_index < 0 && !make_drivers(o, d, error))
     return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), 2;
   drv::RecordingError rerr{};
   std::unique_ptr<drv::RgbdRecorder> recorder;
@@ -205,6 +290,7 @@ int run_follower(const Options& o, ex::OutputDir& out) {
     return std::fprintf(stderr, "%s: invalid follower configuration\n", kProgram), 1;
   ex::RgbdSession session(*d.source, *d.base, *d.clock, *follower, *wheels, d.cfg.wheel_dt_s,
                           1.0 / d.cfg.sensor.frame_rate_hz);
+  session.drive_by_steering_commands(d.steering != nullptr);
   std::printf(
       "%s: source %s (%dx%d), base %s, commands %s\n", kProgram, d.source->name().c_str(),
       d.source->width_px(), d.source->height_px(), d.base->name().c_str(),
@@ -262,6 +348,88 @@ int run_follower(const Options& o, ex::OutputDir& out) {
   return rc;
 }
 
+/// `check`: opens every device, prints what it found, stops. 0 all well, 2 the rig file, 3 a
+/// device (named).
+int run_check(const Options& o) {
+  Drivers d;
+  std::string error;
+  if (o.freenect_index >= 0 || !o.rig_file.empty()) {
+    if (const int rc = make_real_drivers(o, d, error); rc != 0)
+      return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), rc;
+  }
+  if (o.freenect_index < 0 && !make_drivers(o, d, error))
+    return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), 2;
+  constexpr double kDeg = 180.0 / M_PI;
+  if (d.rig)
+    std::printf(
+        "rig %s: sensor %s at %.2f m, pitch %+.1f deg, offset (%.2f, %.2f) m; base %s at %d baud, "
+        "track %.2f m, watchdog %d ms\n",
+        d.rig->file.c_str(), d.rig->sensor_device.c_str(), d.rig->mount_height_m,
+        d.rig->pitch_rad * kDeg, d.rig->sensor_x_m, d.rig->sensor_y_m, d.rig->base_device.c_str(),
+        d.rig->base_baud, d.rig->track_width_m, d.rig->watchdog_ms);
+  int rc = 0;
+  drv::RgbdFrame f;
+  const drv::DeviceStatus gs = d.source->grab(f);
+  if (gs != drv::DeviceStatus::Ok) {
+    (void)d.base->stop();
+    std::fprintf(stderr, "%s: device failure, base stopped: %s: grab: %s (%s)\n", kProgram,
+                 d.source->name().c_str(), drv::to_string(gs), d.source->last_error().c_str());
+    return 3;
+  }
+  std::size_t valid = 0;
+  for (int v = 0; v < f.depth_packed.rows; ++v)
+    for (int u = 0; u < f.depth_packed.cols; ++u) valid += (f.depth_packed.at<std::uint16_t>(v, u) >> 3) != 0;
+  std::printf("sensor %s: colour %dx%d, depth %dx%d, %.1f %% of the pixels with a depth, %d skeletons\n",
+              d.source->name().c_str(), f.bgr.cols, f.bgr.rows, f.depth_packed.cols,
+              f.depth_packed.rows, 100.0 * static_cast<double>(valid) /
+                  static_cast<double>(std::max<std::size_t>(1, f.depth_packed.total())),
+              f.skeleton_count);
+#ifdef PFOLLOW_HAVE_FREENECT
+  if (d.kinect) {
+    std::printf("  depth: %s\n", drv::to_string(d.kinect->depth_mode()));
+    drv::FreenectAccel a;
+    drv::DeviceStatus as = drv::DeviceStatus::Timeout;
+    for (int i = 0; i < 50 && (as = d.kinect->accelerometer(a)) == drv::DeviceStatus::Timeout; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (as == drv::DeviceStatus::Timeout) {
+      std::printf("  accelerometer: no reading within 0.5 s\n");
+      rc = 3;
+    } else {
+      std::printf("  accelerometer: raw %d %d %d (819 per g)", a.raw[0], a.raw[1], a.raw[2]);
+      if (a.valid)
+        std::printf(", pitch %+.1f deg (rig %+.1f deg), roll %+.1f deg, tilt motor %+.1f deg\n",
+                    a.pitch_rad * kDeg, d.rig->pitch_rad * kDeg, a.roll_rad * kDeg,
+                    a.tilt_motor_rad * kDeg);
+      else
+        std::printf(": not a still sensor's 1 g: no pitch or roll\n");
+      if (a.valid && std::abs(a.pitch_rad - d.rig->pitch_rad) > 3.0 / kDeg)
+        std::printf("  warning: the accelerometer's pitch differs from the rig file's by %.1f deg\n",
+                    std::abs(a.pitch_rad - d.rig->pitch_rad) * kDeg);
+    }
+  }
+#endif
+  if (d.steering) {
+    const drv::DeviceStatus s1 = d.steering->stop();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const drv::DeviceStatus s2 = d.steering->stop();
+    if (s1 != drv::DeviceStatus::Ok || s2 != drv::DeviceStatus::Ok) {
+      std::fprintf(stderr, "%s: device failure: %s: stop: %s\n", kProgram,
+                   d.steering->last_error().c_str(),
+                   drv::to_string(s1 != drv::DeviceStatus::Ok ? s1 : s2));
+      return 3;
+    }
+    std::printf(
+        "base %s: port open, sent HS# (stop) twice; the protocol has no reply: %llu bytes came "
+        "back (discarded)\n",
+        d.steering->name().c_str(), static_cast<unsigned long long>(d.steering->discarded_bytes()));
+  } else {
+    (void)d.base->stop();
+    std::printf("base %s: no real base opened\n", d.base->name().c_str());
+  }
+  std::printf("check: %s\n", rc == 0 ? "all devices answered" : "a device did not answer");
+  return rc;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -277,6 +445,7 @@ int main(int argc, char** argv) {
            2;
   ex::install_stop_signals();
   try {
+    if (opt->command == "check") return run_check(*opt);
     int rc = opt->command == "scenario" ? run_scenario(*opt, out) : run_follower(*opt, out);
     for (const auto& f : out.written()) std::printf("  wrote %s\n", f.c_str());
     if (!out.report(kProgram) && rc == 0) rc = 1;

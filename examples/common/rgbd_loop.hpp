@@ -99,6 +99,16 @@ class RgbdSession {
     out.step_us = timer.wall_us();
     out.step_cpu_us = timer.cpu_us();
     out.setpoints = out.report.wheel_setpoints;
+    if (steering_) {  // a base with its own loop: one H<pos># per frame; the next grab paces
+      const drivers::DeviceStatus bs = base_.send_steering(out.report.decision.command);
+      if (bs != drivers::DeviceStatus::Ok) {
+        (void)base_.stop();
+        out.status = StepStatus::BaseFailure;
+        out.device = bs;
+        out.message = describe(base_, "send_steering", bs);
+      }
+      return out;
+    }
     const double t_end = frame_.stamp_s + period_s_;
     for (double t = std::max(clock_.now_s(), frame_.stamp_s); t < t_end - 1e-9;) {
       drivers::DeviceStatus bs = base_.wheel_speeds(out.wheels);
@@ -125,6 +135,9 @@ class RgbdSession {
     return step([](const drivers::RgbdFrame&) { return true; });
   }
   [[nodiscard]] const drivers::RgbdFrame& frame() const noexcept { return frame_; }
+  /// Drive a base that runs its own wheel loop (drivers::SteeringBase): each frame sends the
+  /// decision's H<pos># (send_steering) instead of running the wheel speed loop.
+  void drive_by_steering_commands(bool on) noexcept { steering_ = on; }
 
  private:
   static std::string describe(const drivers::Device& d, const char* call, drivers::DeviceStatus s) {
@@ -138,6 +151,7 @@ class RgbdSession {
   WheelSpeedLoopd& wheels_;
   double wheel_dt_s_;
   double period_s_;
+  bool steering_ = false;
   drivers::RgbdFrame frame_;
 };
 

@@ -73,6 +73,18 @@ class FakenectWriter {
     s.tilt_status = TILT_STATUS_STOPPED;
     write('a', time_s, timestamp, "dump", "", &s, sizeof s);
   }
+  /// The last depth and colour frames again at `time_s` (hard links: no copy of the data).
+  void repeat_frame(double time_s, std::uint32_t timestamp) {
+    if (last_d_.empty() || last_r_.empty()) throw std::runtime_error("repeat_frame: no frame yet");
+    for (const std::string* src : {&last_d_, &last_r_}) {
+      const char type = src == &last_d_ ? 'd' : 'r';
+      char name[96];
+      std::snprintf(name, sizeof name, "%c-%.6f-%u-%06zu.%s", type, time_s, timestamp, n_++,
+                    type == 'd' ? "pgm" : "ppm");
+      std::filesystem::create_hard_link(*src, dir_ + "/" + name);
+      index_line(name);
+    }
+  }
   /// A line of INDEX.txt as is (for malformed indexes).
   void index_line(const std::string& line) {
     index_ << line << '\n';
@@ -85,6 +97,8 @@ class FakenectWriter {
     char name[96];
     std::snprintf(name, sizeof name, "%c-%.6f-%u-%06zu.%s", type, time_s, timestamp, n_++, ext);
     last_ = dir_ + "/" + name;
+    if (type == 'd') last_d_ = last_;
+    if (type == 'r') last_r_ = last_;
     std::ofstream f(last_, std::ios::binary | std::ios::trunc);
     f << header;
     f.write(static_cast<const char*>(data), static_cast<std::streamsize>(bytes));
@@ -94,7 +108,7 @@ class FakenectWriter {
 
   std::string dir_;
   std::ofstream index_;
-  std::string last_;
+  std::string last_, last_d_, last_r_;
   std::size_t n_ = 0;
 };
 
