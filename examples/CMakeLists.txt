@@ -60,6 +60,7 @@ if(PFOLLOW_BUILD_TESTS)
     pfollow_cli_test(rgbd_follower_missing_rig 2 "rig file /nonexistent/rig.yaml: cannot open"
                      ${rf} check --rig /nonexistent/rig.yaml --out ${pfollow_cli_out}/rgbd_missing_rig)
     file(READ ${PROJECT_SOURCE_DIR}/examples/config/rig.yaml pfollow_rig_text)
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/config/rig.yaml)
     string(REPLACE "  watchdog_ms: 500" "" pfollow_rig_text "${pfollow_rig_text}")
     file(WRITE ${pfollow_cli_out}/rig_no_watchdog.yaml "${pfollow_rig_text}")
     pfollow_cli_test(rgbd_follower_rig_missing_field 2 "rig file .*rig_no_watchdog.yaml: missing field base.watchdog_ms"

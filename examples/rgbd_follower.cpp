@@ -22,8 +22,8 @@
 #include "common/options.hpp"
 #include "common/output.hpp"
 #include "common/plot.hpp"
-#include "common/stdin_commands.hpp"
 #include "common/rig_file.hpp"
+#include "common/stdin_commands.hpp"
 #include "drivers/recorded_rgbd.hpp"
 #include "drivers/steady_clock.hpp"
 #include "drivers/steering_base.hpp"
@@ -62,11 +62,13 @@ const cli::OptionParser& parser() {
       {{"source", "SRC",
         "sim (the simulated hallway, default), recorded:DIR (a --record folder) or\n"
         "freenect[:N] (Kinect v1 number N through libfreenect, default 0; needs --rig)"},
-       {"rig", "FILE",
+       {"rig",
+        "FILE",
         "the robot's rig file (YAML: mount height, pitch, sensor offset, devices;\n"
         "examples/config/rig.yaml); needed by --source freenect",
         {"follow", "check"}},
-       {"base", "DEV",
+       {"base",
+        "DEV",
         "with --source freenect: the H<pos># steering base on serial port DEV\n"
         "(default: the rig file's base.device; none: drive no base)",
         {"follow", "check"}},
@@ -378,12 +380,14 @@ int run_check(const Options& o) {
   }
   std::size_t valid = 0;
   for (int v = 0; v < f.depth_packed.rows; ++v)
-    for (int u = 0; u < f.depth_packed.cols; ++u) valid += (f.depth_packed.at<std::uint16_t>(v, u) >> 3) != 0;
-  std::printf("sensor %s: colour %dx%d, depth %dx%d, %.1f %% of the pixels with a depth, %d skeletons\n",
-              d.source->name().c_str(), f.bgr.cols, f.bgr.rows, f.depth_packed.cols,
-              f.depth_packed.rows, 100.0 * static_cast<double>(valid) /
-                  static_cast<double>(std::max<std::size_t>(1, f.depth_packed.total())),
-              f.skeleton_count);
+    for (int u = 0; u < f.depth_packed.cols; ++u)
+      valid += (f.depth_packed.at<std::uint16_t>(v, u) >> 3) != 0;
+  std::printf(
+      "sensor %s: colour %dx%d, depth %dx%d, %.1f %% of the pixels with a depth, %d skeletons\n",
+      d.source->name().c_str(), f.bgr.cols, f.bgr.rows, f.depth_packed.cols, f.depth_packed.rows,
+      100.0 * static_cast<double>(valid) /
+          static_cast<double>(std::max<std::size_t>(1, f.depth_packed.total())),
+      f.skeleton_count);
 #ifdef PFOLLOW_HAVE_FREENECT
   if (d.kinect) {
     std::printf("  depth: %s\n", drv::to_string(d.kinect->depth_mode()));
@@ -403,8 +407,9 @@ int run_check(const Options& o) {
       else
         std::printf(": not a still sensor's 1 g: no pitch or roll\n");
       if (a.valid && std::abs(a.pitch_rad - d.rig->pitch_rad) > 3.0 / kDeg)
-        std::printf("  warning: the accelerometer's pitch differs from the rig file's by %.1f deg\n",
-                    std::abs(a.pitch_rad - d.rig->pitch_rad) * kDeg);
+        std::printf(
+            "  warning: the accelerometer's pitch differs from the rig file's by %.1f deg\n",
+            std::abs(a.pitch_rad - d.rig->pitch_rad) * kDeg);
     }
   }
 #endif

@@ -1,14 +1,14 @@
 // Tests of the libfreenect Kinect v1 driver (examples/drivers/freenect_rgbd.hpp) on fakenect,
 // libfreenect's replay library: this executable's run path names the fakenect folder, so the loader
 // takes fakenect's libfreenect.so.0.5 instead of the real one. Folders are written from the
-// simulator's RGB-D frames (tests/support/fakenect_writer.hpp). fakenect keeps its replay in globals
-// and exit()s on some faults, so every replay runs in a child process (fork) that reports back
-// through a pipe. Without fakenect every case prints why and passes without checking.
+// simulator's RGB-D frames (tests/support/fakenect_writer.hpp). fakenect keeps its replay in
+// globals and exit()s on some faults, so every replay runs in a child process (fork) that reports
+// back through a pipe. Without fakenect every case prints why and passes without checking.
 #include <catch2/catch.hpp>
 
 #include <sys/wait.h>
-#include <csignal>
 #include <unistd.h>
+#include <csignal>
 
 #include <chrono>
 #include <cmath>
@@ -65,7 +65,8 @@ ChildResult in_child(const std::string& folder, const std::function<void()>& bod
   ChildResult r;
   char buf[4096];
   ssize_t n;
-  while ((n = ::read(fds[0], buf, sizeof buf)) > 0) r.output.append(buf, static_cast<std::size_t>(n));
+  while ((n = ::read(fds[0], buf, sizeof buf)) > 0)
+    r.output.append(buf, static_cast<std::size_t>(n));
   ::close(fds[0]);
   int status = 0;
   ::waitpid(pid, &status, 0);
@@ -107,8 +108,8 @@ constexpr double kPeriodS = 1.0 / 30.0;
 struct SimRecording {
   std::vector<cv::Mat> depth_mm;  ///< CV_16UC1, the simulator's depth in mm (0 = none)
   std::vector<cv::Mat> bgr;
-  std::vector<cv::Mat> raw;       ///< what went into the folder
-  std::vector<cv::Mat> raw_exact; ///< CV_64FC1, unrounded raw value (NaN where no reading)
+  std::vector<cv::Mat> raw;        ///< what went into the folder
+  std::vector<cv::Mat> raw_exact;  ///< CV_64FC1, unrounded raw value (NaN where no reading)
 };
 
 SimRecording record_sim(FakenectWriter& w, int frames, std::int16_t ax, std::int16_t ay,
@@ -129,7 +130,8 @@ SimRecording record_sim(FakenectWriter& w, int frames, std::int16_t ax, std::int
         const int d = f.depth_packed.at<std::uint16_t>(v, u) >> 3;
         double e = std::nan("");
         mm.at<std::uint16_t>(v, u) = static_cast<std::uint16_t>(d);
-        raw.at<std::uint16_t>(v, u) = mm_to_raw11(d, drv::kRawToInvDepthA, drv::kRawToInvDepthB, &e);
+        raw.at<std::uint16_t>(v, u) =
+            mm_to_raw11(d, drv::kRawToInvDepthA, drv::kRawToInvDepthB, &e);
         exact.at<double>(v, u) = d > 0 ? e : std::nan("");
       }
     const double t = t0 + (k + 1) * kPeriodS;
@@ -228,14 +230,16 @@ TEST_CASE("fakenect replay of the simulator: depth in mm frame by frame, colour,
         for (int u = 0; u < 640; ++u) {
           const std::uint16_t p = f.depth_packed.at<std::uint16_t>(v, u);
           low_bits += (p & 7) != 0;
-          const int got_mm = p >> 3, want = rec.depth_mm[static_cast<std::size_t>(k)].at<std::uint16_t>(v, u);
+          const int got_mm = p >> 3,
+                    want = rec.depth_mm[static_cast<std::size_t>(k)].at<std::uint16_t>(v, u);
           if (want == 0) {
             zero_mismatch += got_mm != 0;
             continue;
           }
           const double e = rec.raw_exact[static_cast<std::size_t>(k)].at<double>(v, u);
-          const double bound = std::max(std::abs(model_mm(e + 0.5) - want),
-                                        std::abs(model_mm(e - 0.5) - want)) + 0.5 + 1e-6;
+          const double bound =
+              std::max(std::abs(model_mm(e + 0.5) - want), std::abs(model_mm(e - 0.5) - want)) +
+              0.5 + 1e-6;
           const double err = std::abs(got_mm - want);
           worst_err_mm = std::max(worst_err_mm, err);
           worst_excess += err > bound;
@@ -269,18 +273,18 @@ TEST_CASE("fakenect replay of the simulator: depth in mm frame by frame, colour,
     const auto it = m.find("frame" + std::to_string(k));
     if (it == m.end()) continue;
     ++checked;
-    INFO("frame " << k << ": excess,low_bits,zero_mismatch,worst_mm,colour,skeletons = "
-                  << it->second);
+    INFO("frame " << k
+                  << ": excess,low_bits,zero_mismatch,worst_mm,colour,skeletons = " << it->second);
     std::vector<std::string> c;
     std::istringstream in(it->second);
     for (std::string x; std::getline(in, x, ',');) c.push_back(x);
     REQUIRE(c.size() == 6);
-    CHECK(c[0] == "0");  // no pixel beyond the quantisation bound
-    CHECK(c[1] == "0");  // player bits 0
-    CHECK(c[2] == "0");  // no reading stays no reading
+    CHECK(c[0] == "0");          // no pixel beyond the quantisation bound
+    CHECK(c[1] == "0");          // player bits 0
+    CHECK(c[2] == "0");          // no reading stays no reading
     CHECK(std::stod(c[3]) > 0);  // (the bound is not vacuous: the depth went through raw values)
-    CHECK(c[4] == "0");  // colour exact
-    CHECK(c[5] == "0");  // no skeletons from libfreenect
+    CHECK(c[4] == "0");          // colour exact
+    CHECK(c[5] == "0");          // no skeletons from libfreenect
   }
   CHECK(checked == got);
   CHECK(m.at("accel") == "ok");
@@ -344,8 +348,8 @@ TEST_CASE("fakenect: a faulty folder is refused with the file and the reason", "
     REQUIRE(r.exit_code == 0);
     const auto m = fields(r.output);
     CHECK(m.at("status") == "invalid argument");
-    CHECK(m.at("message").find("INDEX.txt:4: cannot open " + w.dir() + "/a-1.100000-3-missing.dump") !=
-          std::string::npos);
+    CHECK(m.at("message").find("INDEX.txt:4: cannot open " + w.dir() +
+                               "/a-1.100000-3-missing.dump") != std::string::npos);
     std::filesystem::remove_all(w.dir());
   }
   SECTION("a truncated accelerometer dump") {
@@ -356,8 +360,8 @@ TEST_CASE("fakenect: a faulty folder is refused with the file and the reason", "
     const ChildResult r = open_in_child(w.dir());
     INFO(r.output);
     REQUIRE(r.exit_code == 0);
-    CHECK(fields(r.output).at("message").find(w.last_path() + ": accelerometer dump of 7 bytes, expected 12") !=
-          std::string::npos);
+    CHECK(fields(r.output).at("message").find(
+              w.last_path() + ": accelerometer dump of 7 bytes, expected 12") != std::string::npos);
     std::filesystem::remove_all(w.dir());
   }
   SECTION("a truncated depth frame") {
@@ -368,7 +372,8 @@ TEST_CASE("fakenect: a faulty folder is refused with the file and the reason", "
     const ChildResult r = open_in_child(w.dir());
     INFO(r.output);
     REQUIRE(r.exit_code == 0);
-    CHECK(fields(r.output).at("message").find(w.last_path() + ": 983 bytes after the header, expected 614400") !=
+    CHECK(fields(r.output).at("message").find(w.last_path() +
+                                              ": 983 bytes after the header, expected 614400") !=
           std::string::npos);
     std::filesystem::remove_all(w.dir());
   }
@@ -379,7 +384,8 @@ TEST_CASE("fakenect: a faulty folder is refused with the file and the reason", "
     const ChildResult r = open_in_child(w.dir());
     INFO(r.output);
     REQUIRE(r.exit_code == 0);
-    CHECK(fields(r.output).at("message").find(w.last_path() + ": no header line") != std::string::npos);
+    CHECK(fields(r.output).at("message").find(w.last_path() + ": no header line") !=
+          std::string::npos);
     std::filesystem::remove_all(w.dir());
   }
   SECTION("a recorded gap longer than the frame timeout") {
@@ -389,7 +395,8 @@ TEST_CASE("fakenect: a faulty folder is refused with the file and the reason", "
     const ChildResult r = open_in_child(w.dir());
     INFO(r.output);
     REQUIRE(r.exit_code == 0);
-    CHECK(fields(r.output).at("message").find("INDEX.txt:4: recorded gap of 4.0") != std::string::npos);
+    CHECK(fields(r.output).at("message").find("INDEX.txt:4: recorded gap of 4.0") !=
+          std::string::npos);
     std::filesystem::remove_all(w.dir());
   }
   SECTION("device 1 of the one fakenect offers") {
@@ -402,7 +409,8 @@ TEST_CASE("fakenect: a faulty folder is refused with the file and the reason", "
     REQUIRE(r.exit_code == 0);
     const auto m = fields(r.output);
     CHECK(m.at("status") == "device disconnected");
-    CHECK(m.at("message").find("no such device: 1 Kinect found (devices 0 to 0)") != std::string::npos);
+    CHECK(m.at("message").find("no such device: 1 Kinect found (devices 0 to 0)") !=
+          std::string::npos);
     std::filesystem::remove_all(w.dir());
   }
 }

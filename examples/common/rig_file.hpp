@@ -9,7 +9,8 @@
 ///     pitch_deg: 0.0            # positive looks down (the repository's tilt convention)
 ///     x_m: 0.10                 # sensor to base offset, base frame (REP-103: x forward, y left)
 ///     y_m: 0.0
-///     tilt_motor_deg: "none"    # a number commands the Kinect's tilt motor at start; none leaves it
+///     tilt_motor_deg: "none"    # a number commands the Kinect's tilt motor at start; none leaves
+///     it
 ///   base:
 ///     device: "/dev/ttyACM0"    # the H<pos># steering base (examples/drivers/steering_base.hpp)
 ///     baud: 9600
@@ -69,8 +70,8 @@ struct Rig {
       if (!ok) return 0.0;
       const double x = n.isReal() || n.isInt() ? static_cast<double>(n) : std::nan("");
       if (!(x >= lo && x <= hi)) {
-        error = where + section + "." + key + " must be a number in [" + std::to_string(lo) +
-                ", " + std::to_string(hi) + "] " + unit;
+        error = where + section + "." + key + " must be a number in [" + std::to_string(lo) + ", " +
+                std::to_string(hi) + "] " + unit;
         ok = false;
       }
       return x;

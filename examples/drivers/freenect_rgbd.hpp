@@ -12,17 +12,17 @@
 /// Image conventions, and the one the project uses:
 /// - The project (RgbdFrame, the simulator, the library): the camera's own view, not mirrored: u
 ///   grows towards the sensor's right (seen from behind the sensor), v down; colour BGR; depth
-///   packed as the Kinect SDK packs it (bits 3-15 mm, bits 0-2 player index); skeletons in the SDK's
-///   camera frame (x to the sensor's left, y up, z forward).
+///   packed as the Kinect SDK packs it (bits 3-15 mm, bits 0-2 player index); skeletons in the
+///   SDK's camera frame (x to the sensor's left, y up, z forward).
 /// - libfreenect: not mirrored (the camera's own view), colour R, G, B bytes, depth a plain uint16
 ///   per pixel (mm, 0 = no reading; or raw 11-bit, 2047 = no reading). The driver swaps R and B and
 ///   packs the depth (mm << 3, player index 0: libfreenect has no user segmentation); depths beyond
 ///   8191 mm cannot be packed and become 0 (no reading). No skeletons (skeleton_count 0,
 ///   has_player_index false).
 /// - The Kinect for Windows SDK: its depth and colour images, and the column its skeleton-to-image
-///   mapping gives for a larger skeleton x, are mirrored relative to the camera's own view. A source
-///   built on the SDK would flip its images left-right (u -> W - 1 - u) to reach the project's
-///   convention; its skeleton x is already the project's.
+///   mapping gives for a larger skeleton x, are mirrored relative to the camera's own view. A
+///   source built on the SDK would flip its images left-right (u -> W - 1 - u) to reach the
+///   project's convention; its skeleton x is already the project's.
 ///
 /// Timing: an event thread runs freenect_process_events_timeout() (100 ms) and copies each frame in
 /// its callback; grab() waits (condition variable, never longer than the timeout) for a depth and a
@@ -53,11 +53,11 @@
 /// opened and on an image without a header line, reads past its buffer on a short image file, and
 /// silently substitutes zeros for a short accelerometer dump. open() therefore checks the whole
 /// folder first when the library loaded is fakenect (check_fakenect_folder(): FAKENECT_PATH set,
-/// INDEX.txt readable, every file listed there present with its header and at least a frame's bytes,
-/// every accelerometer dump exactly sizeof(freenect_raw_tilt_state) bytes, no recorded gap longer
-/// than the frame timeout) and refuses it with the file and the reason. A file that disappears after
-/// open() still ends the process through fakenect's exit(1). fakenect keeps its replay position in
-/// globals: one replay per process.
+/// INDEX.txt readable, every file listed there present with its header and at least a frame's
+/// bytes, every accelerometer dump exactly sizeof(freenect_raw_tilt_state) bytes, no recorded gap
+/// longer than the frame timeout) and refuses it with the file and the reason. A file that
+/// disappears after open() still ends the process through fakenect's exit(1). fakenect keeps its
+/// replay position in globals: one replay per process.
 #pragma once
 
 #include <dlfcn.h>
@@ -126,17 +126,19 @@ enum class FreenectDepthMode : std::uint8_t {
 /// Settings of a FreenectRgbdSource.
 struct FreenectConfig {
   int device_index = 0;
-  double start_timeout_s = 5.0;   ///< wait for the first frame
-  double frame_timeout_s = 1.0;   ///< wait for every later frame
-  double accel_period_s = 0.1;    ///< accelerometer read period
+  double start_timeout_s = 5.0;    ///< wait for the first frame
+  double frame_timeout_s = 1.0;    ///< wait for every later frame
+  double accel_period_s = 0.1;     ///< accelerometer read period
   double tilt_rad = std::nan("");  ///< tilt motor command at open (NaN: leave the motor alone)
 };
 
 /// Empty if usable, else the reason.
 [[nodiscard]] inline std::string validate(const FreenectConfig& c) {
   if (c.device_index < 0 || c.device_index > 63) return "device index must be 0 to 63";
-  if (!(c.start_timeout_s > 0 && c.start_timeout_s <= 60)) return "start_timeout_s must be in (0, 60]";
-  if (!(c.frame_timeout_s > 0 && c.frame_timeout_s <= 60)) return "frame_timeout_s must be in (0, 60]";
+  if (!(c.start_timeout_s > 0 && c.start_timeout_s <= 60))
+    return "start_timeout_s must be in (0, 60]";
+  if (!(c.frame_timeout_s > 0 && c.frame_timeout_s <= 60))
+    return "frame_timeout_s must be in (0, 60]";
   if (!(c.accel_period_s > 0 && c.accel_period_s <= 10)) return "accel_period_s must be in (0, 10]";
   if (!std::isnan(c.tilt_rad) && !(std::abs(c.tilt_rad) <= kFreenectMaxTiltDeg * M_PI / 180.0))
     return "tilt_rad must be within +-27 deg";
@@ -147,11 +149,11 @@ struct FreenectConfig {
 struct FreenectAccel {
   std::array<std::int16_t, 3> raw{};  ///< counts, 819 per g
   double x_mps2 = 0, y_mps2 = 0, z_mps2 = 0;
-  double pitch_rad = std::nan("");  ///< positive looks down
-  double roll_rad = std::nan("");   ///< positive: right side down
+  double pitch_rad = std::nan("");       ///< positive looks down
+  double roll_rad = std::nan("");        ///< positive: right side down
   double tilt_motor_rad = std::nan("");  ///< the motor's own angle, positive looks down
-  bool valid = false;              ///< magnitude within [0.5 g, 1.5 g]
-  double stamp_s = 0;              ///< steady_now_s() of the read
+  bool valid = false;                    ///< magnitude within [0.5 g, 1.5 g]
+  double stamp_s = 0;                    ///< steady_now_s() of the read
 };
 
 /// An accelerometer reading from raw counts (pure; the tests' oracle is the closed form).
@@ -225,7 +227,8 @@ inline bool parse_index_name(const std::string& name, char& type, double& time_s
              "exceeds the frame timeout of " + std::to_string(max_gap_s) + " s";
     prev_s = t, have_prev = true;
     const std::string file = (fs::path(dir) / line).string();
-    if (!fs::is_regular_file(file, ec)) return at + "cannot open " + file + " (fakenect would exit)";
+    if (!fs::is_regular_file(file, ec))
+      return at + "cannot open " + file + " (fakenect would exit)";
     const auto size = static_cast<std::uintmax_t>(fs::file_size(file, ec));
     if (ec) return at + "cannot read the size of " + file;
     if (type == 'a') {
@@ -241,8 +244,9 @@ inline bool parse_index_name(const std::string& name, char& type, double& time_s
     char c = 0;
     while (header.size() < 64 && f.get(c) && c != '\n') header += c;
     if (c != '\n')
-      return file + ": no header line (expected e.g. 'P5 640 480 65535' and a newline; fakenect "
-                    "would exit)";
+      return file +
+             ": no header line (expected e.g. 'P5 640 480 65535' and a newline; fakenect "
+             "would exit)";
     const std::uintmax_t need =
         static_cast<std::uintmax_t>(kFreenectWidthPx) * kFreenectHeightPx * (type == 'd' ? 2 : 3);
     if (size < header.size() + 1 + need)
@@ -261,8 +265,8 @@ class FreenectRgbdSource final : public RgbdSource {
  public:
   /// Opens device config.device_index and starts both streams. nullptr with `status` and
   /// `message` (naming the device and why) on failure: InvalidArgument (config, or a fakenect
-  /// folder that fakenect cannot replay safely), Disconnected (no device, cannot open), NotSupported
-  /// (no RGB or no usable depth mode).
+  /// folder that fakenect cannot replay safely), Disconnected (no device, cannot open),
+  /// NotSupported (no RGB or no usable depth mode).
   [[nodiscard]] static std::unique_ptr<FreenectRgbdSource> open(const FreenectConfig& config,
                                                                 DeviceStatus& status,
                                                                 std::string& message) {
@@ -333,7 +337,9 @@ class FreenectRgbdSource final : public RgbdSource {
       if (end_ != DeviceStatus::Ok) return end_;
       (void)got;
       error_ = name() + ": no complete frame within " + std::to_string(timeout) + " s (" +
-               (depth_new_ ? "depth" : video_new_ ? "colour" : "neither depth nor colour") +
+               (depth_new_   ? "depth"
+                : video_new_ ? "colour"
+                             : "neither depth nor colour") +
                " arrived)";
       return DeviceStatus::Timeout;
     }
@@ -395,7 +401,8 @@ class FreenectRgbdSource final : public RgbdSource {
                        "real libfreenect");
       if (const std::string why = check_fakenect_folder(path, config_.frame_timeout_s);
           !why.empty())
-        return bad(DeviceStatus::InvalidArgument, "fakenect folder " + std::string(path) + ": " + why);
+        return bad(DeviceStatus::InvalidArgument,
+                   "fakenect folder " + std::string(path) + ": " + why);
     }
     if (freenect_init(&ctx_, nullptr) < 0 || ctx_ == nullptr) {
       ctx_ = nullptr;
@@ -410,10 +417,10 @@ class FreenectRgbdSource final : public RgbdSource {
                  "no Kinect found (is it plugged in, with its power supply, and may this user open "
                  "its USB device? see the udev rules of libfreenect)");
     if (config_.device_index >= device_count_)
-      return bad(DeviceStatus::Disconnected,
-                 "no such device: " + std::to_string(device_count_) + " Kinect" +
-                     (device_count_ == 1 ? "" : "s") + " found (devices 0 to " +
-                     std::to_string(device_count_ - 1) + ")");
+      return bad(DeviceStatus::Disconnected, "no such device: " + std::to_string(device_count_) +
+                                                 " Kinect" + (device_count_ == 1 ? "" : "s") +
+                                                 " found (devices 0 to " +
+                                                 std::to_string(device_count_ - 1) + ")");
     if (freenect_open_device(ctx_, &dev_, config_.device_index) < 0 || dev_ == nullptr) {
       dev_ = nullptr;
       return bad(DeviceStatus::Disconnected,
@@ -545,8 +552,8 @@ class FreenectRgbdSource final : public RgbdSource {
       if (now >= next_accel_s && freenect_update_tilt_state(dev_) >= 0) {
         next_accel_s = now + config_.accel_period_s;
         if (freenect_raw_tilt_state* st = freenect_get_tilt_state(dev_)) {
-          FreenectAccel a = accel_from_raw(st->accelerometer_x, st->accelerometer_y,
-                                           st->accelerometer_z);
+          FreenectAccel a =
+              accel_from_raw(st->accelerometer_x, st->accelerometer_y, st->accelerometer_z);
           a.tilt_motor_rad = -freenect_get_tilt_degs(st) * M_PI / 180.0;
           a.stamp_s = now;
           std::lock_guard<std::mutex> l(m_);

@@ -1,7 +1,8 @@
 /// @file
-/// SteadyClock: the time base of a run on real devices (drivers::Clock on std::chrono::steady_clock).
-/// now_s() is the steady clock's time in seconds since its epoch (the epoch the real drivers stamp
-/// their frames with, e.g. FreenectRgbdSource); sleep_until() really sleeps.
+/// SteadyClock: the time base of a run on real devices (drivers::Clock on
+/// std::chrono::steady_clock). now_s() is the steady clock's time in seconds since its epoch (the
+/// epoch the real drivers stamp their frames with, e.g. FreenectRgbdSource); sleep_until() really
+/// sleeps.
 #pragma once
 
 #include <chrono>

@@ -102,7 +102,7 @@ BaseEmulator::Config steering_emu() {
 }
 
 std::vector<std::string> common(const BaseEmulator& emu, const std::string& out) {
-  return {"--source", "freenect:0", "--rig", PFOLLOW_SOURCE_DIR "/examples/config/rig.yaml",
+  return {"--source", "freenect:0",      "--rig", PFOLLOW_SOURCE_DIR "/examples/config/rig.yaml",
           "--base",   emu.device_path(), "--out", out};
 }
 
@@ -133,8 +133,9 @@ TEST_CASE("check: frame sizes, accelerometer pitch beside the rig's, the base's 
   // atan2(210, 790) = 14.9 deg; the rig says 0: the check warns.
   CHECK(r.output.find("accelerometer: raw 0 790 210 (819 per g), pitch +14.9 deg (rig +0.0 deg), "
                       "roll +0.0 deg") != std::string::npos);
-  CHECK(r.output.find("warning: the accelerometer's pitch differs from the rig file's by 14.9 deg") !=
-        std::string::npos);
+  CHECK(
+      r.output.find("warning: the accelerometer's pitch differs from the rig file's by 14.9 deg") !=
+      std::string::npos);
   CHECK(r.output.find("base steering base " + emu.device_path() + ": port open, sent HS#") !=
         std::string::npos);
   CHECK(count(emu.steering_commands(), SteeringCommand::Stop) == 2);
@@ -155,7 +156,8 @@ TEST_CASE("follow on fakenect: one H<pos># per frame, the base stopped at the en
   CHECK(r.exit_code == 1);
   CHECK(r.output.find("the recording ended during Get Sample") != std::string::npos);
   const auto cmds = emu.steering_commands();
-  CHECK(count(cmds, SteeringCommand::Stop) >= 9);  // one per frame (a late one may be dropped) + the end
+  CHECK(count(cmds, SteeringCommand::Stop) >=
+        9);  // one per frame (a late one may be dropped) + the end
   CHECK(count(cmds, SteeringCommand::Stop) == static_cast<int>(cmds.size()));
   CHECK(r.output.find("recorded") != std::string::npos);
   pfollow::drivers::RecordingError err{};
