@@ -51,6 +51,9 @@ if(PFOLLOW_BUILD_TESTS)
     pfollow_cli_test(rgbd_follower_bad_seed 2 "--seed: not a non-negative integer: x" ${rf} --seed x)
     pfollow_cli_test(rgbd_follower_unknown_source 2 "--source: must be sim, recorded:DIR or freenect\\[:N\\]: kinect"
                      ${rf} --source kinect)
+    pfollow_cli_test(rgbd_follower_example_config 1 "ended during Get Sample"
+                     ${rf} --config ${PROJECT_SOURCE_DIR}/examples/config/rgbd_follower.yaml --duration-s 0.2
+                     --resolution 160x120 --out ${pfollow_cli_out}/rgbd_example_config)
     pfollow_cli_test(rgbd_follower_freenect_needs_rig 2 "--rig: needed with --source freenect"
                      ${rf} --source freenect:0)
     pfollow_cli_test(rgbd_follower_freenect_bad_index 2 "--source: freenect:N needs a device number N of 0 to 63: freenect:x"
