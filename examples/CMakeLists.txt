@@ -66,6 +66,11 @@ if(PFOLLOW_BUILD_TESTS)
     set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/config/rig.yaml)
     string(REPLACE "  watchdog_ms: 500" "" pfollow_rig_text "${pfollow_rig_text}")
     file(WRITE ${pfollow_cli_out}/rig_no_watchdog.yaml "${pfollow_rig_text}")
+    file(READ ${PROJECT_SOURCE_DIR}/examples/config/rig.yaml pfollow_rig_text)
+    string(REPLACE "pitch_deg: 0.0" "pitch_deg: 120" pfollow_rig_text "${pfollow_rig_text}")
+    file(WRITE ${pfollow_cli_out}/rig_bad_pitch.yaml "${pfollow_rig_text}")
+    pfollow_cli_test(rgbd_follower_rig_bad_value 2 "rig file .*rig_bad_pitch.yaml: sensor.pitch_deg must be a number in \\[-90"
+                     ${rf} check --rig ${pfollow_cli_out}/rig_bad_pitch.yaml --out ${pfollow_cli_out}/rgbd_rig_value)
     pfollow_cli_test(rgbd_follower_rig_missing_field 2 "rig file .*rig_no_watchdog.yaml: missing field base.watchdog_ms"
                      ${rf} check --rig ${pfollow_cli_out}/rig_no_watchdog.yaml --out ${pfollow_cli_out}/rgbd_rig_field)
     pfollow_cli_test(rgbd_follower_missing_recording 2 "cannot open" ${rf} --source recorded:/nonexistent/pfollow)

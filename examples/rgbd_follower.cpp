@@ -8,7 +8,8 @@
 ///   rgbd_follower scenario follow-rgbd   the scenario with distractors, leaving and returning
 ///   rgbd_follower check --rig FILE       opens every device, prints what it found, stops
 ///
-/// Options, driver construction (simulator or recording), the loop and its log. Every per-frame
+/// Options, driver construction (simulator, recording, or the Kinect through libfreenect with the
+/// H<pos># base and the rig file), the loop and its log. Every per-frame
 /// decision is the library's (pfollow::RgbdFollower, pfollow::WheelSpeedLoop).
 
 #include <chrono>
