@@ -25,11 +25,13 @@
 ///   project's convention; its skeleton x is already the project's.
 ///
 /// Timing: an event thread runs freenect_process_events_timeout() (100 ms) and copies each frame in
-/// its callback; grab() waits (condition variable, never longer than the timeout) for a depth and a
-/// colour frame that arrived after the previous grab() and returns the latest of each (older ones
-/// are dropped, as a live sensor's are). stamp_s is the arrival time of the later of the two on
-/// steady_now_s() (SteadyClock's time); the device's own 32-bit timestamps are depth_timestamp() /
-/// colour_timestamp(). The first frame may take start_timeout_s (the Kinect needs about a second).
+/// its callback; a depth and a colour frame both arrived since the last pair make the next pair.
+/// grab() waits (condition variable, never longer than the timeout) for a pair newer than the one
+/// it returned last and returns it (a pair not taken in time is replaced by the next one, as a live
+/// sensor drops frames; depth and colour of a pair are never from different pairs). stamp_s is the
+/// arrival time of the later of the two on steady_now_s() (SteadyClock's time); the device's own
+/// 32-bit timestamps are depth_timestamp() / colour_timestamp(). The first frame may take
+/// start_timeout_s (the Kinect needs about a second).
 ///
 /// Accelerometer: read in the event thread every accel_period_s (freenect_update_tilt_state),
 /// 819 counts per g (FREENECT_COUNTS_PER_G). Decided axes: the sensor's x to its left, y up, z
@@ -330,12 +332,10 @@ class FreenectRgbdSource final : public RgbdSource {
   [[nodiscard]] DeviceStatus grab(RgbdFrame& out) override {
     const double timeout = grabbed_ ? config_.frame_timeout_s : config_.start_timeout_s;
     std::unique_lock<std::mutex> l(m_);
-    const bool got = cv_.wait_for(l, std::chrono::duration<double>(timeout), [&] {
-      return (depth_new_ && video_new_) || end_ != DeviceStatus::Ok;
-    });
-    if (!(depth_new_ && video_new_)) {
+    (void)cv_.wait_for(l, std::chrono::duration<double>(timeout),
+                       [&] { return ready_ || end_ != DeviceStatus::Ok; });
+    if (!ready_) {
       if (end_ != DeviceStatus::Ok) return end_;
-      (void)got;
       error_ = name() + ": no complete frame within " + std::to_string(timeout) + " s (" +
                (depth_new_   ? "depth"
                 : video_new_ ? "colour"
@@ -343,12 +343,12 @@ class FreenectRgbdSource final : public RgbdSource {
                " arrived)";
       return DeviceStatus::Timeout;
     }
-    depth_back_.copyTo(depth_work_);
-    video_back_.copyTo(video_work_);
-    out_depth_ts_ = depth_ts_;
-    out_video_ts_ = video_ts_;
-    const double stamp = std::max(depth_arrival_s_, video_arrival_s_);
-    depth_new_ = video_new_ = false;
+    cv::swap(depth_ready_, depth_work_);  // (buffers of one size: nothing is allocated)
+    cv::swap(video_ready_, video_work_);
+    out_depth_ts_ = ready_depth_ts_;
+    out_video_ts_ = ready_video_ts_;
+    const double stamp = ready_stamp_s_;
+    ready_ = false;
     if (end_ == DeviceStatus::Ok) error_.clear();  // (keeps the end's reason for the next grab)
     l.unlock();
     cv::cvtColor(video_work_, out.bgr, cv::COLOR_RGB2BGR);
@@ -427,8 +427,10 @@ class FreenectRgbdSource final : public RgbdSource {
                  "cannot open it (in use by another program, or no USB permission)");
     }
     if (!choose_modes(message)) return bad(DeviceStatus::NotSupported, message);
-    depth_back_.create(kFreenectHeightPx, kFreenectWidthPx, CV_16UC1);
-    video_back_.create(kFreenectHeightPx, kFreenectWidthPx, CV_8UC3);
+    for (cv::Mat* m : {&depth_back_, &depth_ready_, &depth_work_})
+      m->create(kFreenectHeightPx, kFreenectWidthPx, CV_16UC1);
+    for (cv::Mat* m : {&video_back_, &video_ready_, &video_work_})
+      m->create(kFreenectHeightPx, kFreenectWidthPx, CV_8UC3);
     freenect_set_user(dev_, this);
     freenect_set_depth_callback(dev_, &FreenectRgbdSource::on_depth);
     freenect_set_video_callback(dev_, &FreenectRgbdSource::on_video);
@@ -502,6 +504,7 @@ class FreenectRgbdSource final : public RgbdSource {
       self->depth_arrival_s_ = steady_now_s();
       self->depth_new_ = true;
       ++self->depth_count_;
+      self->publish_if_complete();
     }
     self->cv_.notify_all();
   }
@@ -515,8 +518,23 @@ class FreenectRgbdSource final : public RgbdSource {
       self->video_ts_ = timestamp;
       self->video_arrival_s_ = steady_now_s();
       self->video_new_ = true;
+      self->publish_if_complete();
     }
     self->cv_.notify_all();
+  }
+
+  /// When a depth and a colour frame have both arrived since the last pair, they become the pair
+  /// grab() returns (replacing one not taken yet: the latest pair wins, never a mixed one). Lock
+  /// held.
+  void publish_if_complete() {
+    if (!(depth_new_ && video_new_)) return;
+    depth_back_.copyTo(depth_ready_);
+    video_back_.copyTo(video_ready_);
+    ready_depth_ts_ = depth_ts_;
+    ready_video_ts_ = video_ts_;
+    ready_stamp_s_ = std::max(depth_arrival_s_, video_arrival_s_);
+    depth_new_ = video_new_ = false;
+    ready_ = true;
   }
 
   /// The event thread: every libfreenect call after start() happens here.
@@ -599,6 +617,10 @@ class FreenectRgbdSource final : public RgbdSource {
   std::uint32_t depth_ts_ = 0, video_ts_ = 0;
   double depth_arrival_s_ = 0, video_arrival_s_ = 0;
   bool depth_new_ = false, video_new_ = false;
+  cv::Mat depth_ready_, video_ready_;  // the pair for grab()
+  std::uint32_t ready_depth_ts_ = 0, ready_video_ts_ = 0;
+  double ready_stamp_s_ = 0;
+  bool ready_ = false;
   std::uint64_t depth_count_ = 0;
   DeviceStatus end_ = DeviceStatus::Ok;
   FreenectAccel accel_{};
