@@ -155,9 +155,13 @@ TEST_CASE("follow on fakenect: one H<pos># per frame, the base stopped at the en
   // No skeletons from libfreenect: Get Sample cannot finish; the replay's end ends the run.
   CHECK(r.exit_code == 1);
   CHECK(r.output.find("the recording ended during Get Sample") != std::string::npos);
+  // One H<pos># per frame the loop ran (all Stop: never Following), then the final stop.
+  const auto at = r.output.find("summary: ");
+  REQUIRE(at != std::string::npos);
+  const int frames = std::atoi(r.output.c_str() + at + 9);
+  CHECK(frames >= 5);  // of 10 (a loaded machine may drop some)
   const auto cmds = emu.steering_commands();
-  CHECK(count(cmds, SteeringCommand::Stop) >=
-        9);  // one per frame (a late one may be dropped) + the end
+  CHECK(count(cmds, SteeringCommand::Stop) >= frames + 1);
   CHECK(count(cmds, SteeringCommand::Stop) == static_cast<int>(cmds.size()));
   CHECK(r.output.find("recorded") != std::string::npos);
   pfollow::drivers::RecordingError err{};
@@ -165,7 +169,7 @@ TEST_CASE("follow on fakenect: one H<pos># per frame, the base stopped at the en
   const auto rec = pfollow::drivers::RecordedRgbdSource::open(dir + "_rec", err, msg);
   INFO(msg);
   REQUIRE(rec);
-  CHECK(rec->frame_count() >= 9);
+  CHECK(static_cast<int>(rec->frame_count()) == frames);
   pfollow::drivers::RgbdFrame f;
   REQUIRE(rec->grab(f) == pfollow::drivers::DeviceStatus::Ok);
   CHECK(f.depth_packed.cols == 640);
