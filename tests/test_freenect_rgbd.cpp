@@ -24,6 +24,7 @@
 #include "drivers/freenect_rgbd.hpp"
 #include "scenarios/rgbd_scenarios.hpp"
 #include "sim/sim_rgbd.hpp"
+#include "support/alloc_counter.hpp"
 #include "support/fakenect_writer.hpp"
 
 namespace drv = pfollow::drivers;
@@ -205,9 +206,12 @@ TEST_CASE("fakenect replay of the simulator: depth in mm frame by frame, colour,
     std::uint32_t last_ts = 0;
     // Grab everything first (a fast consumer), check afterwards.
     std::vector<std::pair<int, drv::RgbdFrame>> grabbed;
-    for (;;) {
-      drv::RgbdFrame f;
-      const drv::DeviceStatus g = src->grab(f);
+    drv::RgbdFrame frame;  // reused: a grab after the first allocates nothing
+    std::int64_t allocations = 0;
+    for (int i = 0;; ++i) {
+      pfollow::test::AllocationCounter counter;
+      const drv::DeviceStatus g = src->grab(frame);
+      if (i > 0) allocations += counter.allocations();
       if (g != drv::DeviceStatus::Ok) {
         std::printf("end=%s\nend_error=%s\n", drv::to_string(g), src->last_error().c_str());
         break;
@@ -217,11 +221,15 @@ TEST_CASE("fakenect replay of the simulator: depth in mm frame by frame, colour,
         std::printf("bad_timestamp=%u/%u\n", src->depth_timestamp(), src->colour_timestamp());
         continue;
       }
-      if (got > 0 && (f.stamp_s <= last_stamp || src->depth_timestamp() <= last_ts)) ++bad_order;
-      last_stamp = f.stamp_s, last_ts = src->depth_timestamp();
+      if (got > 0 && (frame.stamp_s <= last_stamp || src->depth_timestamp() <= last_ts))
+        ++bad_order;
+      last_stamp = frame.stamp_s, last_ts = src->depth_timestamp();
       ++got;
-      grabbed.emplace_back(k, f);
+      drv::RgbdFrame copy = frame;
+      copy.bgr = frame.bgr.clone(), copy.depth_packed = frame.depth_packed.clone();
+      grabbed.emplace_back(k, copy);
     }
+    std::printf("allocations=%lld\n", static_cast<long long>(allocations));
     for (const auto& [k, f] : grabbed) {
       // Depth: within half a raw step of the simulator's (the format's quantisation) + 0.5 mm.
       int worst_excess = 0, low_bits = 0, zero_mismatch = 0;
@@ -265,6 +273,7 @@ TEST_CASE("fakenect replay of the simulator: depth in mm frame by frame, colour,
   CHECK(m.at("end") == "end of stream");
   CHECK(m.count("bad_timestamp") == 0);
   CHECK(m.at("bad_order") == "0");
+  CHECK(m.at("allocations") == "0");
   // A consumer this fast sees every frame of a 30 fps replay; a loaded machine may drop one.
   const int got = std::stoi(m.at("got"));
   CHECK(got >= kFrames - 1);
