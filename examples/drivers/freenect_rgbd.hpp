@@ -31,7 +31,8 @@
 /// sensor drops frames; depth and colour of a pair are never from different pairs). stamp_s is the
 /// arrival time of the later of the two on steady_now_s() (SteadyClock's time); the device's own
 /// 32-bit timestamps are depth_timestamp() / colour_timestamp(). The first frame may take
-/// start_timeout_s (the Kinect needs about a second).
+/// start_timeout_s (the Kinect needs about a second). A grab() after the first allocates nothing
+/// (buffers swapped, the frame's images reused).
 ///
 /// Accelerometer: read in the event thread every accel_period_s (freenect_update_tilt_state),
 /// 819 counts per g (FREENECT_COUNTS_PER_G). Decided axes: the sensor's x to its left, y up, z
