@@ -86,6 +86,8 @@ struct DepthPeopleConfig {
   double split_valley_depth_m = 0.08;
   int min_cells = 4;   ///< a person covers at least this many map cells
   int pixel_step = 2;  ///< the height map reads every pixel_step-th pixel in u and v
+  /// The depth is Kinect v1 packed (bits 3-15 depth in mm, bits 0-2 a player index, ignored).
+  bool packed_depth = false;
 
   [[nodiscard]] DepthPeopleConfigError validate() const noexcept {
     using E = DepthPeopleConfigError;
@@ -223,6 +225,11 @@ class DepthPeopleDetector {
     cos_r_ = std::cos(c.roll_rad), sin_r_ = std::sin(c.roll_rad);
   }
 
+  /// Depth in mm of a pixel's value.
+  [[nodiscard]] std::uint16_t mm(std::uint16_t raw) const noexcept {
+    return c_.packed_depth ? static_cast<std::uint16_t>(raw >> kinect_player_index_shift) : raw;
+  }
+
   /// The ground coordinates of pixel (u, v) at depth z (m), with the fitted floor correction.
   [[nodiscard]] Ground ground(int u, int v, double z) const noexcept {
     const double xc = (u - c_.cx_px) * z / c_.fx_px, yc = (v - c_.cy_px) * z / c_.fy_px;
@@ -246,8 +253,8 @@ class DepthPeopleDetector {
       for (int v = height_ / 3; v < height_; v += step) {
         const std::uint16_t* row = d.row(v);
         for (int u = 0; u < width_; u += step) {
-          if (row[u] == 0) continue;
-          const Ground g = ground(u, v, row[u] * 1e-3);
+          if (mm(row[u]) == 0) continue;
+          const Ground g = ground(u, v, mm(row[u]) * 1e-3);
           if (std::abs(g.up) > band) continue;
           const double a[3] = {1.0, g.forward, g.left};
           for (int i = 0; i < 3; ++i) {
@@ -319,8 +326,8 @@ class DepthPeopleDetector {
     for (int v = 0; v < height_; v += c_.pixel_step) {
       const std::uint16_t* row = d.row(v);
       for (int u = 0; u < width_; u += c_.pixel_step) {
-        if (row[u] == 0) continue;
-        const Ground g = ground(u, v, row[u] * 1e-3);
+        if (mm(row[u]) == 0) continue;
+        const Ground g = ground(u, v, mm(row[u]) * 1e-3);
         if (g.up < c_.min_point_height_m || g.up > c_.max_point_height_m) continue;
         const int k = cell_of(g);
         if (k < 0) continue;
@@ -498,8 +505,8 @@ class DepthPeopleDetector {
       std::uint8_t* lab = write ? labels.row(v) : nullptr;
       for (int u = 0; u < width_; ++u) {
         int label = 0;
-        if (row[u] != 0) {
-          const Ground g = ground(u, v, row[u] * 1e-3);
+        if (mm(row[u]) != 0) {
+          const Ground g = ground(u, v, mm(row[u]) * 1e-3);
           if (g.up >= 0.05 && g.up <= c_.max_point_height_m) {
             const int id = cluster_near(g);
             if (id > 0) label = clusters_[static_cast<std::size_t>(id - 1)].label;
@@ -507,7 +514,7 @@ class DepthPeopleDetector {
               Acc& a = acc[static_cast<std::size_t>(label)];
               a.u0 = std::min(a.u0, u), a.u1 = std::max(a.u1, u);
               a.v0 = std::min(a.v0, v), a.v1 = std::max(a.v1, v);
-              ++a.n, a.su += u, a.sv += v, a.sz += row[u] * 1e-3, a.sf += g.forward, a.sl += g.left;
+              ++a.n, a.su += u, a.sv += v, a.sz += mm(row[u]) * 1e-3, a.sf += g.forward, a.sl += g.left;
               a.top = std::max(a.top, g.up);
               const auto li = static_cast<std::size_t>(label);
               if (std::abs(g.up - shoulder[li]) <= 0.03)

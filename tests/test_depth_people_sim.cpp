@@ -1,0 +1,263 @@
+// pfollow::DepthPeopleDetector on the simulator's RGB-D hallway frames (examples/sim/: the Kinect v1
+// model with its depth noise, range limits and dropouts, people of random stature, shoulder width,
+// clothes, heading and gait): people at 1.0-4.0 m (body axis; their front surfaces at 0.8-3.85 m),
+// two side by side, people partly hidden behind others, people too near for the head to be in view.
+//
+// Truth: a person is in the frame when the simulator gives it a player index (at least its
+// min_player_pixels of valid depth, scaled to the image); its pixels are those of that index.
+// Match rule: a detection and a person match when the intersection over union of the detection's
+// labelled pixels and the person's pixels is at least 0.5 (one to one, greedily by IoU). Recall =
+// matched persons / persons, precision = matched detections / detections.
+// Stature is checked on the matched persons at <= 3 m whose head top is in view and not hidden;
+// shoulder width on those facing the sensor or away from it whose two upper arms are in view and
+// not hidden. The simulator's stature is BodyDims::height_m (the head sphere's top); its breadth at
+// the shoulders is the distance of the shoulder joints plus the two upper arms' diameters (the
+// rendered body's surface; see DepthPerson::shoulder_width_m).
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "pfollow/depth_people.hpp"
+#include "sim/sim_rgbd.hpp"
+#include "sim/world.hpp"
+#include "support/alloc_counter.hpp"
+
+namespace {
+
+namespace sim = pfollow::sim;
+constexpr double kPi = 3.14159265358979323846;
+constexpr std::uint64_t kSeed = 20140601;
+constexpr int kW = 320, kH = 240;
+constexpr double kFrameT = 0.5;  // the frame's time: walking people are mid-stride
+
+struct Placed {
+  double x_m, y_m, heading_rad, speed_mps;
+  sim::BodyDims body;
+};
+
+sim::PersonSpec person_spec(const Placed& p, std::mt19937_64& rng) {
+  sim::PersonSpec s;
+  s.body = p.body;
+  std::uniform_int_distribution<int> c(20, 230);
+  s.outfit.shirt = {static_cast<std::uint8_t>(c(rng)), static_cast<std::uint8_t>(c(rng)),
+                    static_cast<std::uint8_t>(c(rng))};
+  s.outfit.trousers = {static_cast<std::uint8_t>(c(rng)), static_cast<std::uint8_t>(c(rng)),
+                       static_cast<std::uint8_t>(c(rng))};
+  // Standing people get a tiny motion (for their heading) and no gait.
+  const double v = std::max(p.speed_mps, 1e-5);
+  const double dx = std::cos(p.heading_rad), dy = std::sin(p.heading_rad);
+  const double x0 = p.x_m - v * kFrameT * dx, y0 = p.y_m - v * kFrameT * dy;
+  s.path = {{0.0, x0, y0}, {100.0, x0 + 100 * v * dx, y0 + 100 * v * dy}};
+  return s;
+}
+
+/// The fixed scene set: hand-placed side-by-side and occlusion cases, then random scenes.
+std::vector<std::vector<Placed>> scene_set(std::mt19937_64& rng) {
+  const sim::BodyDims base{};
+  std::vector<std::vector<Placed>> scenes;
+  // Shoulder to shoulder (6 cm and 1 cm between the upper arms), facing away and towards.
+  scenes.push_back({{2.6, 0.29, 0.0, 0.0, base.scaled_to_height(1.82)},
+                    {2.6, -0.29, 0.0, 0.0, base.scaled_to_height(1.66)}});
+  scenes.push_back({{2.2, 0.26, kPi, 0.6, base.scaled_to_height(1.75)},
+                    {2.2, -0.25, kPi, 0.6, base.scaled_to_height(1.78)}});
+  // Partly hidden behind a nearer person.
+  scenes.push_back({{1.9, 0.05, 0.0, 0.8, base.scaled_to_height(1.70)},
+                    {3.5, -0.35, 0.0, 0.8, base.scaled_to_height(1.85)}});
+  scenes.push_back({{2.4, -0.3, kPi, 0.0, base.scaled_to_height(1.90)},
+                    {3.7, 0.05, kPi, 0.0, base.scaled_to_height(1.60)}});
+  // Near: the head above the view.
+  scenes.push_back({{1.05, 0.0, 0.0, 0.0, base},
+                    {3.0, 0.9, kPi, 1.0, base.scaled_to_height(1.68)}});
+  std::uniform_real_distribution<double> ux(1.1, 4.0), uy(-1.1, 1.1), uh(1.55, 1.95),
+      usw(0.36, 0.46), uv(0.5, 1.2), u01(0, 1);
+  while (scenes.size() < 16) {
+    std::vector<Placed> s;
+    const int n = 1 + static_cast<int>(u01(rng) * 4);
+    for (int tries = 0; tries < 50 && static_cast<int>(s.size()) < n; ++tries) {
+      Placed p{ux(rng), uy(rng), 0.0, 0.0, base.scaled_to_height(uh(rng))};
+      p.body.shoulder_width_m = usw(rng) * p.body.height_m / 1.75;
+      const double r = u01(rng);
+      p.heading_rad = r < 0.45 ? 0.0 : r < 0.85 ? kPi : (r < 0.93 ? 0.5 : -0.5) * kPi;
+      p.speed_mps = u01(rng) < 0.5 ? 0.0 : uv(rng);
+      const bool apart = std::all_of(s.begin(), s.end(), [&](const Placed& q) {
+        return std::hypot(q.x_m - p.x_m, q.y_m - p.y_m) > 0.6;
+      });
+      if (apart) s.push_back(p);
+    }
+    scenes.push_back(s);
+  }
+  return scenes;
+}
+
+struct Figures {
+  int persons = 0, detections = 0, matched = 0;
+  std::vector<double> height_err, shoulder_err, shoulder_joint_offset;
+  int near_persons = 0, near_matched = 0;  // head above the view
+};
+
+}  // namespace
+
+TEST_CASE("depth people on the simulator's hallway frames: recall, precision, stature, shoulders",
+          "[depth_people][sim]") {
+  std::printf("depth people on simulated frames: seed %llu, %d x %d\n",
+              static_cast<unsigned long long>(kSeed), kW, kH);
+  std::mt19937_64 rng(kSeed);
+  const auto scenes = scene_set(rng);
+  sim::RgbdSensorSpec spec;
+  spec.width_px = kW;
+  spec.height_px = kH;
+  pfollow::DepthPeopleConfig cfg;
+  cfg.fx_px = cfg.fy_px = spec.focal_px();
+  cfg.cx_px = 0.5 * (kW - 1), cfg.cy_px = 0.5 * (kH - 1);
+  cfg.mount_height_m = spec.mount_height_m;
+  cfg.pitch_rad = spec.tilt_rad;
+  cfg.packed_depth = true;
+  auto det = pfollow::DepthPeopleDetector::create(cfg, kW, kH);
+  REQUIRE(det);
+  std::vector<std::uint8_t> labels(static_cast<std::size_t>(kW * kH));
+  const auto label_view =
+      pfollow::MutableImageView::packed(labels.data(), kW, kH, pfollow::PixelFormat::Gray8);
+  Figures f;
+  std::int64_t allocations = 0;
+  for (std::size_t si = 0; si < scenes.size(); ++si) {
+    sim::WorldSpec ws;
+    ws.light_flicker = 0;
+    for (const Placed& p : scenes[si]) ws.persons.push_back(person_spec(p, rng));
+    sim::SimWorld world(ws, kSeed + si);
+    world.sleep_until(kFrameT - 1e-3);
+    sim::SimRgbdSensor sensor(world, spec, kSeed + 100 + si);
+    pfollow::drivers::RgbdFrame frame;
+    REQUIRE(sensor.grab(frame) == pfollow::drivers::DeviceStatus::Ok);
+    const auto depth = pfollow::DepthView{
+        reinterpret_cast<const std::uint16_t*>(frame.depth_packed.data), kW, kH,
+        static_cast<std::ptrdiff_t>(frame.depth_packed.step)};
+    pfollow::test::AllocationCounter count;
+    const pfollow::DepthPeople r = det->detect(depth, label_view);
+    allocations += count.allocations();
+    REQUIRE(r.ok());
+    // Truth pixels per player; overlaps with each detection.
+    std::array<std::array<std::int64_t, pfollow::kMaxDepthPeople + 1>, pfollow::max_players + 1>
+        inter{};
+    std::array<std::int64_t, pfollow::max_players + 1> truth_px{};
+    std::array<std::int64_t, pfollow::kMaxDepthPeople + 1> det_px{};
+    for (int v = 0; v < kH; ++v) {
+      const auto* d = depth.row(v);
+      for (int u = 0; u < kW; ++u) {
+        const int p = pfollow::packed_player_index(d[u]);
+        const int l = labels[static_cast<std::size_t>(v * kW + u)];
+        ++truth_px[static_cast<std::size_t>(p)], ++det_px[static_cast<std::size_t>(l)];
+        ++inter[static_cast<std::size_t>(p)][static_cast<std::size_t>(l)];
+      }
+    }
+    const auto& truth = sensor.truth();
+    std::array<int, pfollow::max_players + 1> match_of_player{};
+    std::array<bool, pfollow::kMaxDepthPeople + 1> used{};
+    for (;;) {  // greedy one-to-one by IoU
+      double best = 0.5;
+      int bp = 0, bl = 0;
+      for (int p = 1; p <= pfollow::max_players; ++p) {
+        if (truth.person_of_player[static_cast<std::size_t>(p)] == sim::RgbdTruth::kNone ||
+            match_of_player[static_cast<std::size_t>(p)] != 0)
+          continue;
+        for (int l = 1; l <= pfollow::kMaxDepthPeople; ++l) {
+          if (used[static_cast<std::size_t>(l)]) continue;
+          const double i = static_cast<double>(inter[static_cast<std::size_t>(p)][static_cast<std::size_t>(l)]);
+          const double iou =
+              i / (static_cast<double>(truth_px[static_cast<std::size_t>(p)] +
+                                       det_px[static_cast<std::size_t>(l)]) -
+                   i);
+          if (iou >= best) best = iou, bp = p, bl = l;
+        }
+      }
+      if (bp == 0) break;
+      match_of_player[static_cast<std::size_t>(bp)] = bl;
+      used[static_cast<std::size_t>(bl)] = true;
+    }
+    f.detections += r.count;
+    const auto player_at = [&](const Eigen::Vector3d& p_world) {
+      const Eigen::Vector2d px = sensor.project(sensor.world_to_kinect(p_world));
+      const long u = std::lround(px.x()), v = std::lround(px.y());
+      int found = 0;  // the player index at the pixel or a neighbour (a dropout)
+      for (long dv = -1; dv <= 1; ++dv)
+        for (long du = -1; du <= 1; ++du) {
+          if (u + du < 0 || v + dv < 0 || u + du >= kW || v + dv >= kH) continue;
+          const int p =
+              pfollow::packed_player_index(depth.row(static_cast<int>(v + dv))[u + du]);
+          if (p != 0) found = p;
+        }
+      return found;
+    };
+    for (int p = 1; p <= pfollow::max_players; ++p) {
+      const int person = truth.person_of_player[static_cast<std::size_t>(p)];
+      if (person == sim::RgbdTruth::kNone) continue;
+      ++f.persons;
+      const int l = match_of_player[static_cast<std::size_t>(p)];
+      const sim::PersonState st = world.person(static_cast<std::size_t>(person));
+      const sim::BodyDims& b = world.person_spec(static_cast<std::size_t>(person)).body;
+      const double dist = std::hypot(st.x_m - spec.mount_x_m, st.y_m);
+      const bool head_seen = player_at({st.x_m, st.y_m, b.height_m - 0.015}) == p;
+      if (!head_seen && st.x_m < 1.5) ++f.near_persons, f.near_matched += l != 0;
+      std::printf("  scene %2zu person %d at %.2f m, %.2f m left, heading %+4.0f deg: ", si, person,
+                  dist, st.y_m, st.heading_rad * 180 / kPi);
+      if (l == 0) {
+        std::printf("MISSED (%lld px)\n", static_cast<long long>(truth_px[static_cast<std::size_t>(p)]));
+        continue;
+      }
+      ++f.matched;
+      const pfollow::DepthPerson* dp = nullptr;
+      for (int i = 0; i < r.count; ++i)
+        if (r.people[static_cast<std::size_t>(i)].label == l) dp = &r.people[static_cast<std::size_t>(i)];
+      REQUIRE(dp != nullptr);
+      std::printf("stature %.3f (%.3f)%s", dp->height_m, b.height_m, head_seen ? "" : " head out");
+      if (dist <= 3.0 && head_seen) f.height_err.push_back(dp->height_m - b.height_m);
+      const double s = b.height_m / 1.75, arm_r = 0.048 * s;
+      const double breadth = b.shoulder_width_m + 2 * arm_r;
+      const double along = std::abs(std::sin(st.heading_rad));
+      bool arms_seen = true;
+      for (const double side : {-1.0, 1.0})
+        arms_seen = arms_seen &&
+                    player_at({st.x_m, st.y_m + side * (b.shoulder_width_m / 2 + 0.7 * arm_r),
+                               b.shoulder_height_m() - 0.01}) == p;
+      std::printf(", shoulders %.3f (%.3f)%s\n", dp->shoulder_width_m, breadth,
+                  arms_seen ? "" : " hidden");
+      if (dist <= 3.0 && along < 0.1 && arms_seen && head_seen) {
+        f.shoulder_err.push_back(dp->shoulder_width_m - breadth);
+        f.shoulder_joint_offset.push_back(dp->shoulder_width_m - b.shoulder_width_m);
+      }
+    }
+  }
+  const auto abs_max = [](const std::vector<double>& e) {
+    double m = 0;
+    for (const double x : e) m = std::max(m, std::abs(x));
+    return m;
+  };
+  const auto mean = [](const std::vector<double>& e) {
+    double s = 0;
+    for (const double x : e) s += x;
+    return e.empty() ? 0.0 : s / static_cast<double>(e.size());
+  };
+  const double recall = double(f.matched) / double(f.persons);
+  const double precision = double(f.matched) / double(std::max(1, f.detections));
+  std::printf("persons %d, detections %d, matched %d: recall %.3f, precision %.3f\n", f.persons,
+              f.detections, f.matched, recall, precision);
+  std::printf("head above the view: %d of %d found\n", f.near_matched, f.near_persons);
+  std::printf("stature error at <= 3 m (%zu): mean %+.3f m, max |.| %.3f m\n", f.height_err.size(),
+              mean(f.height_err), abs_max(f.height_err));
+  std::printf("shoulder breadth error at <= 3 m (%zu): mean %+.3f m, max |.| %.3f m; minus the "
+              "joints' distance: mean %+.3f m\n",
+              f.shoulder_err.size(), mean(f.shoulder_err), abs_max(f.shoulder_err),
+              mean(f.shoulder_joint_offset));
+  CHECK(allocations == 0);
+  CHECK(f.persons >= 30);
+  CHECK(recall >= 0.95);
+  CHECK(precision >= 0.95);
+  CHECK(f.height_err.size() >= 10);
+  CHECK(abs_max(f.height_err) <= 0.03);
+  CHECK(f.shoulder_err.size() >= 6);
+  CHECK(abs_max(f.shoulder_err) <= 0.04);
+}
