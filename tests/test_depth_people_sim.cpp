@@ -1,7 +1,8 @@
-// pfollow::DepthPeopleDetector on the simulator's RGB-D hallway frames (examples/sim/: the Kinect v1
-// model with its depth noise, range limits and dropouts, people of random stature, shoulder width,
-// clothes, heading and gait): people at 1.0-4.0 m (body axis; their front surfaces at 0.8-3.85 m),
-// two side by side, people partly hidden behind others, people too near for the head to be in view.
+// pfollow::DepthPeopleDetector on the simulator's RGB-D hallway frames (examples/sim/: the Kinect
+// v1 model with its depth noise, range limits and dropouts, people of random stature, shoulder
+// width, clothes, heading and gait): people at 1.0-4.0 m (body axis; their front surfaces at
+// 0.8-3.85 m), two side by side, people partly hidden behind others, people too near for the head
+// to be in view.
 //
 // Truth: a person is in the frame when the simulator gives it a player index (at least its
 // min_player_pixels of valid depth, scaled to the image); its pixels are those of that index.
@@ -71,8 +72,8 @@ std::vector<std::vector<Placed>> scene_set(std::mt19937_64& rng) {
   scenes.push_back({{2.4, -0.3, kPi, 0.0, base.scaled_to_height(1.90)},
                     {3.7, 0.05, kPi, 0.0, base.scaled_to_height(1.60)}});
   // Near: the head above the view.
-  scenes.push_back({{1.05, 0.0, 0.0, 0.0, base},
-                    {3.0, 0.9, kPi, 1.0, base.scaled_to_height(1.68)}});
+  scenes.push_back(
+      {{1.05, 0.0, 0.0, 0.0, base}, {3.0, 0.9, kPi, 1.0, base.scaled_to_height(1.68)}});
   std::uniform_real_distribution<double> ux(1.1, 4.0), uy(-1.1, 1.1), uh(1.55, 1.95),
       usw(0.36, 0.46), uv(0.5, 1.2), u01(0, 1);
   while (scenes.size() < 16) {
@@ -98,6 +99,7 @@ struct Figures {
   int persons = 0, detections = 0, matched = 0;
   std::vector<double> height_err, shoulder_err, shoulder_joint_offset;
   int near_persons = 0, near_matched = 0;  // head above the view
+  int head_above = 0, head_above_flagged = 0;
 };
 
 }  // namespace
@@ -133,9 +135,9 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
     sim::SimRgbdSensor sensor(world, spec, kSeed + 100 + si);
     pfollow::drivers::RgbdFrame frame;
     REQUIRE(sensor.grab(frame) == pfollow::drivers::DeviceStatus::Ok);
-    const auto depth = pfollow::DepthView{
-        reinterpret_cast<const std::uint16_t*>(frame.depth_packed.data), kW, kH,
-        static_cast<std::ptrdiff_t>(frame.depth_packed.step)};
+    const auto depth =
+        pfollow::DepthView{reinterpret_cast<const std::uint16_t*>(frame.depth_packed.data), kW, kH,
+                           static_cast<std::ptrdiff_t>(frame.depth_packed.step)};
     pfollow::test::AllocationCounter count;
     const pfollow::DepthPeople r = det->detect(depth, label_view);
     allocations += count.allocations();
@@ -166,11 +168,11 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
           continue;
         for (int l = 1; l <= pfollow::kMaxDepthPeople; ++l) {
           if (used[static_cast<std::size_t>(l)]) continue;
-          const double i = static_cast<double>(inter[static_cast<std::size_t>(p)][static_cast<std::size_t>(l)]);
-          const double iou =
-              i / (static_cast<double>(truth_px[static_cast<std::size_t>(p)] +
-                                       det_px[static_cast<std::size_t>(l)]) -
-                   i);
+          const double i =
+              static_cast<double>(inter[static_cast<std::size_t>(p)][static_cast<std::size_t>(l)]);
+          const double iou = i / (static_cast<double>(truth_px[static_cast<std::size_t>(p)] +
+                                                      det_px[static_cast<std::size_t>(l)]) -
+                                  i);
           if (iou >= best) best = iou, bp = p, bl = l;
         }
       }
@@ -186,8 +188,7 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
       for (long dv = -1; dv <= 1; ++dv)
         for (long du = -1; du <= 1; ++du) {
           if (u + du < 0 || v + dv < 0 || u + du >= kW || v + dv >= kH) continue;
-          const int p =
-              pfollow::packed_player_index(depth.row(static_cast<int>(v + dv))[u + du]);
+          const int p = pfollow::packed_player_index(depth.row(static_cast<int>(v + dv))[u + du]);
           if (p != 0) found = p;
         }
       return found;
@@ -205,24 +206,33 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
       std::printf("  scene %2zu person %d at %.2f m, %.2f m left, heading %+4.0f deg: ", si, person,
                   dist, st.y_m, st.heading_rad * 180 / kPi);
       if (l == 0) {
-        std::printf("MISSED (%lld px)\n", static_cast<long long>(truth_px[static_cast<std::size_t>(p)]));
+        std::printf("MISSED (%lld px)\n",
+                    static_cast<long long>(truth_px[static_cast<std::size_t>(p)]));
         continue;
       }
       ++f.matched;
       const pfollow::DepthPerson* dp = nullptr;
       for (int i = 0; i < r.count; ++i)
-        if (r.people[static_cast<std::size_t>(i)].label == l) dp = &r.people[static_cast<std::size_t>(i)];
+        if (r.people[static_cast<std::size_t>(i)].label == l)
+          dp = &r.people[static_cast<std::size_t>(i)];
       REQUIRE(dp != nullptr);
-      std::printf("stature %.3f (%.3f)%s", dp->height_m, b.height_m, head_seen ? "" : " head out");
+      std::printf("stature %.3f (%.3f)%s", dp->height_m, b.height_m,
+                  head_seen ? "" : " head hidden");
+      const double head_v =
+          sensor.project(sensor.world_to_kinect({st.x_m, st.y_m, b.height_m})).y();
+      if (head_v < -1) {  // above the view: the detector says so, and reports no shoulder width
+        ++f.head_above;
+        f.head_above_flagged += !dp->head_in_view && dp->shoulder_width_m == 0;
+      }
       if (dist <= 3.0 && head_seen) f.height_err.push_back(dp->height_m - b.height_m);
       const double s = b.height_m / 1.75, arm_r = 0.048 * s;
       const double breadth = b.shoulder_width_m + 2 * arm_r;
       const double along = std::abs(std::sin(st.heading_rad));
       bool arms_seen = true;
       for (const double side : {-1.0, 1.0})
-        arms_seen = arms_seen &&
-                    player_at({st.x_m, st.y_m + side * (b.shoulder_width_m / 2 + 0.7 * arm_r),
-                               b.shoulder_height_m() - 0.01}) == p;
+        arms_seen =
+            arms_seen && player_at({st.x_m, st.y_m + side * (b.shoulder_width_m / 2 + 0.7 * arm_r),
+                                    b.shoulder_height_m() - 0.01}) == p;
       std::printf(", shoulders %.3f (%.3f)%s\n", dp->shoulder_width_m, breadth,
                   arms_seen ? "" : " hidden");
       if (dist <= 3.0 && along < 0.1 && arms_seen && head_seen) {
@@ -245,15 +255,19 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
   const double precision = double(f.matched) / double(std::max(1, f.detections));
   std::printf("persons %d, detections %d, matched %d: recall %.3f, precision %.3f\n", f.persons,
               f.detections, f.matched, recall, precision);
-  std::printf("head above the view: %d of %d found\n", f.near_matched, f.near_persons);
+  std::printf("head above the view: %d of %d found, %d of %d found flagged so\n", f.near_matched,
+              f.near_persons, f.head_above_flagged, f.head_above);
   std::printf("stature error at <= 3 m (%zu): mean %+.3f m, max |.| %.3f m\n", f.height_err.size(),
               mean(f.height_err), abs_max(f.height_err));
-  std::printf("shoulder breadth error at <= 3 m (%zu): mean %+.3f m, max |.| %.3f m; minus the "
-              "joints' distance: mean %+.3f m\n",
-              f.shoulder_err.size(), mean(f.shoulder_err), abs_max(f.shoulder_err),
-              mean(f.shoulder_joint_offset));
+  std::printf(
+      "shoulder breadth error at <= 3 m (%zu): mean %+.3f m, max |.| %.3f m; minus the "
+      "joints' distance: mean %+.3f m\n",
+      f.shoulder_err.size(), mean(f.shoulder_err), abs_max(f.shoulder_err),
+      mean(f.shoulder_joint_offset));
   CHECK(allocations == 0);
   CHECK(f.persons >= 30);
+  CHECK(f.head_above >= 3);
+  CHECK(f.head_above_flagged == f.head_above);
   CHECK(recall >= 0.95);
   CHECK(precision >= 0.95);
   CHECK(f.height_err.size() >= 10);

@@ -122,8 +122,17 @@ struct DepthPerson {
   int label = 0;                 ///< 1..kMaxDepthPeople, as written to the label image
   Rect box{};                    ///< image box of the person's pixels
   std::int64_t pixel_count = 0;  ///< labelled pixels
-  double height_m = 0;           ///< top of the head above the floor (stature)
-  double shoulder_width_m = 0;   ///< lateral extent at shoulder height (0.82 of the stature)
+  /// The top of the head is in the image. When not (a person nearer than about (stature - mount
+  /// height) / tan(vertical half view): 1.3 m for 1.75 m under a Kinect v1 at 1.2 m; or cut by the
+  /// image's left or right edge at its highest point), height_m is
+  /// the highest point seen (a lower bound) and shoulder_width_m is 0 (unknown).
+  bool head_in_view = true;
+  double height_m = 0;  ///< top of the head above the floor (stature)
+  /// Breadth at shoulder height (0.82 of the stature, +-3 cm): the lateral extent (ground frame)
+  /// of the person's points there, i.e. across the upper arms (the bideltoid breadth, about 10 cm
+  /// more than a skeleton's ShoulderLeft-ShoulderRight distance). 0 (unknown) when the head is out
+  /// of view or the person touches the image's left or right edge.
+  double shoulder_width_m = 0;
   double centroid_u_px = 0, centroid_v_px = 0;
   double depth_m = 0;                ///< mean z of the person's pixels (optical axis)
   double forward_m = 0, left_m = 0;  ///< the person's centre on the ground frame
@@ -202,21 +211,26 @@ class DepthPeopleDetector {
   };
   struct Cell {
     std::uint16_t count;
+    std::uint8_t edge;  // a point from the image's first sampled row or column, or last column
     float max_up;
   };
   struct Cluster {
     int fi0, fi1, li0, li1;  // cell bounds (inclusive)
     int cells;
     float top;
-    int label;      // 0 = rejected
-    double sum_fi;  // sum of the cells' forward indices (nearest first: by the mean)
+    int label;       // 0 = rejected
+    double sum_fi;   // sum of the cells' forward indices (nearest first: by the mean)
+    bool truncated;  // its top lies on the image's edge (the head out of view)
+    // Lateral bounds (m, ground frame) from splits, and the cluster ids beyond them (0 none).
+    double left_bound_m, right_bound_m;
+    int left_nb, right_nb;
   };
 
   DepthPeopleDetector(const Config& c, int w, int h) : c_(c), width_(w), height_(h) {
     nf_ = static_cast<int>(std::ceil(c.max_range_m / c.cell_m));
     nl_ = static_cast<int>(std::ceil(2 * c.half_width_m / c.cell_m));
     const auto n = static_cast<std::size_t>(nf_) * static_cast<std::size_t>(nl_);
-    map_.assign(n, Cell{0, 0});
+    map_.assign(n, Cell{0, 0, 0.f});
     comp_.assign(n, 0);
     stack_.assign(n, 0);
     profile_.assign(static_cast<std::size_t>(nl_), 0.f);
@@ -322,7 +336,7 @@ class DepthPeopleDetector {
   }
 
   void build_map(const DepthView& d) noexcept {
-    std::fill(map_.begin(), map_.end(), Cell{0, 0});
+    std::fill(map_.begin(), map_.end(), Cell{0, 0, 0.f});
     for (int v = 0; v < height_; v += c_.pixel_step) {
       const std::uint16_t* row = d.row(v);
       for (int u = 0; u < width_; u += c_.pixel_step) {
@@ -333,6 +347,7 @@ class DepthPeopleDetector {
         if (k < 0) continue;
         Cell& cell = map_[static_cast<std::size_t>(k)];
         if (cell.count < 65535) ++cell.count;
+        if (v == 0 || u == 0 || u + c_.pixel_step >= width_) cell.edge = 1;
         cell.max_up = std::max(cell.max_up, static_cast<float>(g.up));
       }
     }
@@ -348,7 +363,19 @@ class DepthPeopleDetector {
         continue;
       if (clusters_.size() == clusters_.capacity()) break;  // allocation-free: bounded
       const int id = static_cast<int>(clusters_.size()) + 1;
-      Cluster cl{nf_, -1, nl_, -1, 0, 0.f, 0, 0.0};
+      Cluster cl{nf_,
+                 -1,
+                 nl_,
+                 -1,
+                 0,
+                 0.f,
+                 0,
+                 0.0,
+                 false,
+                 -std::numeric_limits<double>::infinity(),
+                 std::numeric_limits<double>::infinity(),
+                 0,
+                 0};
       std::size_t top = 0;
       stack_[top++] = k0;
       comp_[static_cast<std::size_t>(k0)] = id;
@@ -372,6 +399,8 @@ class DepthPeopleDetector {
       }
       clusters_.push_back(cl);
     }
+    for (std::size_t i = 0; i < clusters_.size(); ++i)
+      mark_truncated(clusters_[i], static_cast<int>(i) + 1);
     return static_cast<int>(clusters_.size());
   }
 
@@ -381,15 +410,20 @@ class DepthPeopleDetector {
     const std::size_t n0 = clusters_.size();
     for (std::size_t i = 0; i < n0; ++i) {
       for (int guard = 0; guard < 4; ++guard) {
-        const int cut = valley(clusters_[i], static_cast<int>(i) + 1);
+        double cut_m = 0;
+        const int cut = valley(clusters_[i], static_cast<int>(i) + 1, cut_m);
         if (cut < 0 || clusters_.size() == clusters_.capacity()) break;
-        // The part left of the cut becomes a new cluster (its cells relabelled).
+        // The part right of the cut (smaller lateral index) becomes a new cluster (its cells
+        // relabelled); the continuous cut position assigns the pixels of the cut's cells.
         Cluster& a = clusters_[i];
         Cluster b = a;
         b.li1 = cut - 1;
         a.li0 = cut;
-        const int new_id = static_cast<int>(clusters_.size()) + 1;
-        relabel(a, static_cast<int>(i) + 1, b, new_id);
+        const int id_a = static_cast<int>(i) + 1, new_id = static_cast<int>(clusters_.size()) + 1;
+        relabel(a, id_a, b, new_id);
+        if (b.right_nb > 0) clusters_[static_cast<std::size_t>(b.right_nb - 1)].left_nb = new_id;
+        b.left_bound_m = cut_m, b.left_nb = id_a;
+        a.right_bound_m = cut_m, a.right_nb = new_id;
         clusters_.push_back(b);
       }
     }
@@ -401,7 +435,7 @@ class DepthPeopleDetector {
       const bool sized = cl.cells >= c_.min_cells && cl.top >= c_.min_person_height_m &&
                          cl.top <= c_.max_person_height_m && width >= w_min - c_.cell_m &&
                          width <= w_max + c_.cell_m;
-      cl.label = sized && has_head(cl, static_cast<int>(i) + 1) ? -1 : 0;
+      cl.label = sized && (cl.truncated || has_head(cl, static_cast<int>(i) + 1)) ? -1 : 0;
     }
     // Nearest first (smallest forward index), up to kMaxDepthPeople.
     for (int label = 1; label <= kMaxDepthPeople; ++label) {
@@ -445,8 +479,41 @@ class DepthPeopleDetector {
     return lower && top_cols * c_.cell_m <= c_.max_head_width_m + c_.cell_m;
   }
 
-  /// The lateral cut of a cluster at a valley of its height profile, or -1.
-  int valley(const Cluster& cl, int id) noexcept {
+  /// Marks a cluster whose top (within head_band_m) lies on the image's top row or its first or
+  /// last column: the head is out of view (above it: a person nearer than about (stature - mount)
+  /// / tan(vertical half view); or beside it), its stature unknown and its head shape not
+  /// testable. Such a cluster is a person on its width and visible height alone.
+  void mark_truncated(Cluster& cl, int id) noexcept {
+    const float band = static_cast<float>(c_.head_band_m);
+    for (int f = cl.fi0; f <= cl.fi1 && !cl.truncated; ++f)
+      for (int l = cl.li0; l <= cl.li1; ++l) {
+        const auto k = static_cast<std::size_t>(f * nl_ + l);
+        if (comp_[k] == id && map_[k].edge != 0 && map_[k].max_up >= cl.top - band) {
+          cl.truncated = true;
+          break;
+        }
+      }
+  }
+
+  /// Centre (in lateral cells) of the head around the profile's highest column in [l0, l1]: the
+  /// mean of the contiguous columns within 5 cm of it.
+  [[nodiscard]] double head_centre(int l0, int l1) const noexcept {
+    int top = l0;
+    for (int l = l0; l <= l1; ++l)
+      if (profile_[static_cast<std::size_t>(l)] > profile_[static_cast<std::size_t>(top)]) top = l;
+    const float near = profile_[static_cast<std::size_t>(top)] - 0.05f;
+    int a = top, b = top;
+    while (a > l0 && profile_[static_cast<std::size_t>(a - 1)] >= near) --a;
+    while (b < l1 && profile_[static_cast<std::size_t>(b + 1)] >= near) ++b;
+    return 0.5 * (a + b) + 0.5;
+  }
+
+  /// The lateral cut of a cluster at a valley of its height profile, or -1; `cut_m` the cut's
+  /// lateral position. Where two people stand shoulder to shoulder the profile's lowest point is
+  /// often inside one of them (the top of the torso below the upper arms, the gap between them
+  /// narrower than a cell), so the cut lies midway between the two heads beside the valley (the
+  /// two bodies about equally broad) rather than at the valley's bottom.
+  int valley(const Cluster& cl, int id, double& cut_m) noexcept {
     const int n = cl.li1 - cl.li0 + 1;
     if (n * c_.cell_m < 2 * c_.min_person_width_m) return -1;
     profile(cl, id);
@@ -465,7 +532,11 @@ class DepthPeopleDetector {
       const float depth = smaller - profile_[static_cast<std::size_t>(l)];
       if (depth > best_depth) best_depth = depth, best = l;
     }
-    return best;
+    if (best < 0) return -1;
+    const double mid = 0.5 * (head_centre(cl.li0, best - 1) + head_centre(best + 1, cl.li1));
+    const int cut = std::clamp(static_cast<int>(std::lround(mid)), cl.li0 + 1, cl.li1);
+    cut_m = mid * c_.cell_m - c_.half_width_m;
+    return cut;
   }
 
   void relabel(Cluster& a, int id_a, Cluster& b, int id_b) noexcept {
@@ -498,8 +569,12 @@ class DepthPeopleDetector {
     std::array<double, kMaxDepthPeople + 1> lmin{}, lmax{}, shoulder{};
     lmin.fill(std::numeric_limits<double>::infinity());
     lmax.fill(-std::numeric_limits<double>::infinity());
+    std::array<bool, kMaxDepthPeople + 1> truncated{};
     for (const Cluster& cl : clusters_)
-      if (cl.label > 0) shoulder[static_cast<std::size_t>(cl.label)] = 0.82 * cl.top;
+      if (cl.label > 0) {
+        shoulder[static_cast<std::size_t>(cl.label)] = 0.82 * cl.top;
+        truncated[static_cast<std::size_t>(cl.label)] = cl.truncated;
+      }
     for (int v = 0; v < height_; ++v) {
       const std::uint16_t* row = d.row(v);
       std::uint8_t* lab = write ? labels.row(v) : nullptr;
@@ -508,13 +583,21 @@ class DepthPeopleDetector {
         if (mm(row[u]) != 0) {
           const Ground g = ground(u, v, mm(row[u]) * 1e-3);
           if (g.up >= 0.05 && g.up <= c_.max_point_height_m) {
-            const int id = cluster_near(g);
-            if (id > 0) label = clusters_[static_cast<std::size_t>(id - 1)].label;
+            int id = cluster_near(g);
+            if (id > 0) {
+              const Cluster& cl = clusters_[static_cast<std::size_t>(id - 1)];
+              if (g.left < cl.right_bound_m && cl.right_nb > 0)
+                id = cl.right_nb;
+              else if (g.left >= cl.left_bound_m && cl.left_nb > 0)
+                id = cl.left_nb;
+              label = clusters_[static_cast<std::size_t>(id - 1)].label;
+            }
             if (label > 0) {
               Acc& a = acc[static_cast<std::size_t>(label)];
               a.u0 = std::min(a.u0, u), a.u1 = std::max(a.u1, u);
               a.v0 = std::min(a.v0, v), a.v1 = std::max(a.v1, v);
-              ++a.n, a.su += u, a.sv += v, a.sz += mm(row[u]) * 1e-3, a.sf += g.forward, a.sl += g.left;
+              ++a.n, a.su += u, a.sv += v, a.sz += mm(row[u]) * 1e-3, a.sf += g.forward,
+                  a.sl += g.left;
               a.top = std::max(a.top, g.up);
               const auto li = static_cast<std::size_t>(label);
               if (std::abs(g.up - shoulder[li]) <= 0.03)
@@ -535,7 +618,10 @@ class DepthPeopleDetector {
       p.pixel_count = a.n;
       p.height_m = a.top;
       const std::size_t li = static_cast<std::size_t>(label);
-      p.shoulder_width_m = lmax[li] >= lmin[li] ? lmax[li] - lmin[li] : 0.0;
+      p.head_in_view = !truncated[li];
+      const bool sides = a.u0 > 0 && a.u1 < width_ - 1;
+      p.shoulder_width_m =
+          p.head_in_view && sides && lmax[li] >= lmin[li] ? lmax[li] - lmin[li] : 0.0;
       p.centroid_u_px = a.su / n, p.centroid_v_px = a.sv / n;
       p.depth_m = a.sz / n, p.forward_m = a.sf / n, p.left_m = a.sl / n;
     }
