@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "pfollow/depth_frame.hpp"
@@ -237,6 +238,34 @@ class DepthPeopleDetector {
     clusters_.reserve(256);
     cos_p_ = std::cos(c.pitch_rad), sin_p_ = std::sin(c.pitch_rad);
     cos_r_ = std::cos(c.roll_rad), sin_r_ = std::sin(c.roll_rad);
+    ku_.resize(static_cast<std::size_t>(w));
+    kv_.resize(static_cast<std::size_t>(h));
+    for (int u = 0; u < w; ++u) ku_[static_cast<std::size_t>(u)] = (u - c.cx_px) / c.fx_px;
+    for (int v = 0; v < h; ++v) kv_[static_cast<std::size_t>(v)] = (v - c.cy_px) / c.fy_px;
+  }
+
+  /// The image box (clamped to the image; empty when wholly behind the sensor) of a ground-frame
+  /// box, the inverse of ground(); the whole image when a corner is within 5 cm of the sensor's
+  /// plane.
+  [[nodiscard]] Rect project_box(double f0, double f1, double l0, double l1, double u0,
+                                 double u1) const noexcept {
+    double umin = std::numeric_limits<double>::infinity(), vmin = umin, umax = -umin, vmax = -umin;
+    for (int k = 0; k < 8; ++k) {
+      const double f = (k & 1) ? f1 : f0, l = (k & 2) ? l1 : l0, up = (k & 4) ? u1 : u0;
+      const double down = c_.mount_height_m - (up + fa_ + fb_ * f + fc_ * l);
+      const double z = f * cos_p_ + down * sin_p_, y = -f * sin_p_ + down * cos_p_, x = -l;
+      if (!(z > 0.05)) return {0, 0, width_, height_};
+      const double xc = cos_r_ * x + sin_r_ * y, yc = -sin_r_ * x + cos_r_ * y;
+      const double u = c_.cx_px + c_.fx_px * xc / z, v = c_.cy_px + c_.fy_px * yc / z;
+      umin = std::min(umin, u), umax = std::max(umax, u);
+      vmin = std::min(vmin, v), vmax = std::max(vmax, v);
+    }
+    const auto clampi = [](double x, int hi) {
+      return static_cast<int>(std::clamp(x, 0.0, static_cast<double>(hi)));
+    };
+    const int a = clampi(std::floor(umin) - 2, width_), b = clampi(std::ceil(umax) + 3, width_);
+    const int c = clampi(std::floor(vmin) - 2, height_), d = clampi(std::ceil(vmax) + 3, height_);
+    return {a, c, b - a, d - c};
   }
 
   /// Depth in mm of a pixel's value.
@@ -246,7 +275,8 @@ class DepthPeopleDetector {
 
   /// The ground coordinates of pixel (u, v) at depth z (m), with the fitted floor correction.
   [[nodiscard]] Ground ground(int u, int v, double z) const noexcept {
-    const double xc = (u - c_.cx_px) * z / c_.fx_px, yc = (v - c_.cy_px) * z / c_.fy_px;
+    const double xc = ku_[static_cast<std::size_t>(u)] * z,
+                 yc = kv_[static_cast<std::size_t>(v)] * z;
     const double x = cos_r_ * xc - sin_r_ * yc, y = sin_r_ * xc + cos_r_ * yc;  // un-roll
     const double forward = z * cos_p_ - y * sin_p_, down = z * sin_p_ + y * cos_p_;
     const double left = -x;
@@ -575,38 +605,66 @@ class DepthPeopleDetector {
         shoulder[static_cast<std::size_t>(cl.label)] = 0.82 * cl.top;
         truncated[static_cast<std::size_t>(cl.label)] = cl.truncated;
       }
+    // Only the pixels inside the image boxes of the people's map cells (widened by the one cell
+    // cluster_near() looks beyond, and 5 cm above the top) can get a label.
+    std::array<Rect, kMaxDepthPeople> boxes{};
+    int nb = 0;
+    for (const Cluster& cl : clusters_)
+      if (cl.label > 0)
+        boxes[static_cast<std::size_t>(nb++)] =
+            project_box((cl.fi0 - 1) * c_.cell_m, (cl.fi1 + 2) * c_.cell_m,
+                        (cl.li0 - 1) * c_.cell_m - c_.half_width_m,
+                        (cl.li1 + 2) * c_.cell_m - c_.half_width_m, 0.0, cl.top + 0.05);
     for (int v = 0; v < height_; ++v) {
       const std::uint16_t* row = d.row(v);
       std::uint8_t* lab = write ? labels.row(v) : nullptr;
-      for (int u = 0; u < width_; ++u) {
-        int label = 0;
-        if (mm(row[u]) != 0) {
-          const Ground g = ground(u, v, mm(row[u]) * 1e-3);
-          if (g.up >= 0.05 && g.up <= c_.max_point_height_m) {
-            int id = cluster_near(g);
-            if (id > 0) {
-              const Cluster& cl = clusters_[static_cast<std::size_t>(id - 1)];
-              if (g.left < cl.right_bound_m && cl.right_nb > 0)
-                id = cl.right_nb;
-              else if (g.left >= cl.left_bound_m && cl.left_nb > 0)
-                id = cl.left_nb;
-              label = clusters_[static_cast<std::size_t>(id - 1)].label;
-            }
-            if (label > 0) {
-              Acc& a = acc[static_cast<std::size_t>(label)];
-              a.u0 = std::min(a.u0, u), a.u1 = std::max(a.u1, u);
-              a.v0 = std::min(a.v0, v), a.v1 = std::max(a.v1, v);
-              ++a.n, a.su += u, a.sv += v, a.sz += mm(row[u]) * 1e-3, a.sf += g.forward,
-                  a.sl += g.left;
-              a.top = std::max(a.top, g.up);
-              const auto li = static_cast<std::size_t>(label);
-              if (std::abs(g.up - shoulder[li]) <= 0.03)
-                lmin[li] = std::min(lmin[li], g.left), lmax[li] = std::max(lmax[li], g.left);
+      if (lab != nullptr) std::fill(lab, lab + width_, std::uint8_t{0});
+      // This row's spans of the boxes, merged (at most kMaxDepthPeople, by insertion).
+      std::array<std::pair<int, int>, kMaxDepthPeople> spans{};
+      int ns = 0;
+      for (int b = 0; b < nb; ++b) {
+        const Rect& r = boxes[static_cast<std::size_t>(b)];
+        if (v < r.y || v >= r.y + r.height || r.width <= 0) continue;
+        int k = ns++;
+        while (k > 0 && spans[static_cast<std::size_t>(k - 1)].first > r.x) {
+          spans[static_cast<std::size_t>(k)] = spans[static_cast<std::size_t>(k - 1)];
+          --k;
+        }
+        spans[static_cast<std::size_t>(k)] = {r.x, r.x + r.width};
+      }
+      int done = 0;  // columns below `done` are processed
+      for (int si = 0; si < ns; ++si)
+        for (int u = std::max(done, spans[static_cast<std::size_t>(si)].first),
+                 ue = spans[static_cast<std::size_t>(si)].second;
+             u < ue; ++u, done = u) {
+          int label = 0;
+          if (mm(row[u]) != 0) {
+            const Ground g = ground(u, v, mm(row[u]) * 1e-3);
+            if (g.up >= 0.05 && g.up <= c_.max_point_height_m) {
+              int id = cluster_near(g);
+              if (id > 0) {
+                const Cluster& cl = clusters_[static_cast<std::size_t>(id - 1)];
+                if (g.left < cl.right_bound_m && cl.right_nb > 0)
+                  id = cl.right_nb;
+                else if (g.left >= cl.left_bound_m && cl.left_nb > 0)
+                  id = cl.left_nb;
+                label = clusters_[static_cast<std::size_t>(id - 1)].label;
+              }
+              if (label > 0) {
+                Acc& a = acc[static_cast<std::size_t>(label)];
+                a.u0 = std::min(a.u0, u), a.u1 = std::max(a.u1, u);
+                a.v0 = std::min(a.v0, v), a.v1 = std::max(a.v1, v);
+                ++a.n, a.su += u, a.sv += v, a.sz += mm(row[u]) * 1e-3, a.sf += g.forward,
+                    a.sl += g.left;
+                a.top = std::max(a.top, g.up);
+                const auto li = static_cast<std::size_t>(label);
+                if (std::abs(g.up - shoulder[li]) <= 0.03)
+                  lmin[li] = std::min(lmin[li], g.left), lmax[li] = std::max(lmax[li], g.left);
+              }
             }
           }
+          if (lab != nullptr) lab[u] = static_cast<std::uint8_t>(label);
         }
-        if (lab != nullptr) lab[u] = static_cast<std::uint8_t>(label);
-      }
     }
     for (int label = 1; label <= kMaxDepthPeople; ++label) {
       const Acc& a = acc[static_cast<std::size_t>(label)];
@@ -632,6 +690,7 @@ class DepthPeopleDetector {
   int nf_ = 0, nl_ = 0;
   double cos_p_ = 1, sin_p_ = 0, cos_r_ = 1, sin_r_ = 0;
   double fa_ = 0, fb_ = 0, fc_ = 0;  // the fitted floor correction
+  std::vector<double> ku_, kv_;      // (u - cx) / fx, (v - cy) / fy
   std::vector<Cell> map_;
   std::vector<int> comp_;
   std::vector<int> stack_;
