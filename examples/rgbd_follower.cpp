@@ -62,6 +62,9 @@ const cli::OptionParser& parser() {
         "stop after S s of sensor time (default: the scene's / recording's end)"},
        {"resolution", "WxH", "sensor resolution: 640x480 (default), 320x240 or 160x120"},
        {"short", "", "the short form of the tests (160x120, 25 s)", {"scenario"}},
+       {"people", "FROM",
+        "the candidates: skeleton (the body tracker's, default) or depth (people found\n"
+        "in the depth image; the simulator's skeletons off)"},
        {"sim-fail", "DEV@T", "simulation: DEV (sensor or base) disconnects at T s", {"follow"}}},
       "follow");
   return p;
@@ -69,7 +72,7 @@ const cli::OptionParser& parser() {
 
 struct Options {
   std::string command, source = "sim", record_dir, out_dir;
-  bool use_stdin = false, short_form = false;
+  bool use_stdin = false, short_form = false, depth_people = false;
   std::uint64_t seed = 1;
   double duration_s = 0;
   int width_px = 640, height_px = 480;
@@ -91,6 +94,7 @@ std::optional<Options> options(const cli::Parsed& p, std::string& error) {
   o.out_dir = v.text("out", "rgbd_follower_out");
   o.use_stdin = p.has("stdin");
   o.short_form = p.has("short");
+  o.depth_people = v.choice("people", {"skeleton", "depth"}, "skeleton") == "depth";
   o.seed =
       static_cast<std::uint64_t>(v.integer("seed", 0, 1LL << 62, 1, "not a non-negative integer"));
   o.duration_s = v.number("duration-s", 1e-3, 36000, 0, "not a duration in (0, 36000] s");
@@ -108,11 +112,13 @@ int run_scenario(const Options& o, ex::OutputDir& out) {
   cfg.seed = o.seed;
   if (!o.short_form) cfg.sensor.width_px = o.width_px, cfg.sensor.height_px = o.height_px;
   if (o.duration_s > 0) cfg.scene.duration_s = o.duration_s;
+  cfg.depth_people = o.depth_people;
   std::printf(
       "follow-rgbd: seed %llu, %dx%d at %.0f fps, walk of %.0f s (leaves and returns), two "
-      "distractors\n",
+      "distractors, candidates from %s\n",
       static_cast<unsigned long long>(cfg.seed), cfg.sensor.width_px, cfg.sensor.height_px,
-      cfg.sensor.frame_rate_hz, cfg.scene.duration_s);
+      cfg.sensor.frame_rate_hz, cfg.scene.duration_s,
+      cfg.depth_people ? "the depth image (no skeletons)" : "skeletons");
   const auto progress = [](const char* phase, std::size_t done, std::size_t total) {
     if (done % 300 == 0 || done == total)
       std::fprintf(stderr, "  %-6s frame %5zu / %zu\n", phase, done, total);

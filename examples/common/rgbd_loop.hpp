@@ -14,6 +14,7 @@
 #include "common/timing.hpp"
 #include "drivers/interfaces.hpp"
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/depth_people.hpp"
 #include "pfollow/diff_drive.hpp"
 #include "pfollow/opencv/image_view.hpp"
 #include "pfollow/rgbd_follower.hpp"
@@ -95,7 +96,16 @@ class RgbdSession {
       return out;
     }
     const StepTimer timer;
-    out.report = follower_.update(frame_view(frame_));
+    RgbdFrameViewd view = frame_view(frame_);
+    if (people_ != nullptr) {  // people from the depth alone: their labels as the player index
+      const DepthPeople& found = people_->update(view.depth_packed);
+      view.depth_packed = people_->packed();
+      view.skeleton_count = 0;
+      view.player_index = nullptr;
+      view.people = found.people.data();
+      view.people_count = found.ok() ? found.count : 0;
+    }
+    out.report = follower_.update(view);
     out.step_us = timer.wall_us();
     out.step_cpu_us = timer.cpu_us();
     out.setpoints = out.report.wheel_setpoints;
@@ -125,6 +135,10 @@ class RgbdSession {
     return step([](const drivers::RgbdFrame&) { return true; });
   }
   [[nodiscard]] const drivers::RgbdFrame& frame() const noexcept { return frame_; }
+  /// Candidates from the people of the depth image (`people`, its detector reading packed depth)
+  /// instead of the driver's skeletons; null: skeletons.
+  void use_depth_people(DepthPeopleTracker* people) noexcept { people_ = people; }
+  [[nodiscard]] const DepthPeopleTracker* depth_people() const noexcept { return people_; }
 
  private:
   static std::string describe(const drivers::Device& d, const char* call, drivers::DeviceStatus s) {
@@ -139,6 +153,7 @@ class RgbdSession {
   double wheel_dt_s_;
   double period_s_;
   drivers::RgbdFrame frame_;
+  DepthPeopleTracker* people_ = nullptr;
 };
 
 }  // namespace pfollow::examples

@@ -12,7 +12,8 @@
 ///   share in which the identifier's target is the target;
 /// - following the right person: the share of all "Follow me" frames in which the identifier's
 ///   target is the target (frames without any target count against it);
-/// - distractor frames: frames in which the identifier's target is somebody else (must be 0);
+/// - distractor frames: frames in which the identifier's target is somebody else, or (people from
+///   depth) no person at all (must be 0);
 /// - re-identification: after the target was out of view (no skeleton) for at least
 ///   reid_absence_frames, the frames from its first skeleton until the identifier takes it again;
 /// - following distance: true horizontal distance from the sensor to the target's body axis, and
@@ -21,12 +22,14 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,6 +65,11 @@ struct FollowRgbdConfig {
   std::size_t reid_absence_frames = 15;
   double sample_timeout_s = 10;  ///< "Get Sample" fails when not done by then
   bool retarget_return = true;   ///< see retarget_return()
+  /// Candidates from the people of the depth image (pfollow::DepthPeopleTracker) with the sensor's
+  /// skeletons off (a driver with neither skeletons nor player index). The target is then visible
+  /// when the simulator gives it a player index, and a candidate is the person whose player
+  /// pixels are the most under its label.
+  bool depth_people = false;
 
   /// The short form of the tests: 160 x 120 at 30 fps (the ray-cast renderer costs ~10 ms a frame
   /// at 320 x 240 and ~40 ms at 640 x 480 in RelWithDebInfo), 40 sample frames, a shorter walk with
@@ -89,7 +97,8 @@ struct FollowRgbdFrame {
   SteeringReason reason = SteeringReason::NoTarget;
   IdentityState state = IdentityState::NotSampled;
   std::uint64_t chosen_id = 0;  ///< tracking id of the identifier's target (0 none)
-  int chosen_person = -1;       ///< ground truth of the identifier's target (-1 none, 0 target)
+  int chosen_person = -1;  ///< ground truth of the identifier's target (-1 none, 0 target, -2 no
+                           ///< person: a depth-found candidate over no person's pixels)
   bool target_visible = false;  ///< the target has a skeleton in this frame
   int candidates = 0;
   double target_p = kNaN, target_pc = kNaN, target_pb = kNaN;  ///< of the true target's candidate
@@ -180,6 +189,19 @@ inline bool retarget_return(sim::SimWorld& world, double margin_m = 0.35, double
   return true;
 }
 
+/// The people-from-depth front end for a sensor of `spec` (its pinhole, mount height and tilt),
+/// reading the packed depth.
+[[nodiscard]] inline DepthPeopleTracker::Config depth_people_config(
+    const sim::RgbdSensorSpec& spec) noexcept {
+  DepthPeopleTracker::Config pc;
+  pc.detector.fx_px = pc.detector.fy_px = spec.focal_px();
+  pc.detector.cx_px = 0.5 * (spec.width_px - 1), pc.detector.cy_px = 0.5 * (spec.height_px - 1);
+  pc.detector.mount_height_m = spec.mount_height_m;
+  pc.detector.pitch_rad = spec.tilt_rad;
+  pc.detector.packed_depth = true;
+  return pc;
+}
+
 /// Per-frame callback: (phase "sample" / "follow", frame index, frames planned).
 using RgbdProgressFn = std::function<void(const char*, std::size_t, std::size_t)>;
 
@@ -192,16 +214,22 @@ using RgbdProgressFn = std::function<void(const char*, std::size_t, std::size_t)
   FollowRgbdResult res;
   sim::SimWorld world(sim::follow_walk_scene(cfg.scene), cfg.seed);
   sim::SimRobotBase base(world);
-  sim::SimRgbdSensor sensor(world, cfg.sensor, cfg.seed + 1);
+  sim::RgbdSensorSpec spec = cfg.sensor;
+  if (cfg.depth_people) spec.max_skeletons = 0;
+  sim::SimRgbdSensor sensor(world, spec, cfg.seed + 1);
   auto pipeline = RgbdFollowerd::create(cfg.follower, cfg.sensor.width_px, cfg.sensor.height_px);
   auto wheels = WheelSpeedLoopd::create(cfg.wheels);
-  if (!pipeline || !wheels || !(cfg.wheel_dt_s > 0)) {
+  std::optional<DepthPeopleTracker> people;
+  if (cfg.depth_people)
+    people = DepthPeopleTracker::create(depth_people_config(spec), spec.width_px, spec.height_px);
+  if (!pipeline || !wheels || !(cfg.wheel_dt_s > 0) || (cfg.depth_people && !people)) {
     res.end = StepStatus::SensorFailure;
     res.message = "invalid pipeline or wheel loop configuration";
     return res;
   }
   const double period = 1.0 / cfg.sensor.frame_rate_hz;
   RgbdSession session(sensor, base, world, *pipeline, *wheels, cfg.wheel_dt_s, period);
+  if (people) session.use_depth_people(&*people);
   const std::size_t sample_n = cfg.follower.identifier.sample_frames;
 
   // "Get Sample".
@@ -257,12 +285,47 @@ using RgbdProgressFn = std::function<void(const char*, std::size_t, std::size_t)
     const sim::Pose2 pose = world.robot_pose();
     fr.robot_x_m = pose.x_m;
     fr.robot_y_m = pose.y_m;
-    const int target_slot = truth.skeleton_of_person(0);
-    fr.target_visible = target_slot != sim::RgbdTruth::kNone;
+    // The world person of each candidate.
+    std::array<int, kMaxTargetCandidates> person_of{};
+    person_of.fill(-1);
+    int target_slot = sim::RgbdTruth::kNone;
+    if (people) {
+      std::array<std::array<int, max_players + 1>, max_players + 1> votes{};  // [label][player]
+      const cv::Mat& packed = session.frame().depth_packed;
+      const ImageView labels = people->labels();
+      for (int v = 0; v < packed.rows; ++v) {
+        const auto* d = packed.ptr<std::uint16_t>(v);
+        const std::uint8_t* l = labels.row(v);
+        for (int u = 0; u < packed.cols; ++u)
+          if (l[u] >= 1 && l[u] <= max_players) ++votes[l[u]][packed_player_index(d[u])];
+      }
+      for (int k = 0; k < r.candidates; ++k) {
+        const int label = people->people().people[static_cast<std::size_t>(k)].label;
+        if (label < 1 || label > max_players) continue;
+        const auto& vl = votes[static_cast<std::size_t>(label)];
+        int best = 0;
+        for (int p = 1; p <= max_players; ++p)
+          if (vl[static_cast<std::size_t>(p)] > vl[static_cast<std::size_t>(best)]) best = p;
+        const int person = vl[static_cast<std::size_t>(best)] > 0
+                               ? truth.person_of_player[static_cast<std::size_t>(best)]
+                               : -2;
+        person_of[static_cast<std::size_t>(k)] = person < 0 ? -2 : person;
+        if (person == 0) target_slot = k;
+      }
+      fr.target_visible = false;
+      for (int p = 1; p <= max_players; ++p)
+        fr.target_visible =
+            fr.target_visible || truth.person_of_player[static_cast<std::size_t>(p)] == 0;
+    } else {
+      for (int k = 0; k < truth.skeleton_count && k < static_cast<int>(kMaxTargetCandidates); ++k)
+        person_of[static_cast<std::size_t>(k)] =
+            truth.person_of_skeleton[static_cast<std::size_t>(k)];
+      target_slot = truth.skeleton_of_person(0);
+      fr.target_visible = target_slot != sim::RgbdTruth::kNone;
+    }
     if (r.identity.has_target()) {
       fr.chosen_id = r.identity.target_id;
-      fr.chosen_person =
-          truth.person_of_skeleton[static_cast<std::size_t>(r.identity.target_index)];
+      fr.chosen_person = person_of[static_cast<std::size_t>(r.identity.target_index)];
     }
     for (std::size_t k = 0; k < r.identity.candidate_count; ++k) {
       const auto& c = r.identity.candidates[k];
@@ -290,7 +353,7 @@ using RgbdProgressFn = std::function<void(const char*, std::size_t, std::size_t)
     if (fr.chosen_person == 0) {
       ++res.following_right_frames;
       if (fr.target_visible) ++res.correct_frames;
-    } else if (fr.chosen_person > 0) {
+    } else if (fr.chosen_person > 0 || fr.chosen_person == -2) {
       ++res.distractor_frames;
     }
     // Re-identification after an absence.

@@ -25,6 +25,8 @@
 #include <utility>
 #include <vector>
 
+#include "pfollow/body_model.hpp"
+#include "pfollow/clothing_regions.hpp"
 #include "pfollow/depth_frame.hpp"
 #include "pfollow/image_view.hpp"
 
@@ -115,6 +117,9 @@ struct DepthPeopleConfig {
   }
 };
 
+/// The stature assumed for the clothing rows of a person whose head is out of view (m).
+inline constexpr double kAssumedStatureM = 1.70;
+
 /// Most people reported per frame (the Kinect SDK's player count).
 inline constexpr int kMaxDepthPeople = max_players;
 
@@ -137,6 +142,11 @@ struct DepthPerson {
   double centroid_u_px = 0, centroid_v_px = 0;
   double depth_m = 0;                ///< mean z of the person's pixels (optical axis)
   double forward_m = 0, left_m = 0;  ///< the person's centre on the ground frame
+  /// Image rows (at the person's centre) of its shoulders, hips and knees: 0.818, 0.53 and 0.285
+  /// of the stature (Drillis & Contini), of max(height_m, kAssumedStatureM) when the head is out of
+  /// view. They bound the clothing regions (depth_person_regions()).
+  double shoulder_v_px = 0, hip_v_px = 0, knee_v_px = 0;
+  std::uint64_t tracking_id = 0;  ///< 0 from detect(); DepthPeopleTracker numbers the people
 };
 
 /// Outcome of DepthPeopleDetector::detect().
@@ -244,6 +254,21 @@ class DepthPeopleDetector {
     for (int v = 0; v < h; ++v) kv_[static_cast<std::size_t>(v)] = (v - c.cy_px) / c.fy_px;
   }
 
+  /// Pixel (u, v) of a ground-frame point, the inverse of ground(); false within 5 cm of the
+  /// sensor's plane or behind it.
+  bool project(double f, double l, double up, double& u, double& v) const noexcept {
+    const double down = c_.mount_height_m - (up + fa_ + fb_ * f + fc_ * l);
+    const double z = f * cos_p_ + down * sin_p_, y = -f * sin_p_ + down * cos_p_, x = -l;
+    if (!(z > 0.05)) return false;
+    const double xc = cos_r_ * x + sin_r_ * y, yc = -sin_r_ * x + cos_r_ * y;
+    u = c_.cx_px + c_.fx_px * xc / z, v = c_.cy_px + c_.fy_px * yc / z;
+    return true;
+  }
+  [[nodiscard]] double image_row(double f, double l, double up) const noexcept {
+    double u = 0, v = 0;
+    return project(f, l, up, u, v) ? v : 0.0;
+  }
+
   /// The image box (clamped to the image; empty when wholly behind the sensor) of a ground-frame
   /// box, the inverse of ground(); the whole image when a corner is within 5 cm of the sensor's
   /// plane.
@@ -252,11 +277,8 @@ class DepthPeopleDetector {
     double umin = std::numeric_limits<double>::infinity(), vmin = umin, umax = -umin, vmax = -umin;
     for (int k = 0; k < 8; ++k) {
       const double f = (k & 1) ? f1 : f0, l = (k & 2) ? l1 : l0, up = (k & 4) ? u1 : u0;
-      const double down = c_.mount_height_m - (up + fa_ + fb_ * f + fc_ * l);
-      const double z = f * cos_p_ + down * sin_p_, y = -f * sin_p_ + down * cos_p_, x = -l;
-      if (!(z > 0.05)) return {0, 0, width_, height_};
-      const double xc = cos_r_ * x + sin_r_ * y, yc = -sin_r_ * x + cos_r_ * y;
-      const double u = c_.cx_px + c_.fx_px * xc / z, v = c_.cy_px + c_.fy_px * yc / z;
+      double u = 0, v = 0;
+      if (!project(f, l, up, u, v)) return {0, 0, width_, height_};
       umin = std::min(umin, u), umax = std::max(umax, u);
       vmin = std::min(vmin, v), vmax = std::max(vmax, v);
     }
@@ -682,6 +704,10 @@ class DepthPeopleDetector {
           p.head_in_view && sides && lmax[li] >= lmin[li] ? lmax[li] - lmin[li] : 0.0;
       p.centroid_u_px = a.su / n, p.centroid_v_px = a.sv / n;
       p.depth_m = a.sz / n, p.forward_m = a.sf / n, p.left_m = a.sl / n;
+      const double stature = p.head_in_view ? p.height_m : std::max(p.height_m, kAssumedStatureM);
+      p.shoulder_v_px = image_row(p.forward_m, p.left_m, 0.818 * stature);
+      p.hip_v_px = image_row(p.forward_m, p.left_m, 0.53 * stature);
+      p.knee_v_px = image_row(p.forward_m, p.left_m, 0.285 * stature);
     }
   }
 
@@ -696,6 +722,182 @@ class DepthPeopleDetector {
   std::vector<int> stack_;
   std::vector<float> profile_;
   std::vector<Cluster> clusters_;
+};
+
+/// The body lengths of a depth-found person for TargetIdentifier (TargetCandidate::lengths): Height
+/// the stature (when the head is in view), ShoulderWidth the breadth at the shoulders (when
+/// known), Arm not measured (JointNotTracked). Eq. (4) of [P2] is renormalised over the available
+/// lengths. These are not a skeleton's lengths (the stature, not Head->Ankle; the breadth across
+/// the upper arms, not the shoulder joints): a body model learned from skeletons does not score
+/// them, one learned from depth-found people does.
+template <typename Scalar = double>
+[[nodiscard]] inline BodyLengths<Scalar> depth_person_lengths(const DepthPerson& p) noexcept {
+  BodyLengths<Scalar> b;
+  const auto set = [](LengthMeasurement<Scalar>& m, double len, bool ok) {
+    if (!ok) return;
+    m.status = std::isfinite(len) && len > 0 ? LengthStatus::Ok : LengthStatus::OutOfRange;
+    m.length_m = m.status == LengthStatus::Ok ? static_cast<Scalar>(len) : Scalar(0);
+    m.quality = 1;
+  };
+  set(b[BodyLength::Height], p.height_m, p.head_in_view);
+  set(b[BodyLength::ShoulderWidth], p.shoulder_width_m, p.shoulder_width_m > 0);
+  return b;
+}
+
+/// Clothing regions of a depth-found person (no skeleton): the shirt from its shoulders' row to
+/// its hips' row, the trousers from the hips' row to the knees' row (DepthPerson::shoulder_v_px
+/// ...), each with an eighth of its height taken off at both ends (collar, belt, knees: the
+/// margins of the skeleton regions), over the central width_fraction of the person's box (the
+/// torso and legs, not the arms). Statuses as clothing_regions_from_box().
+[[nodiscard]] inline ClothingRegions depth_person_regions(const DepthPerson& p, int width,
+                                                          int height,
+                                                          double width_fraction = 0.6) noexcept {
+  ClothingRegions out;
+  const double cu = p.box.x + 0.5 * (p.box.width - 1);
+  const double half = 0.5 * width_fraction * p.box.width;
+  const auto one = [&](double v0, double v1) {
+    ClothingRegion r;
+    const double m = (v1 - v0) / 8;
+    r.box = {cu - half, v0 + m, cu + half, v1 - m};
+    if (!(std::isfinite(v0) && std::isfinite(v1))) {
+      r.status = ClothingRegionStatus::NonFinite;
+      return r;
+    }
+    if (!(v1 > v0) || !(width_fraction > 0 && width_fraction <= 1) || p.box.width <= 0) {
+      r.status = ClothingRegionStatus::Degenerate;
+      return r;
+    }
+    return detail::box_pixels(r, width, height);
+  };
+  out.shirt = one(p.shoulder_v_px, p.hip_v_px);
+  out.trousers = one(p.hip_v_px, p.knee_v_px);
+  return out;
+}
+
+/// DepthPeopleDetector with tracking ids and the Kinect SDK's packed depth: per frame the people
+/// of the depth image, numbered across frames (each person's id is kept by the nearest person of
+/// the next frame on the ground within gate_m; a person not matched gets a new id; a track not
+/// matched for lose_frames frames is dropped), and the frame's depth packed with the people's
+/// labels as the player index (bits 0-2), the form pfollow::RgbdFollower reads. For a sensor whose
+/// driver gives neither skeletons nor a player index. create() allocates; update() is noexcept and
+/// does not allocate.
+class DepthPeopleTracker {
+ public:
+  struct Config {
+    DepthPeopleConfig detector{};
+    double gate_m = 0.6;   ///< most a person moves on the ground between two frames
+    int lose_frames = 10;  ///< frames a lost person's id is kept
+  };
+
+  [[nodiscard]] static std::optional<DepthPeopleTracker> create(const Config& c, int width,
+                                                                int height) {
+    if (!(c.gate_m > 0 && std::isfinite(c.gate_m)) || c.lose_frames < 1) return std::nullopt;
+    auto d = DepthPeopleDetector::create(c.detector, width, height);
+    if (!d) return std::nullopt;
+    return DepthPeopleTracker(c, std::move(*d), width, height);
+  }
+
+  /// People of `depth` (mm, or packed when the detector's config says so) with tracking ids.
+  [[nodiscard]] const DepthPeople& update(const DepthView& depth) noexcept {
+    const auto lv = MutableImageView::packed(labels_.data(), width_, height_, PixelFormat::Gray8);
+    people_ = detector_.detect(depth, lv);
+    if (!people_.ok()) return people_;
+    // Greedy nearest pairs of (track, person) within the gate.
+    std::array<bool, kMaxDepthPeople> taken{};
+    std::array<bool, kMaxDepthPeople> matched{};
+    for (;;) {
+      double best = c_.gate_m;
+      int bt = -1, bp = -1;
+      for (int t = 0; t < kMaxDepthPeople; ++t) {
+        const Track& tr = tracks_[static_cast<std::size_t>(t)];
+        if (tr.id == 0 || matched[static_cast<std::size_t>(t)]) continue;
+        for (int i = 0; i < people_.count; ++i) {
+          if (taken[static_cast<std::size_t>(i)]) continue;
+          const DepthPerson& p = people_.people[static_cast<std::size_t>(i)];
+          const double d = std::hypot(p.forward_m - tr.forward_m, p.left_m - tr.left_m);
+          if (d < best) best = d, bt = t, bp = i;
+        }
+      }
+      if (bt < 0) break;
+      matched[static_cast<std::size_t>(bt)] = taken[static_cast<std::size_t>(bp)] = true;
+      people_.people[static_cast<std::size_t>(bp)].tracking_id =
+          tracks_[static_cast<std::size_t>(bt)].id;
+    }
+    for (int t = 0; t < kMaxDepthPeople; ++t) {
+      Track& tr = tracks_[static_cast<std::size_t>(t)];
+      if (tr.id != 0 && !matched[static_cast<std::size_t>(t)] && ++tr.missed >= c_.lose_frames)
+        tr = Track{};
+    }
+    for (int i = 0; i < people_.count; ++i) {
+      DepthPerson& p = people_.people[static_cast<std::size_t>(i)];
+      if (!taken[static_cast<std::size_t>(i)]) {
+        // A free track, else the unmatched one missing longest (one exists: fewer tracks than
+        // people are matched).
+        Track* slot = nullptr;
+        for (std::size_t t = 0; t < tracks_.size(); ++t) {
+          Track& tr = tracks_[t];
+          if (matched[t]) continue;
+          if (slot == nullptr || (slot->id != 0 && (tr.id == 0 || tr.missed > slot->missed)))
+            slot = &tr;
+        }
+        if (slot == nullptr) continue;
+        *slot = Track{next_id_++, 0, 0, 0};
+        matched[static_cast<std::size_t>(slot - tracks_.data())] = true;
+        p.tracking_id = slot->id;
+      }
+      for (Track& tr : tracks_)
+        if (tr.id == p.tracking_id) tr.forward_m = p.forward_m, tr.left_m = p.left_m, tr.missed = 0;
+    }
+    // The packed depth with the labels as player index.
+    const bool packed_in = detector_.config().packed_depth;
+    for (int v = 0; v < height_; ++v) {
+      const std::uint16_t* in = depth.row(v);
+      const std::uint8_t* l = labels_.data() + static_cast<std::size_t>(v) * width_;
+      std::uint16_t* o = packed_.data() + static_cast<std::size_t>(v) * width_;
+      for (int u = 0; u < width_; ++u) {
+        const int mm =
+            packed_in ? packed_depth_mm(in[u]) : std::min<int>(in[u], max_packed_depth_mm);
+        o[u] = pack_kinect_depth(mm, l[u]);
+      }
+    }
+    return people_;
+  }
+
+  /// The last frame's people.
+  [[nodiscard]] const DepthPeople& people() const noexcept { return people_; }
+  /// The last frame's depth, packed with the people's labels as player index (valid until the next
+  /// update()).
+  [[nodiscard]] DepthView packed() const noexcept {
+    return DepthView::packed(packed_.data(), width_, height_);
+  }
+  /// The last frame's label image (Gray8).
+  [[nodiscard]] ImageView labels() const noexcept {
+    return ImageView::packed(labels_.data(), width_, height_, PixelFormat::Gray8);
+  }
+  [[nodiscard]] const DepthPeopleDetector& detector() const noexcept { return detector_; }
+
+ private:
+  struct Track {
+    std::uint64_t id = 0;  // 0 = free
+    int missed = 0;
+    double forward_m = 0, left_m = 0;
+  };
+  DepthPeopleTracker(const Config& c, DepthPeopleDetector&& d, int w, int h)
+      : c_(c),
+        detector_(std::move(d)),
+        width_(w),
+        height_(h),
+        labels_(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0),
+        packed_(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0) {}
+
+  Config c_;
+  DepthPeopleDetector detector_;
+  int width_, height_;
+  std::vector<std::uint8_t> labels_;
+  std::vector<std::uint16_t> packed_;
+  DepthPeople people_{};
+  std::array<Track, kMaxDepthPeople> tracks_{};
+  std::uint64_t next_id_ = 1;
 };
 
 }  // namespace pfollow

@@ -38,6 +38,7 @@
 
 #include "pfollow/clothing_regions.hpp"
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/depth_people.hpp"
 #include "pfollow/diff_drive.hpp"
 #include "pfollow/hs_histogram.hpp"
 #include "pfollow/image_view.hpp"
@@ -167,7 +168,13 @@ struct RgbdFrameView {
   /// Per skeleton, the player index (1..6) the body tracker gave it, 0 when unknown; null when the
   /// tracker gives none (the torso-joint vote is used then).
   const std::uint8_t* player_index = nullptr;
-  Scalar stamp_s = 0;  ///< capture time (s)
+  /// People found without a body tracker (DepthPeopleTracker), used when skeleton_count is 0: one
+  /// candidate each, its player the person's label (depth_packed must carry the labels as player
+  /// index: DepthPeopleTracker::packed()), its clothing from depth_person_regions(), its body from
+  /// depth_person_lengths() (stature and shoulder breadth, no arm).
+  const DepthPerson* people = nullptr;
+  int people_count = 0;  ///< at most kMaxTargetCandidates are used
+  Scalar stamp_s = 0;    ///< capture time (s)
 };
 using RgbdFrameViewd = RgbdFrameView<double>;
 using RgbdFrameViewf = RgbdFrameView<float>;
@@ -214,13 +221,13 @@ struct RgbdStepResult {
   RgbdFollowerMode mode = RgbdFollowerMode::Idle;
   Scalar stamp_s = 0;
   PlayerSegmentStatus segmentation = PlayerSegmentStatus::InvalidDepth;
-  int players = 0;                                             ///< players with pixels
-  int candidates = 0;                                          ///< skeletons scored
-  std::array<int, kMaxTargetCandidates> player_of_skeleton{};  ///< 0 = none found
+  int players = 0;     ///< players with pixels
+  int candidates = 0;  ///< skeletons (or depth-found people) scored
+  std::array<int, kMaxTargetCandidates> player_of_skeleton{};  ///< per candidate; 0 = none found
   SampleStatus sample = SampleStatus::NotSampling;
   std::size_t samples = 0;  ///< valid sample frames so far (Sampling)
   IdentifyResult<Scalar> identity{};
-  int target_skeleton = -1;  ///< skeleton slot of the target, -1 none
+  int target_skeleton = -1;  ///< candidate slot (skeleton, or person) of the target, -1 none
   int target_player = 0;
   Scalar target_u_px = std::numeric_limits<Scalar>::quiet_NaN();
   Scalar target_distance_m = std::numeric_limits<Scalar>::quiet_NaN();
@@ -310,7 +317,8 @@ class RgbdFollower {
                            f.colour.width == width_ && f.colour.height == height_;
     if (!colour_ok || !f.depth_packed.valid() || f.depth_packed.width != width_ ||
         f.depth_packed.height != height_ || f.skeleton_count < 0 ||
-        (f.skeleton_count > 0 && f.skeletons == nullptr))
+        (f.skeleton_count > 0 && f.skeletons == nullptr) || f.people_count < 0 ||
+        (f.people_count > 0 && f.people == nullptr))
       return r;  // InvalidFrame, Stop
     const PlayerSegmentation seg =
         segment_players_packed(f.depth_packed, config_.depth, *depth_hist_, masks_);
@@ -321,9 +329,15 @@ class RgbdFollower {
     }
     r.status = RgbdStepStatus::Ok;
     r.players = seg.player_count();
-    const int n = std::min(f.skeleton_count, static_cast<int>(kMaxTargetCandidates));
+    const bool people = f.skeleton_count == 0 && f.people_count > 0;
+    const int n = std::min(people ? f.people_count : f.skeleton_count,
+                           static_cast<int>(kMaxTargetCandidates));
     r.candidates = n;
-    for (int s = 0; s < n; ++s) describe(f, s, r);
+    for (int s = 0; s < n; ++s)
+      if (people)
+        describe_person(f, s, r);
+      else
+        describe(f, s, r);
     if (mode_ == RgbdFollowerMode::Sampling) {
       r.sample = identifier_.add_sample_frame(candidates_.data(), static_cast<std::size_t>(n));
       if (r.sample == SampleStatus::Ok || r.sample == SampleStatus::Partial) ++samples_;
@@ -402,6 +416,28 @@ class RgbdFollower {
       c.trousers = trousers_[si].get();
   }
 
+  /// Player (its label), regions and histograms of depth-found person s into candidates_[s].
+  void describe_person(const RgbdFrameView<Scalar>& f, int s, RgbdStepResult<Scalar>& r) noexcept {
+    const auto si = static_cast<std::size_t>(s);
+    const DepthPerson& dp = f.people[si];
+    const int p = dp.label >= 1 && dp.label <= max_players ? dp.label : 0;
+    r.player_of_skeleton[si] = p;
+    const ImageView mask =
+        p > 0 ? ImageView(masks_.player[static_cast<std::size_t>(p - 1)]) : ImageView{};
+    const ClothingRegions reg = depth_person_regions(dp, width_, height_);
+    TargetCandidate<Scalar>& c = candidates_[si];
+    c = {};
+    c.tracking_id = dp.tracking_id;
+    lengths_[si] = depth_person_lengths<Scalar>(dp);
+    c.lengths = &lengths_[si];
+    if (reg.shirt.ok() &&
+        hs_.compute_into(f.colour, reg.shirt.rect, *shirts_[si], mask) == HsHistogramStatus::Ok)
+      c.shirt = shirts_[si].get();
+    if (reg.trousers.ok() && hs_.compute_into(f.colour, reg.trousers.rect, *trousers_[si], mask) ==
+                                 HsHistogramStatus::Ok)
+      c.trousers = trousers_[si].get();
+  }
+
   /// Majority label under the torso joints (see the file comment).
   [[nodiscard]] int player_vote(const Skeleton<Scalar>& sk) const noexcept {
     std::array<int, max_players + 1> votes{};
@@ -427,17 +463,22 @@ class RgbdFollower {
                      RgbdStepResult<Scalar>& r, SteeringInput<Scalar>& in) const noexcept {
     constexpr Scalar kNaN = std::numeric_limits<Scalar>::quiet_NaN();
     r.target_skeleton = r.identity.target_index;
-    const Skeleton<Scalar>& sk = f.skeletons[static_cast<std::size_t>(r.target_skeleton)];
-    r.target_player = r.player_of_skeleton[static_cast<std::size_t>(r.target_skeleton)];
+    const auto ti = static_cast<std::size_t>(r.target_skeleton);
+    const Skeleton<Scalar>* sk = f.skeleton_count > 0 ? &f.skeletons[ti] : nullptr;
+    r.target_player = r.player_of_skeleton[ti];
     const PlayerStats* ps = r.target_player > 0 ? &seg.player(r.target_player) : nullptr;
     if (ps != nullptr && ps->valid_depth_count > 0) {
       r.target_u_px = ps->template centroid_u<Scalar>();
       r.target_distance_m = static_cast<Scalar>(ps->median_depth_mm) * Scalar(1e-3);
-    } else if (sk.state(Joint::Spine) != TrackingState::NotTracked &&
-               sk.image_px(Joint::Spine).allFinite()) {
-      r.target_u_px = std::clamp(sk.image_px(Joint::Spine).x(), Scalar(-0.5),
+    } else if (sk == nullptr) {
+      const DepthPerson& dp = f.people[ti];  // its own centroid and mean depth
+      r.target_u_px = static_cast<Scalar>(dp.centroid_u_px);
+      r.target_distance_m = static_cast<Scalar>(dp.depth_m);
+    } else if (sk->state(Joint::Spine) != TrackingState::NotTracked &&
+               sk->image_px(Joint::Spine).allFinite()) {
+      r.target_u_px = std::clamp(sk->image_px(Joint::Spine).x(), Scalar(-0.5),
                                  static_cast<Scalar>(width_) - Scalar(0.5));
-      const Scalar z = sk.position_m(Joint::Spine).z();
+      const Scalar z = sk->position_m(Joint::Spine).z();
       r.target_distance_m = z > 0 && std::isfinite(z) ? z : kNaN;
     }
     if (std::isfinite(r.target_u_px)) {
@@ -492,6 +533,7 @@ class RgbdFollower {
   PlayerMasks masks_{};
   std::array<std::unique_ptr<HsHistogram>, kMaxTargetCandidates> shirts_, trousers_;
   std::array<TargetCandidate<Scalar>, kMaxTargetCandidates> candidates_{};
+  std::array<BodyLengths<Scalar>, kMaxTargetCandidates> lengths_{};
   RgbdFollowerMode mode_ = RgbdFollowerMode::Idle;
   std::size_t samples_ = 0;
 };
