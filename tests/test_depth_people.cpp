@@ -178,7 +178,7 @@ TEST_CASE("depth people: furniture, pillars and walls are not people", "[depth_p
   s.boxes.push_back({4.2, 4.4, -2.0, 2.0, 2.0});    // a wall segment 4 m wide
   s.render();
   const Detection d = detect(s, config(s));
-  CHECK(d.r.clusters >= 4);
+  CHECK(d.r.clusters >= 3);  // the pillar, taller than anyone, joins no cluster
   REQUIRE(d.r.count == 1);
   CHECK(match(d.r, s, d.labels, 0) != nullptr);
 }

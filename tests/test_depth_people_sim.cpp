@@ -181,6 +181,15 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
       used[static_cast<std::size_t>(bl)] = true;
     }
     f.detections += r.count;
+    for (int i = 0; i < r.count; ++i) {
+      const pfollow::DepthPerson& q = r.people[static_cast<std::size_t>(i)];
+      if (!used[static_cast<std::size_t>(q.label)])
+        std::printf(
+            "  scene %2zu: detection %d (%.2f m tall, at %.2f m, %.2f m left, box %d,%d %dx%d) "
+            "matches no person\n",
+            si, q.label, q.height_m, q.forward_m, q.left_m, q.box.x, q.box.y, q.box.width,
+            q.box.height);
+    }
     const auto player_at = [&](const Eigen::Vector3d& p_world) {
       const Eigen::Vector2d px = sensor.project(sensor.world_to_kinect(p_world));
       const long u = std::lround(px.x()), v = std::lround(px.y());

@@ -199,6 +199,7 @@ inline bool retarget_return(sim::SimWorld& world, double margin_m = 0.35, double
   pc.detector.mount_height_m = spec.mount_height_m;
   pc.detector.pitch_rad = spec.tilt_rad;
   pc.detector.packed_depth = true;
+  pc.detector.pixel_step = spec.width_px >= 640 ? 2 : 1;  // points denser than the map's cells
   return pc;
 }
 
@@ -217,7 +218,9 @@ using RgbdProgressFn = std::function<void(const char*, std::size_t, std::size_t)
   sim::RgbdSensorSpec spec = cfg.sensor;
   if (cfg.depth_people) spec.max_skeletons = 0;
   sim::SimRgbdSensor sensor(world, spec, cfg.seed + 1);
-  auto pipeline = RgbdFollowerd::create(cfg.follower, cfg.sensor.width_px, cfg.sensor.height_px);
+  RgbdFollowerConfigd follower = cfg.follower;
+  if (cfg.depth_people) follower.identifier.body = depth_people_body_config();
+  auto pipeline = RgbdFollowerd::create(follower, cfg.sensor.width_px, cfg.sensor.height_px);
   auto wheels = WheelSpeedLoopd::create(cfg.wheels);
   std::optional<DepthPeopleTracker> people;
   if (cfg.depth_people)

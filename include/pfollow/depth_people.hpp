@@ -37,7 +37,7 @@ enum class DepthPeopleConfigError : std::uint8_t {
   Ok,
   InvalidIntrinsics,  ///< a focal length not > 0, or a non-finite value
   InvalidMount,       ///< height not > 0, or |pitch|, |roll| >= pi/2, or non-finite
-  InvalidGrid,        ///< cell, range or width not > 0, or more than 2^22 cells
+  InvalidGrid,        ///< cell, range or width not > 0, more than 2^22 cells, join_cells not 1-4
   InvalidHeights,     ///< point or person height bounds not ordered, or negative
   InvalidWidths,      ///< person width bounds not ordered, or not > 0
   InvalidStep,        ///< pixel_step outside [1, 16]
@@ -77,7 +77,8 @@ struct DepthPeopleConfig {
   double min_point_height_m = 0.2;  ///< points below are floor (or too low to matter)
   double max_point_height_m = 2.4;  ///< points above are ceiling, lamps
   double min_person_height_m = 1.0, max_person_height_m = 2.1;  ///< stature filter
-  double min_person_width_m = 0.2, max_person_width_m = 0.9;    ///< one person's lateral extent
+  /// One person's lateral extent; max_person_width_m also bounds its extent along the view.
+  double min_person_width_m = 0.2, max_person_width_m = 0.9;
   /// A person's head: the cluster's lateral profile within head_band_m of its top is at most
   /// max_head_width_m wide, and somewhere lower (shoulders, arms) by more than head_band_m; a wall,
   /// a door or a cupboard is flat on top.
@@ -87,7 +88,12 @@ struct DepthPeopleConfig {
   /// below the lower of the highest points on its two sides (two heads beside each other; a single
   /// person's head between its shoulders is a peak, not a valley).
   double split_valley_depth_m = 0.08;
-  int min_cells = 4;   ///< a person covers at least this many map cells
+  int min_cells = 4;  ///< a person covers at least this many map cells
+  /// Occupied cells up to this many cells apart join one cluster. 1 (decided): a person standing
+  /// 10 cm in front of a wall stays apart from it; the points must then be denser than a cell
+  /// (pixel_step x range / focal length < cell_m: 640 x 480 with pixel_step 2 to 6 m, 160 x 120
+  /// with pixel_step 1 to 3.5 m).
+  int join_cells = 1;
   int pixel_step = 2;  ///< the height map reads every pixel_step-th pixel in u and v
   /// The depth is Kinect v1 packed (bits 3-15 depth in mm, bits 0-2 a player index, ignored).
   bool packed_depth = false;
@@ -102,7 +108,8 @@ struct DepthPeopleConfig {
       return E::InvalidMount;
     if (!(cell_m > 0 && max_range_m > 0 && half_width_m > 0 && fin(max_range_m) &&
           fin(half_width_m)) ||
-        (max_range_m / cell_m) * (2 * half_width_m / cell_m) > double(1 << 22) || min_cells < 1)
+        (max_range_m / cell_m) * (2 * half_width_m / cell_m) > double(1 << 22) || min_cells < 1 ||
+        join_cells < 1 || join_cells > 4)
       return E::InvalidGrid;
     if (!(min_point_height_m >= 0 && min_point_height_m < max_point_height_m &&
           min_person_height_m <= max_person_height_m && max_person_height_m <= max_point_height_m &&
@@ -220,9 +227,10 @@ class DepthPeopleDetector {
   struct Ground {
     double forward, left, up;
   };
+  static constexpr std::uint8_t kTopEdge = 1, kSideEdge = 2;
   struct Cell {
     std::uint16_t count;
-    std::uint8_t edge;  // a point from the image's first sampled row or column, or last column
+    std::uint8_t edge;  // kTopEdge: a point from the first row; kSideEdge: first or last column
     float max_up;
   };
   struct Cluster {
@@ -399,19 +407,31 @@ class DepthPeopleDetector {
         if (k < 0) continue;
         Cell& cell = map_[static_cast<std::size_t>(k)];
         if (cell.count < 65535) ++cell.count;
-        if (v == 0 || u == 0 || u + c_.pixel_step >= width_) cell.edge = 1;
+        if (v == 0) cell.edge |= kTopEdge;
+        if (u == 0 || u + c_.pixel_step >= width_) cell.edge |= kSideEdge;
         cell.max_up = std::max(cell.max_up, static_cast<float>(g.up));
       }
     }
   }
 
-  /// Connected components of the occupied cells (neighbours up to two cells apart) into comp_
-  /// (cluster index + 1).
+  /// A cell takes part in the clustering: occupied, and not taller than any person (a wall, a
+  /// pillar, a door frame, a tall cupboard: a person standing within a cell or two of it would
+  /// otherwise join its component and be lost with it).
+  [[nodiscard]] bool joins(const Cell& c) const noexcept {
+    return c.count > 0 && c.max_up <= static_cast<float>(c_.max_person_height_m + 0.05);
+  }
+
+  /// Connected components of the occupied cells (neighbours up to join_cells apart) into comp_
+  /// (cluster index + 1). A cell seen by the image's top row joins only cells seen by it too: a
+  /// wall or a door frame near the sensor rises out of the view (every one of its cells reaches
+  /// the top row), a person whose head is in view does not, and the two stay apart however near
+  /// the person stands to the wall. (A person near enough for its head to leave the view loses
+  /// its lower arms to clusters of their own.)
   int cluster() noexcept {
     std::fill(comp_.begin(), comp_.end(), 0);
     clusters_.clear();
     for (int k0 = 0; k0 < nf_ * nl_; ++k0) {
-      if (map_[static_cast<std::size_t>(k0)].count == 0 || comp_[static_cast<std::size_t>(k0)] != 0)
+      if (!joins(map_[static_cast<std::size_t>(k0)]) || comp_[static_cast<std::size_t>(k0)] != 0)
         continue;
       if (clusters_.size() == clusters_.capacity()) break;  // allocation-free: bounded
       const int id = static_cast<int>(clusters_.size()) + 1;
@@ -429,6 +449,7 @@ class DepthPeopleDetector {
                  0,
                  0};
       std::size_t top = 0;
+      const int r = c_.join_cells;
       stack_[top++] = k0;
       comp_[static_cast<std::size_t>(k0)] = id;
       while (top > 0) {
@@ -439,18 +460,21 @@ class DepthPeopleDetector {
         ++cl.cells;
         cl.sum_fi += fi;
         cl.top = std::max(cl.top, map_[static_cast<std::size_t>(k)].max_up);
-        for (int df = -2; df <= 2; ++df)  // cells up to 2 apart join (a side face, a gap)
-          for (int dl = -2; dl <= 2; ++dl) {
+        for (int df = -r; df <= r; ++df)
+          for (int dl = -r; dl <= r; ++dl) {
             const int f2 = fi + df, l2 = li + dl;
             if (f2 < 0 || f2 >= nf_ || l2 < 0 || l2 >= nl_) continue;
             const auto k2 = static_cast<std::size_t>(f2 * nl_ + l2);
-            if (map_[k2].count == 0 || comp_[k2] != 0) continue;
+            if (!joins(map_[k2]) || comp_[k2] != 0 ||
+                ((map_[k2].edge ^ map_[static_cast<std::size_t>(k)].edge) & kTopEdge) != 0)
+              continue;
             comp_[k2] = id;
             stack_[top++] = static_cast<int>(k2);
           }
       }
       clusters_.push_back(cl);
     }
+    merge_top_edge();
     for (std::size_t i = 0; i < clusters_.size(); ++i)
       mark_truncated(clusters_[i], static_cast<int>(i) + 1);
     return static_cast<int>(clusters_.size());
@@ -484,9 +508,10 @@ class DepthPeopleDetector {
     for (std::size_t i = 0; i < clusters_.size(); ++i) {
       Cluster& cl = clusters_[i];
       const double width = (cl.li1 - cl.li0 + 1) * c_.cell_m;
+      const double depth = (cl.fi1 - cl.fi0 + 1) * c_.cell_m;  // along the view: no deeper
       const bool sized = cl.cells >= c_.min_cells && cl.top >= c_.min_person_height_m &&
                          cl.top <= c_.max_person_height_m && width >= w_min - c_.cell_m &&
-                         width <= w_max + c_.cell_m;
+                         width <= w_max + c_.cell_m && depth <= w_max + c_.cell_m;
       cl.label = sized && (cl.truncated || has_head(cl, static_cast<int>(i) + 1)) ? -1 : 0;
     }
     // Nearest first (smallest forward index), up to kMaxDepthPeople.
@@ -529,6 +554,57 @@ class DepthPeopleDetector {
         lower = true;
     }
     return lower && top_cols * c_.cell_m <= c_.max_head_width_m + c_.cell_m;
+  }
+
+  /// Joins each cluster of top-row cells with the clusters of other cells it touches while their
+  /// union stays within one person's width and depth: a person near enough for its head to leave
+  /// the view is seen by the top row at its head or neck only, behind the front of its torso (a
+  /// wall's top-row cluster is longer than a person and stays apart).
+  void merge_top_edge() noexcept {
+    const int r = c_.join_cells;
+    const int max_cells = static_cast<int>(std::lround(c_.max_person_width_m / c_.cell_m)) + 1;
+    for (std::size_t ai = 0; ai < clusters_.size(); ++ai) {
+      const int a_id = static_cast<int>(ai) + 1;
+      if (clusters_[ai].cells == 0) continue;
+      for (int pass = 0; pass < 2 * kMaxDepthPeople; ++pass) {
+        Cluster& a = clusters_[ai];
+        if (a.fi1 - a.fi0 + 1 > max_cells || a.li1 - a.li0 + 1 > max_cells) break;
+        int b_id = 0;
+        bool a_top = false;
+        for (int f = a.fi0; f <= a.fi1 && b_id == 0; ++f)
+          for (int l = a.li0; l <= a.li1 && b_id == 0; ++l) {
+            const auto k = static_cast<std::size_t>(f * nl_ + l);
+            if (comp_[k] != a_id || (map_[k].edge & kTopEdge) == 0) continue;
+            a_top = true;
+            for (int df = -r; df <= r && b_id == 0; ++df)
+              for (int dl = -r; dl <= r; ++dl) {
+                const int f2 = f + df, l2 = l + dl;
+                if (f2 < 0 || f2 >= nf_ || l2 < 0 || l2 >= nl_) continue;
+                const int id = comp_[static_cast<std::size_t>(f2 * nl_ + l2)];
+                if (id <= 0 || id == a_id) continue;
+                const Cluster& b = clusters_[static_cast<std::size_t>(id - 1)];
+                const int fw = std::max(a.fi1, b.fi1) - std::min(a.fi0, b.fi0) + 1;
+                const int lw = std::max(a.li1, b.li1) - std::min(a.li0, b.li0) + 1;
+                if (b.cells > 0 && fw <= max_cells && lw <= max_cells) {
+                  b_id = id;
+                  break;
+                }
+              }
+          }
+        if (!a_top || b_id == 0) break;
+        Cluster& b = clusters_[static_cast<std::size_t>(b_id - 1)];
+        for (int f = b.fi0; f <= b.fi1; ++f)
+          for (int l = b.li0; l <= b.li1; ++l) {
+            const auto k = static_cast<std::size_t>(f * nl_ + l);
+            if (comp_[k] == b_id) comp_[k] = a_id;
+          }
+        a.fi0 = std::min(a.fi0, b.fi0), a.fi1 = std::max(a.fi1, b.fi1);
+        a.li0 = std::min(a.li0, b.li0), a.li1 = std::max(a.li1, b.li1);
+        a.cells += b.cells, a.sum_fi += b.sum_fi, a.top = std::max(a.top, b.top);
+        b.cells = 0;  // emptied: fails min_cells
+        b.fi0 = nf_, b.fi1 = -1, b.li0 = nl_, b.li1 = -1;
+      }
+    }
   }
 
   /// Marks a cluster whose top (within head_band_m) lies on the image's top row or its first or
@@ -742,6 +818,26 @@ template <typename Scalar = double>
   set(b[BodyLength::Height], p.height_m, p.head_in_view);
   set(b[BodyLength::ShoulderWidth], p.shoulder_width_m, p.shoulder_width_m > 0);
   return b;
+}
+
+/// The body learner's configuration for depth-found people (TargetIdentifierConfig::body). The
+/// within-session model learns each length's spread while the target stands for "Get Sample", at
+/// one range and in one stance; a depth-measured body then varies more than a skeleton's bones:
+/// - the stature by the pixel size at the range and the gait (within 2 cm at <= 3 m on the
+///   simulator's frames): session_sigma_m 2 cm;
+/// - the shoulder breadth with the person's orientation (side-on it is the body's depth, 30 cm
+///   rather than 48) and the arms' swing: session_sigma_m 4 cm and half the stature's weight alpha.
+/// Arm is never measured (weight 0).
+template <typename Scalar = double>
+[[nodiscard]] inline BodyModelConfig<Scalar> depth_people_body_config() noexcept {
+  BodyModelConfig<Scalar> c;
+  c.session_sigma_m[length_index(BodyLength::Height)] = Scalar(0.02);
+  c.session_sigma_m[length_index(BodyLength::Arm)] = Scalar(0);
+  c.session_sigma_m[length_index(BodyLength::ShoulderWidth)] = Scalar(0.04);
+  c.weights[length_index(BodyLength::Height)] = Scalar(1);
+  c.weights[length_index(BodyLength::Arm)] = Scalar(0);
+  c.weights[length_index(BodyLength::ShoulderWidth)] = Scalar(0.5);
+  return c;
 }
 
 /// Clothing regions of a depth-found person (no skeleton): the shirt from its shoulders' row to
