@@ -240,6 +240,8 @@ class DepthPeopleDetector {
     int label;       // 0 = rejected
     double sum_fi;   // sum of the cells' forward indices (nearest first: by the mean)
     bool truncated;  // its top lies on the image's edge (the head out of view)
+    bool top_cut;    // ... on its top row (the head above the view)
+    bool by_tall;    // it touches a cell taller than anyone (part of a wall, a pillar)
     // Lateral bounds (m, ground frame) from splits, and the cluster ids beyond them (0 none).
     double left_bound_m, right_bound_m;
     int left_nb, right_nb;
@@ -375,15 +377,16 @@ class DepthPeopleDetector {
     return static_cast<int>(fi) * nl_ + static_cast<int>(li);
   }
 
-  /// The cluster id of a point's cell, else of a neighbouring cell (a point the subsampled map
-  /// missed); 0 for none.
+  /// The cluster id of a point's cell; when that cell is empty (a point the subsampled map missed),
+  /// of a neighbouring cell; 0 for none.
   [[nodiscard]] int cluster_near(const Ground& g) const noexcept {
     const double fd = g.forward / c_.cell_m, ld = (g.left + c_.half_width_m) / c_.cell_m;
     if (!(fd >= -1 && fd < nf_ + 1 && ld >= -1 && ld < nl_ + 1)) return 0;
     const int fi = static_cast<int>(std::floor(fd)), li = static_cast<int>(std::floor(ld));
     if (fi >= 0 && fi < nf_ && li >= 0 && li < nl_) {
-      const int id = comp_[static_cast<std::size_t>(fi * nl_ + li)];
-      if (id > 0) return id;
+      const auto k = static_cast<std::size_t>(fi * nl_ + li);
+      if (comp_[k] > 0) return comp_[k];
+      if (map_[k].count > 0) return 0;  // a cell of no cluster (taller than anyone)
     }
     for (int df = -1; df <= 1; ++df)
       for (int dl = -1; dl <= 1; ++dl) {
@@ -444,6 +447,8 @@ class DepthPeopleDetector {
                  0,
                  0.0,
                  false,
+                 false,
+                 false,
                  -std::numeric_limits<double>::infinity(),
                  std::numeric_limits<double>::infinity(),
                  0,
@@ -465,6 +470,7 @@ class DepthPeopleDetector {
             const int f2 = fi + df, l2 = li + dl;
             if (f2 < 0 || f2 >= nf_ || l2 < 0 || l2 >= nl_) continue;
             const auto k2 = static_cast<std::size_t>(f2 * nl_ + l2);
+            if (map_[k2].count > 0 && !joins(map_[k2])) cl.by_tall = true;
             if (!joins(map_[k2]) || comp_[k2] != 0 ||
                 ((map_[k2].edge ^ map_[static_cast<std::size_t>(k)].edge) & kTopEdge) != 0)
               continue;
@@ -511,8 +517,10 @@ class DepthPeopleDetector {
       const double depth = (cl.fi1 - cl.fi0 + 1) * c_.cell_m;  // along the view: no deeper
       const bool sized = cl.cells >= c_.min_cells && cl.top >= c_.min_person_height_m &&
                          cl.top <= c_.max_person_height_m && width >= w_min - c_.cell_m &&
-                         width <= w_max + c_.cell_m && depth <= w_max + c_.cell_m;
-      cl.label = sized && (cl.truncated || has_head(cl, static_cast<int>(i) + 1)) ? -1 : 0;
+                         width <= w_max + c_.cell_m && depth <= w_max + c_.cell_m && !cl.by_tall;
+      // Cut by the top row: no head to test. Cut by a side: the head test on what is in view (a
+      // wall's or a door frame's end at the side of the view is flat on top).
+      cl.label = sized && (cl.top_cut || has_head(cl, static_cast<int>(i) + 1)) ? -1 : 0;
     }
     // Nearest first (smallest forward index), up to kMaxDepthPeople.
     for (int label = 1; label <= kMaxDepthPeople; ++label) {
@@ -601,6 +609,7 @@ class DepthPeopleDetector {
         a.fi0 = std::min(a.fi0, b.fi0), a.fi1 = std::max(a.fi1, b.fi1);
         a.li0 = std::min(a.li0, b.li0), a.li1 = std::max(a.li1, b.li1);
         a.cells += b.cells, a.sum_fi += b.sum_fi, a.top = std::max(a.top, b.top);
+        a.by_tall = a.by_tall || b.by_tall;
         b.cells = 0;  // emptied: fails min_cells
         b.fi0 = nf_, b.fi1 = -1, b.li0 = nl_, b.li1 = -1;
       }
@@ -613,12 +622,12 @@ class DepthPeopleDetector {
   /// testable. Such a cluster is a person on its width and visible height alone.
   void mark_truncated(Cluster& cl, int id) noexcept {
     const float band = static_cast<float>(c_.head_band_m);
-    for (int f = cl.fi0; f <= cl.fi1 && !cl.truncated; ++f)
+    for (int f = cl.fi0; f <= cl.fi1; ++f)
       for (int l = cl.li0; l <= cl.li1; ++l) {
         const auto k = static_cast<std::size_t>(f * nl_ + l);
         if (comp_[k] == id && map_[k].edge != 0 && map_[k].max_up >= cl.top - band) {
           cl.truncated = true;
-          break;
+          cl.top_cut = cl.top_cut || (map_[k].edge & kTopEdge) != 0;
         }
       }
   }
