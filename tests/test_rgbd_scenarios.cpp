@@ -96,6 +96,29 @@ TEST_CASE("follow-rgbd (short form): identity, re-identification, no distractor 
   CHECK(r.mean_distance_m < 1.9);
 }
 
+TEST_CASE("follow-rgbd (short form), people from depth: no skeletons, no distractor followed",
+          "[rgbd][scenario]") {
+  // Seed 1, the sensor's skeletons off: the candidates are pfollow::DepthPeopleTracker's. The
+  // short form's 160 x 120 gives 75.7 % (seed 1), 77.5 % and 83.4 % (seeds 2, 3), below the
+  // skeletons' figures: the target merges with the wall it leaves and returns by, and is lost
+  // longer; seeds 2 and 3 follow a wall fragment for 1 and 2 frames.
+  ex::FollowRgbdConfig cfg = ex::FollowRgbdConfig::short_form();
+  cfg.seed = 1;
+  cfg.depth_people = true;
+  const ex::FollowRgbdResult r = ex::run_follow_rgbd(cfg);
+  INFO("follow frames " << r.follow_frames << ", target visible " << r.visible_frames
+                        << ", correct " << r.correct_frames << ", distractor "
+                        << r.distractor_frames << ", absences " << r.absences << ", re-identified "
+                        << r.reidentified << ", accuracy " << r.identification_accuracy
+                        << ", end: " << r.message);
+  REQUIRE(r.sampled);
+  REQUIRE(r.end == ex::StepStatus::Ok);
+  REQUIRE(r.absences >= 1);
+  CHECK(r.distractor_frames == 0);
+  CHECK(r.identification_accuracy >= 0.72);
+  CHECK(r.reidentified == r.absences);
+}
+
 TEST_CASE("sim RGB-D sensor: depth noise sigma = 1.43e-3 z^2 on a flat sheet, range limits",
           "[rgbd][sensor]") {
   for (const double z : {1.0, 3.0}) {

@@ -13,6 +13,13 @@
 /// origin on the floor below the sensor). Image u right, v down. A pitch > 0 looks down; a roll > 0
 /// turns the image clockwise as seen from behind the sensor.
 ///
+/// Decided beyond the paper (each at its code): cells taller than anyone, and the cells seen by the
+/// image's top row, join no other cells (a wall or door frame near the sensor rises out of the
+/// view, a person beside it would join it); a person too near for its head to be in view is kept on
+/// its width and visible height, flagged (head_in_view), its stature a lower bound; side-by-side
+/// people are cut midway between their heads; the shoulder breadth is measured across the upper
+/// arms.
+///
 /// No I/O; detect() is noexcept and allocation-free (create() allocates the maps once).
 #pragma once
 

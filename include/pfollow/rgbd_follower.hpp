@@ -10,6 +10,9 @@
 /// - Skeleton -> player: the player index the body tracker gives with each skeleton (every SDK
 ///   does); when none is given, the majority label under its seven torso joints (Tracked or
 ///   Inferred, inside the image); no label -> no mask (the histograms then use the box unmasked).
+/// - Without a body tracker (RgbdFrameView::people, DepthPeopleTracker): one candidate per
+///   depth-found person, its player its label, its clothing rows from its body's heights
+///   (depth_person_regions()), its body the stature and shoulder breadth (depth_person_lengths()).
 /// - Target position for the steering rule: the centroid column of the target's player mask and its
 ///   median depth (Sec. 2: depth statistics of the person region); without a mask the Spine joint.
 ///   Bearing = atan((c_u - u) / f), f = (W / 2) / tan(horizontal_fov_rad / 2), REP-103 (left
