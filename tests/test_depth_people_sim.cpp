@@ -284,3 +284,84 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
   CHECK(f.shoulder_err.size() >= 6);
   CHECK(abs_max(f.shoulder_err) <= 0.04);
 }
+
+TEST_CASE("depth people tracker on simulated frames: ids kept, labels as player index, candidates",
+          "[depth_people][sim]") {
+  // Two people walking away side by side and one coming towards the sensor, 10 frames at 30 fps.
+  sim::WorldSpec ws;
+  ws.light_flicker = 0;
+  std::mt19937_64 rng(kSeed + 7);
+  const sim::BodyDims base{};
+  for (const Placed& p : {Placed{2.2, 0.45, 0.0, 0.8, base.scaled_to_height(1.80)},
+                          Placed{2.2, -0.45, 0.0, 0.8, base.scaled_to_height(1.65)},
+                          Placed{3.6, 0.2, kPi, 0.7, base.scaled_to_height(1.72)}})
+    ws.persons.push_back(person_spec(p, rng));
+  sim::SimWorld world(ws, kSeed + 7);
+  world.sleep_until(kFrameT - 1e-3);
+  sim::RgbdSensorSpec spec;
+  spec.width_px = kW;
+  spec.height_px = kH;
+  sim::SimRgbdSensor sensor(world, spec, kSeed + 8);
+  pfollow::DepthPeopleTracker::Config tc;
+  tc.detector.fx_px = tc.detector.fy_px = spec.focal_px();
+  tc.detector.cx_px = 0.5 * (kW - 1), tc.detector.cy_px = 0.5 * (kH - 1);
+  tc.detector.mount_height_m = spec.mount_height_m;
+  tc.detector.packed_depth = true;
+  auto tracker = pfollow::DepthPeopleTracker::create(tc, kW, kH);
+  REQUIRE(tracker);
+  std::array<std::uint64_t, pfollow::max_players + 1> id_of_person{};  // world person -> id
+  std::int64_t allocations = 0;
+  for (int k = 0; k < 10; ++k) {
+    pfollow::drivers::RgbdFrame frame;
+    REQUIRE(sensor.grab(frame) == pfollow::drivers::DeviceStatus::Ok);
+    const auto depth =
+        pfollow::DepthView{reinterpret_cast<const std::uint16_t*>(frame.depth_packed.data), kW, kH,
+                           static_cast<std::ptrdiff_t>(frame.depth_packed.step)};
+    pfollow::test::AllocationCounter count;
+    const pfollow::DepthPeople& r = tracker->update(depth);
+    allocations += count.allocations();
+    REQUIRE(r.ok());
+    REQUIRE(r.count == 3);
+    // The packed output: the input's depth, the labels as player index.
+    const pfollow::DepthView packed = tracker->packed();
+    const pfollow::ImageView labels = tracker->labels();
+    std::int64_t mismatches = 0;
+    for (int v = 0; v < kH; ++v)
+      for (int u = 0; u < kW; ++u)
+        mismatches += pfollow::packed_depth_mm(packed.row(v)[u]) !=
+                          pfollow::packed_depth_mm(depth.row(v)[u]) ||
+                      pfollow::packed_player_index(packed.row(v)[u]) != labels.row(v)[u];
+    CHECK(mismatches == 0);
+    for (int i = 0; i < r.count; ++i) {
+      const pfollow::DepthPerson& p = r.people[static_cast<std::size_t>(i)];
+      // The world person under the person's centroid.
+      const int player = pfollow::packed_player_index(
+          depth.row(static_cast<int>(p.centroid_v_px))[static_cast<int>(p.centroid_u_px)]);
+      REQUIRE(player > 0);
+      const int person = sensor.truth().person_of_player[static_cast<std::size_t>(player)];
+      REQUIRE(person >= 0);
+      CHECK(p.tracking_id != 0);
+      auto& id = id_of_person[static_cast<std::size_t>(person)];
+      if (id == 0) id = p.tracking_id;
+      CHECK(p.tracking_id == id);  // the same person keeps its id
+      // Candidate inputs: stature and breadth as body lengths, no arm; clothing rows in order
+      // inside the person's box, the shirt above the trousers.
+      const auto lengths = pfollow::depth_person_lengths(p);
+      CHECK(lengths[pfollow::BodyLength::Height].ok());
+      CHECK(lengths[pfollow::BodyLength::Height].length_m == Approx(p.height_m));
+      CHECK_FALSE(lengths[pfollow::BodyLength::Arm].ok());
+      const auto reg = pfollow::depth_person_regions(p, kW, kH);
+      REQUIRE(reg.shirt.ok());
+      REQUIRE(reg.trousers.ok());
+      CHECK(reg.shirt.rect.y >= p.box.y);
+      CHECK(reg.shirt.rect.y + reg.shirt.rect.height <= reg.trousers.rect.y + 1);
+      CHECK(reg.trousers.rect.y + reg.trousers.rect.height <= p.box.y + p.box.height);
+      CHECK(reg.shirt.rect.x >= p.box.x);
+      CHECK(reg.shirt.rect.x + reg.shirt.rect.width <= p.box.x + p.box.width);
+    }
+  }
+  CHECK(allocations == 0);
+  int ids = 0;
+  for (const auto id : id_of_person) ids += id != 0;
+  CHECK(ids == 3);
+}
