@@ -154,6 +154,7 @@ struct Drivers {
 bool make_drivers(const Options& o, Drivers& d, std::string& error) {
   d.cfg.seed = o.seed;
   d.cfg.sensor.width_px = o.width_px, d.cfg.sensor.height_px = o.height_px;
+  if (o.depth_people) d.cfg.sensor.max_skeletons = 0, d.cfg.depth_people = true;
   if (o.duration_s > 0) d.cfg.scene.duration_s = std::max(d.cfg.scene.duration_s, o.duration_s);
   if (o.source == "sim") {
     d.world = std::make_unique<sim::SimWorld>(sim::follow_walk_scene(d.cfg.scene), o.seed);
@@ -204,13 +205,23 @@ int run_follower(const Options& o, ex::OutputDir& out) {
     return std::fprintf(stderr, "%s: --record %s: %s\n", kProgram, o.record_dir.c_str(),
                         error.c_str()),
            2;
+  if (d.cfg.depth_people) d.cfg.follower.identifier.body = pfollow::depth_people_body_config();
   auto follower =
       pfollow::RgbdFollowerd::create(d.cfg.follower, d.source->width_px(), d.source->height_px());
   auto wheels = pfollow::WheelSpeedLoopd::create(d.cfg.wheels);
-  if (!follower || !wheels)
+  // People from depth: the sensor's pinhole and mount (the simulated Kinect's, at the source's
+  // size).
+  sim::RgbdSensorSpec people_spec = d.cfg.sensor;
+  people_spec.width_px = d.source->width_px(), people_spec.height_px = d.source->height_px();
+  auto people = d.cfg.depth_people ? pfollow::DepthPeopleTracker::create(
+                                         ex::depth_people_config(people_spec), people_spec.width_px,
+                                         people_spec.height_px)
+                                   : std::nullopt;
+  if (!follower || !wheels || (d.cfg.depth_people && !people))
     return std::fprintf(stderr, "%s: invalid follower configuration\n", kProgram), 1;
   ex::RgbdSession session(*d.source, *d.base, *d.clock, *follower, *wheels, d.cfg.wheel_dt_s,
                           1.0 / d.cfg.sensor.frame_rate_hz);
+  if (people) session.use_depth_people(&*people);
   std::printf(
       "%s: source %s (%dx%d), base %s, commands %s\n", kProgram, d.source->name().c_str(),
       d.source->width_px(), d.source->height_px(), d.base->name().c_str(),
