@@ -17,7 +17,7 @@ list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
 # runs the same targets under ASan + UBSan).
 option(PFOLLOW_SANITIZER_TEST_SET "Leave out the rendered-scenario tests (sanitizer builds)" OFF)
 if(PFOLLOW_SANITIZER_TEST_SET)
-  foreach(heavy test_stereo_scenarios test_sim_world test_track_video)
+  foreach(heavy test_stereo_scenarios test_sim_world test_track_video test_depth_people_sim)
     list(REMOVE_ITEM pfollow_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/${heavy}.cpp)
   endforeach()
 endif()
