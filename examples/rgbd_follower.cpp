@@ -84,6 +84,9 @@ const cli::OptionParser& parser() {
         "stop after S s of sensor time (default: the scene's / recording's end)"},
        {"resolution", "WxH", "sensor resolution: 640x480 (default), 320x240 or 160x120"},
        {"short", "", "the short form of the tests (160x120, 25 s)", {"scenario"}},
+       {"people", "FROM",
+        "the candidates: skeleton (the body tracker's, default) or depth (people found\n"
+        "in the depth image; the simulator's skeletons off)"},
        {"sim-fail", "DEV@T", "simulation: DEV (sensor or base) disconnects at T s", {"follow"}}},
       "follow");
   return p;
@@ -92,7 +95,7 @@ const cli::OptionParser& parser() {
 struct Options {
   std::string command, source = "sim", record_dir, out_dir, rig_file, base_device;
   int freenect_index = -1;  ///< --source freenect[:N]
-  bool use_stdin = false, short_form = false;
+  bool use_stdin = false, short_form = false, depth_people = false;
   std::uint64_t seed = 1;
   double duration_s = 0;
   int width_px = 640, height_px = 480;
@@ -133,6 +136,7 @@ std::optional<Options> options(const cli::Parsed& p, std::string& error) {
   o.out_dir = v.text("out", "rgbd_follower_out");
   o.use_stdin = p.has("stdin");
   o.short_form = p.has("short");
+  o.depth_people = v.choice("people", {"skeleton", "depth"}, "skeleton") == "depth";
   o.seed =
       static_cast<std::uint64_t>(v.integer("seed", 0, 1LL << 62, 1, "not a non-negative integer"));
   o.duration_s = v.number("duration-s", 1e-3, 36000, 0, "not a duration in (0, 36000] s");
@@ -150,11 +154,13 @@ int run_scenario(const Options& o, ex::OutputDir& out) {
   cfg.seed = o.seed;
   if (!o.short_form) cfg.sensor.width_px = o.width_px, cfg.sensor.height_px = o.height_px;
   if (o.duration_s > 0) cfg.scene.duration_s = o.duration_s;
+  cfg.depth_people = o.depth_people;
   std::printf(
       "follow-rgbd: seed %llu, %dx%d at %.0f fps, walk of %.0f s (leaves and returns), two "
-      "distractors\n",
+      "distractors, candidates from %s\n",
       static_cast<unsigned long long>(cfg.seed), cfg.sensor.width_px, cfg.sensor.height_px,
-      cfg.sensor.frame_rate_hz, cfg.scene.duration_s);
+      cfg.sensor.frame_rate_hz, cfg.scene.duration_s,
+      cfg.depth_people ? "the depth image (no skeletons)" : "skeletons");
   const auto progress = [](const char* phase, std::size_t done, std::size_t total) {
     if (done % 300 == 0 || done == total)
       std::fprintf(stderr, "  %-6s frame %5zu / %zu\n", phase, done, total);
@@ -232,6 +238,7 @@ int make_real_drivers(const Options& o, Drivers& d, std::string& error) {
 bool make_drivers(const Options& o, Drivers& d, std::string& error) {
   d.cfg.seed = o.seed;
   d.cfg.sensor.width_px = o.width_px, d.cfg.sensor.height_px = o.height_px;
+  if (o.depth_people) d.cfg.sensor.max_skeletons = 0, d.cfg.depth_people = true;
   if (o.duration_s > 0) d.cfg.scene.duration_s = std::max(d.cfg.scene.duration_s, o.duration_s);
   if (o.source == "sim") {
     d.world = std::make_unique<sim::SimWorld>(sim::follow_walk_scene(d.cfg.scene), o.seed);
@@ -286,14 +293,27 @@ int run_follower(const Options& o, ex::OutputDir& out) {
     return std::fprintf(stderr, "%s: --record %s: %s\n", kProgram, o.record_dir.c_str(),
                         error.c_str()),
            2;
+  if (o.depth_people) d.cfg.depth_people = true;
+  if (d.cfg.depth_people) d.cfg.follower.identifier.body = pfollow::depth_people_body_config();
   auto follower =
       pfollow::RgbdFollowerd::create(d.cfg.follower, d.source->width_px(), d.source->height_px());
   auto wheels = pfollow::WheelSpeedLoopd::create(d.cfg.wheels);
-  if (!follower || !wheels)
+  // People from depth: the sensor's pinhole (the simulated Kinect's, at the source's size) and
+  // mount (the rig file's, else the simulated Kinect's).
+  sim::RgbdSensorSpec people_spec = d.cfg.sensor;
+  people_spec.width_px = d.source->width_px(), people_spec.height_px = d.source->height_px();
+  if (d.rig)
+    people_spec.mount_height_m = d.rig->mount_height_m, people_spec.tilt_rad = d.rig->pitch_rad;
+  auto people = d.cfg.depth_people ? pfollow::DepthPeopleTracker::create(
+                                         ex::depth_people_config(people_spec), people_spec.width_px,
+                                         people_spec.height_px)
+                                   : std::nullopt;
+  if (!follower || !wheels || (d.cfg.depth_people && !people))
     return std::fprintf(stderr, "%s: invalid follower configuration\n", kProgram), 1;
   ex::RgbdSession session(*d.source, *d.base, *d.clock, *follower, *wheels, d.cfg.wheel_dt_s,
                           1.0 / d.cfg.sensor.frame_rate_hz);
   session.drive_by_steering_commands(d.steering != nullptr);
+  if (people) session.use_depth_people(&*people);
   std::printf(
       "%s: source %s (%dx%d), base %s, commands %s\n", kProgram, d.source->name().c_str(),
       d.source->width_px(), d.source->height_px(), d.base->name().c_str(),

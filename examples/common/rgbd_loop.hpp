@@ -14,6 +14,7 @@
 #include "common/timing.hpp"
 #include "drivers/interfaces.hpp"
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/depth_people.hpp"
 #include "pfollow/diff_drive.hpp"
 #include "pfollow/opencv/image_view.hpp"
 #include "pfollow/rgbd_follower.hpp"
@@ -95,7 +96,16 @@ class RgbdSession {
       return out;
     }
     const StepTimer timer;
-    out.report = follower_.update(frame_view(frame_));
+    RgbdFrameViewd view = frame_view(frame_);
+    if (people_ != nullptr) {  // people from the depth alone: their labels as the player index
+      const DepthPeople& found = people_->update(view.depth_packed);
+      view.depth_packed = people_->packed();
+      view.skeleton_count = 0;
+      view.player_index = nullptr;
+      view.people = found.people.data();
+      view.people_count = found.ok() ? found.count : 0;
+    }
+    out.report = follower_.update(view);
     out.step_us = timer.wall_us();
     out.step_cpu_us = timer.cpu_us();
     out.setpoints = out.report.wheel_setpoints;
@@ -138,6 +148,10 @@ class RgbdSession {
   /// Drive a base that runs its own wheel loop (drivers::SteeringBase): each frame sends the
   /// decision's H<pos># (send_steering) instead of running the wheel speed loop.
   void drive_by_steering_commands(bool on) noexcept { steering_ = on; }
+  /// Candidates from the people of the depth image (`people`, its detector reading packed depth)
+  /// instead of the driver's skeletons; null: skeletons.
+  void use_depth_people(DepthPeopleTracker* people) noexcept { people_ = people; }
+  [[nodiscard]] const DepthPeopleTracker* depth_people() const noexcept { return people_; }
 
  private:
   static std::string describe(const drivers::Device& d, const char* call, drivers::DeviceStatus s) {
@@ -153,6 +167,7 @@ class RgbdSession {
   double period_s_;
   bool steering_ = false;
   drivers::RgbdFrame frame_;
+  DepthPeopleTracker* people_ = nullptr;
 };
 
 }  // namespace pfollow::examples
