@@ -50,6 +50,12 @@ if(TARGET test_track_video)
   target_compile_definitions(test_track_video PRIVATE PFOLLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
+# The camera driver's test writes and reads video files (cv::VideoWriter, cv::VideoCapture).
+if(TARGET test_opencv_camera)
+  find_package(OpenCV 4 REQUIRED COMPONENTS videoio)
+  target_link_libraries(test_opencv_camera PRIVATE opencv_videoio)
+endif()
+
 # Fuzz targets: replayed on their seed corpus here; libFuzzer builds with PFOLLOW_BUILD_FUZZERS.
 # (A sanitizer build leaves the replays to scripts/fuzz.sh, which runs them under ASan + UBSan.)
 if(NOT PFOLLOW_SANITIZER_TEST_SET)
