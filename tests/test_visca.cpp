@@ -595,6 +595,58 @@ TEST_CASE("visca ptu: the control loop's calls do not allocate", "[visca]") {
   }
 }
 
+TEST_CASE("visca ptu: absolute moves while both sockets are busy wait, the newest wins",
+          "[visca]") {
+  for (const auto link : {ViscaEmulator::Link::Pty, ViscaEmulator::Link::UdpHeader}) {
+    CAPTURE(static_cast<int>(link));
+    ViscaEmulator emu(link);
+    auto ptu = make_ptu(emu, link);
+    REQUIRE(ptu->start() == DeviceStatus::Ok);
+    // Slow moves (speed fraction 0.1: 30 deg/s) keep both sockets busy.
+    REQUIRE(ptu->move_absolute({10 * kDeg, 0}, 0.1) == DeviceStatus::Ok);
+    REQUIRE(ptu->move_absolute({-10 * kDeg, 0}, 0.1) == DeviceStatus::Ok);
+    CHECK(emu.count("move") == 2);
+    // Three more: accepted, none sent (the camera would answer buffer full), the last one kept.
+    for (double deg : {3.0, 4.0, 5.0})
+      REQUIRE(ptu->move_absolute({deg * kDeg, 0}) == DeviceStatus::Ok);
+    CHECK(emu.count("move") == 2);
+    CHECK(ptu->deferred_moves() == 3);
+    bool moving = false;
+    REQUIRE(ptu->is_moving(moving) == DeviceStatus::Ok);
+    CHECK(moving);
+    // Once a socket frees, the newest target goes out; the head ends there.
+    REQUIRE(wait_stopped(*ptu, 3.0) == DeviceStatus::Ok);
+    CHECK(emu.count("move") == 3);
+    std::int16_t pan_counts = 0;
+    REQUIRE(v::decode_nibbles(emu.commands().back().data() + 6, pan_counts));
+    CHECK(pan_counts == -72);  // 5 deg
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    PanTiltd at;
+    REQUIRE(ptu->position(at) == DeviceStatus::Ok);
+    CHECK(std::abs(at.pan_rad - 5 * kDeg) <= ptu->limits().pan_step_rad);
+  }
+}
+
+TEST_CASE("visca ptu: a Completion that overtakes its ACK ends the move", "[visca]") {
+  for (const auto link : {ViscaEmulator::Link::Pty, ViscaEmulator::Link::UdpHeader}) {
+    CAPTURE(static_cast<int>(link));
+    ViscaEmulator emu(link);
+    auto ptu = make_ptu(emu, link);
+    REQUIRE(ptu->start() == DeviceStatus::Ok);
+    emu.completion_before_next_ack();
+    REQUIRE(ptu->move_absolute({1 * kDeg, 0}) == DeviceStatus::Ok);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    bool moving = true;
+    REQUIRE(ptu->is_moving(moving) == DeviceStatus::Ok);
+    CHECK_FALSE(moving);
+    // A zero-length move: its Completion comes right after the ACK; not moving either.
+    REQUIRE(ptu->move_absolute({1 * kDeg, 0}) == DeviceStatus::Ok);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    REQUIRE(ptu->is_moving(moving) == DeviceStatus::Ok);
+    CHECK_FALSE(moving);
+  }
+}
+
 TEST_CASE("visca ptu over UDP: the camera gone is Disconnected", "[visca]") {
   ViscaEmulator emu(ViscaEmulator::Link::UdpRaw);
   auto ptu = make_ptu(emu, ViscaEmulator::Link::UdpRaw);

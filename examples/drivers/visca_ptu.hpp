@@ -28,6 +28,13 @@
 /// - No reply within reply_timeout_s: Timeout; undecodable bytes seen instead: BadReply (the parser
 ///   resynchronises on the next frame, so the following command works); the port gone: Disconnected
 ///   (sticky until start() again).
+/// - Decided: an AbsolutePosition while both sockets are busy (the camera would answer buffer
+///   full) is not sent at once: the newest such target waits and goes out as soon as a socket is
+///   free (the next call that drains the replies sends it; is_moving() reports it as moving).
+///   A tracker commanding every frame gets its latest target, never a stale queue; a failure of
+///   the deferred send is reported by the call that sent it ("AbsolutePosition (deferred)").
+///   Relative moves cannot be merged: with both sockets busy the camera's buffer-full reply is
+///   BadReply.
 /// - Decided: garbage while a move is tracked makes is_moving() report BadReply once and forget the
 ///   move (its Completion may have been the garbled frame); the caller re-commands if it must.
 #pragma once
@@ -244,6 +251,8 @@ class ViscaPtu final : public PanTiltUnit {
   [[nodiscard]] std::string last_error() const override { return last_error_; }
   /// Re-initialisations done after a Network Change reply.
   [[nodiscard]] int reinitialisations() const noexcept { return reinitialisations_; }
+  /// AbsolutePosition commands held back because both sockets were busy (see the file comment).
+  [[nodiscard]] long deferred_moves() const noexcept { return deferred_moves_; }
   [[nodiscard]] const visca::ReplyParser& parser() const noexcept { return parser_; }
 
   /// Opens the transport and initialises the camera (see the file comment).
@@ -283,9 +292,16 @@ class ViscaPtu final : public PanTiltUnit {
             to_counts(target, speed_fraction, scale_.pan_max_counts, scale_.tilt_max_counts, p, t);
         s != DeviceStatus::Ok)
       return s;
-    return move(visca::absolute_position(config_.camera_address, pan_code(speed_fraction),
-                                         tilt_code(speed_fraction), p, t),
-                "AbsolutePosition");
+    const visca::Message m = visca::absolute_position(
+        config_.camera_address, pan_code(speed_fraction), tilt_code(speed_fraction), p, t);
+    if (const DeviceStatus s = service(); s != DeviceStatus::Ok) return s;
+    if (sockets_[1] && sockets_[2]) {  // both busy: the newest target waits for a free socket
+      deferred_ = m;
+      ++deferred_moves_;
+      return DeviceStatus::Ok;
+    }
+    deferred_.reset();
+    return exchange(m, "AbsolutePosition", Await::Ack);
   }
 
   /// RelativePosition; returns after the ACK. A step beyond the full range is OutOfRange (not
@@ -347,7 +363,7 @@ class ViscaPtu final : public PanTiltUnit {
     out = false;
     const std::uint64_t skipped0 = skipped_checked_;
     if (const DeviceStatus s = service(); s != DeviceStatus::Ok) return s;
-    out = sockets_[1] || sockets_[2];
+    out = sockets_[1] || sockets_[2] || deferred_.has_value();
     if (async_error_.size != 0) {
       const visca::Message e = std::exchange(async_error_, visca::Message{});
       return error_status(e, "move", true);
@@ -403,12 +419,11 @@ class ViscaPtu final : public PanTiltUnit {
   }
 
   DeviceStatus exchange(const visca::Message& m, const char* what, Await await) {
-    if (!started_ || disconnected_)
-      return fail(DeviceStatus::Disconnected,
-                  std::string(what) + ": device not started or disconnected");
+    if (!started_ || disconnected_) return not_connected(what);
     awaiting_ = await;
     got_ = Got::Nothing;
     ack_socket_ = 0;
+    early_completion_ = {};
     const std::uint64_t skipped0 = parser_.skipped_bytes();
     const IoStatus w = transport_->send(m, false, timeout_ms());
     if (w != IoStatus::Ok) {
@@ -435,6 +450,7 @@ class ViscaPtu final : public PanTiltUnit {
   DeviceStatus initialise() {
     parser_.reset();
     sockets_ = {};
+    deferred_.reset();
     inquiry_in_flight_ = false;
     async_error_.size = 0;
     reinit_needed_ = false;
@@ -455,13 +471,17 @@ class ViscaPtu final : public PanTiltUnit {
 
   /// Drains what has arrived (no wait) and re-initialises after a Network Change.
   DeviceStatus service() {
-    if (!started_ || disconnected_)
-      return fail(DeviceStatus::Disconnected, "device not started or disconnected");
+    if (!started_ || disconnected_) return not_connected("");
     const DeviceStatus s = pump([] { return true; }, Clock::now());
     if (s != DeviceStatus::Ok) return s;
     if (reinit_needed_) {
       ++reinitialisations_;
       return initialise();
+    }
+    if (deferred_ && (!sockets_[1] || !sockets_[2])) {
+      const visca::Message m = *deferred_;
+      deferred_.reset();
+      return exchange(m, "AbsolutePosition (deferred)", Await::Ack);
     }
     return DeviceStatus::Ok;
   }
@@ -477,8 +497,8 @@ class ViscaPtu final : public PanTiltUnit {
       const IoStatus r = transport_->receive(buf_.data(), buf_.size(), n, wait_ms);
       if (r == IoStatus::Closed || r == IoStatus::Error) {
         disconnected_ = true;
-        return fail(DeviceStatus::Disconnected,
-                    transport_->name() + ": " + transport_->last_error());
+        disconnect_reason_ = transport_->name() + ": " + transport_->last_error();
+        return fail(DeviceStatus::Disconnected, disconnect_reason_);
       }
       std::string framing;
       if (transport_->take_framing_error(framing)) framing_error_ = framing;
@@ -516,7 +536,9 @@ class ViscaPtu final : public PanTiltUnit {
           reply_ = r;
           got_ = Got::Ack;
           ack_socket_ = r.socket;
-          sockets_[r.socket] = true;
+          // A Completion that overtook its ACK (datagrams may be reordered) ended the move already.
+          sockets_[r.socket] = !early_completion_[r.socket];
+          early_completion_[r.socket] = false;
         }
         return;
       case ReplyKind::Completion:
@@ -531,6 +553,10 @@ class ViscaPtu final : public PanTiltUnit {
         }
         if (r.socket >= 1 && r.socket <= 2) {
           if (sockets_[r.socket]) position_stale_ = true;
+          if (!sockets_[r.socket] && awaiting_ == Await::Ack && got_ == Got::Nothing) {
+            early_completion_[r.socket] = true;
+            position_stale_ = true;
+          }
           sockets_[r.socket] = false;
         } else if (r.socket == 0 && awaiting_ == Await::Completion && got_ == Got::Nothing) {
           reply_ = r;
@@ -581,11 +607,19 @@ class ViscaPtu final : public PanTiltUnit {
   DeviceStatus io_fail(IoStatus s, const std::string& what) {
     if (s == IoStatus::Timeout) return fail(DeviceStatus::Timeout, what);
     disconnected_ = true;
+    disconnect_reason_ = what;
     return fail(DeviceStatus::Disconnected, what);
   }
   DeviceStatus fail(DeviceStatus s, std::string what) {
     last_error_ = std::move(what);
     return s;
+  }
+  /// Disconnected, with the reason of the disconnection (sticky until start()).
+  DeviceStatus not_connected(const std::string& what) {
+    const std::string head = what.empty() ? std::string() : what + ": ";
+    return fail(
+        DeviceStatus::Disconnected,
+        head + (started_ ? "disconnected (" + disconnect_reason_ + ")" : "device not started"));
   }
 
   std::unique_ptr<ViscaTransport> transport_;
@@ -596,13 +630,17 @@ class ViscaPtu final : public PanTiltUnit {
   std::array<std::uint8_t, 32> recent_{};
   std::size_t recent_pos_ = 0;
   bool started_ = false, disconnected_ = false, reinit_needed_ = false;
+  std::string disconnect_reason_;
   int reinitialisations_ = 0;
   std::optional<Await> awaiting_;
   Got got_ = Got::Nothing;
   visca::Reply reply_;
   std::uint8_t ack_socket_ = 0;
-  std::array<bool, 3> sockets_{};  ///< sockets 1, 2 with a move in progress
+  std::array<bool, 3> sockets_{};           ///< sockets 1, 2 with a move in progress
+  std::array<bool, 3> early_completion_{};  ///< a Completion seen before its ACK
   visca::Message async_error_, inquiry_error_;
+  std::optional<visca::Message> deferred_;
+  long deferred_moves_ = 0;
   std::string framing_error_;
   std::uint64_t skipped_checked_ = 0;
   bool inquiry_in_flight_ = false, have_position_ = false, position_stale_ = false;
@@ -610,5 +648,41 @@ class ViscaPtu final : public PanTiltUnit {
   PanTiltd position_{};
   std::string last_error_;
 };
+
+/// A ViscaPtu on `spec`: a serial device (`/dev/ttyUSB0`, at `baud`) or `udp:HOST:PORT` (VISCA
+/// over IP with `framing`). Not started. nullptr (with `error`) for a malformed spec.
+[[nodiscard]] inline std::unique_ptr<ViscaPtu> make_visca_ptu(const std::string& spec, int baud,
+                                                              visca::IpFraming framing,
+                                                              ViscaPtuConfig config,
+                                                              std::string& error) {
+  std::unique_ptr<ViscaTransport> t;
+  if (spec.rfind("udp:", 0) == 0) {
+    const std::string rest = spec.substr(4);
+    const std::size_t colon = rest.rfind(':');
+    int port = -1;
+    if (colon != std::string::npos && colon > 0 && colon + 1 < rest.size() &&
+        colon + 6 >= rest.size()) {
+      port = 0;
+      for (std::size_t i = colon + 1; i < rest.size(); ++i)
+        port = rest[i] >= '0' && rest[i] <= '9' ? port * 10 + (rest[i] - '0') : -1000000;
+    }
+    if (port < 1 || port > 65535) {
+      error = "'" + spec + "': expected udp:HOST:PORT with PORT in 1..65535";
+      return nullptr;
+    }
+    t = std::make_unique<UdpViscaTransport>(rest.substr(0, colon), port, framing);
+  } else {
+    if (spec.empty()) {
+      error = "empty pan/tilt device (expected /dev/ttyUSB0 or udp:HOST:PORT)";
+      return nullptr;
+    }
+    if (serial_speed(baud) == B0) {
+      error = "'" + spec + "': unsupported baud rate " + std::to_string(baud);
+      return nullptr;
+    }
+    t = std::make_unique<SerialViscaTransport>(SerialConfig{spec, baud});
+  }
+  return std::make_unique<ViscaPtu>(std::move(t), std::move(config));
+}
 
 }  // namespace pfollow::drivers

@@ -17,8 +17,10 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -38,6 +40,7 @@
 #include "pfollow/stereo_follower.hpp"
 #include "pfollow/triangulation.hpp"
 #include "pfollow/wheel_speed_loop.hpp"
+#include "sim/driven_ptu_camera.hpp"
 #include "sim/sim_base.hpp"
 #include "sim/sim_stereo.hpp"
 #include "sim/world.hpp"
@@ -114,13 +117,22 @@ struct MeanSd {
   return c;
 }
 
-/// Moves the head to `target` and lets the clock run until it is there (setup, no tracking).
+/// Moves the head to `target` and lets the clock run until it is there (setup, no tracking). A real
+/// unit (hardware in the loop) moves on real time: then also waits, at most 5 s, until it reports
+/// the move ended.
 [[nodiscard]] inline std::optional<DeviceFailure> point_at(drivers::Clock& clock,
                                                            drivers::PanTiltUnit& ptu,
                                                            const PanTiltd& target) {
   if (auto s = ptu.move_absolute(clamp_to(ptu.limits(), target)); s != drivers::DeviceStatus::Ok)
     return DeviceFailure{ptu.name(), s, "move: " + ptu.last_error()};
   clock.sleep_until(clock.now_s() + 1.0);
+  for (int k = 0; k < 1000; ++k) {
+    bool moving = false;
+    if (auto s = ptu.is_moving(moving); s != drivers::DeviceStatus::Ok)
+      return DeviceFailure{ptu.name(), s, "is_moving: " + ptu.last_error()};
+    if (!moving) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   return std::nullopt;
 }
 
@@ -148,7 +160,9 @@ struct MeanSd {
   return PtuLutd::create(std::move(data));
 }
 
-/// The two simulated cameras of a scenario on one clock.
+/// The two simulated cameras of a scenario on one clock. Each head is the simulated one, or a real
+/// pan/tilt unit attached with attach() (hardware in the loop: sim::DrivenPtuCamera renders the
+/// frames where the unit reports it is, the follower drives the unit).
 struct SimStereoRig {
   sim::StereoRigSpec spec;
   std::array<sim::SimPtuCameraSpec, 2> camera_specs;
@@ -159,6 +173,31 @@ struct SimStereoRig {
         left(camera_specs[0], clock, {}, seed * 2 + 1),
         right(camera_specs[1], clock, {}, seed * 2 + 2) {}
   [[nodiscard]] sim::SimPtuCamera& cam(int i) { return i == 0 ? left : right; }
+  /// Camera i's head becomes `unit` (which must outlive the rig).
+  void attach(int i, drivers::PanTiltUnit& unit) {
+    const auto k = static_cast<std::size_t>(i);
+    hardware_[k] = &unit;
+    driven_[k] = std::make_unique<sim::DrivenPtuCamera>(cam(i), unit);
+  }
+  /// Camera i's head: the attached unit, else the simulated one.
+  [[nodiscard]] drivers::PanTiltUnit& ptu(int i) {
+    const auto k = static_cast<std::size_t>(i);
+    return hardware_[k] ? *hardware_[k] : static_cast<drivers::PanTiltUnit&>(cam(i));
+  }
+  /// Camera i as the follower sees it (render hints on).
+  [[nodiscard]] StereoCamera bind(int i) {
+    const auto k = static_cast<std::size_t>(i);
+    StereoCamera c = examples::bind(cam(i));
+    if (hardware_[k]) {
+      c.source = driven_[k].get();
+      c.ptu = hardware_[k];
+    }
+    return c;
+  }
+
+ private:
+  std::array<drivers::PanTiltUnit*, 2> hardware_{};
+  std::array<std::unique_ptr<sim::DrivenPtuCamera>, 2> driven_;
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -278,7 +317,7 @@ inline void pointing_residuals(const sim::PtuCameraModel& model, const PtuLutd& 
         {40, 180, 40}};
     scene.sheets.push_back(blob);
     cam.set_render(sim::static_scene(scene));
-    if (auto e = point_at(clock, cam, {0, 0})) {
+    if (auto e = point_at(clock, rig.ptu(i), {0, 0})) {
       out.device = e;
       out.error = e->describe();
       return out;
@@ -292,7 +331,7 @@ inline void pointing_residuals(const sim::PtuCameraModel& model, const PtuLutd& 
     cc.grid_step_px = cfg.grid_step_px;
     cc.learning_window = *lw;
     cc.clut_model = cfg.clut_model;
-    StereoCamera sc = bind(cam);
+    StereoCamera sc = rig.bind(i);
     rep.calibration = calibrate_camera(sc, cc, progress, stop);
     rep.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!rep.calibration.ok) {
@@ -371,7 +410,7 @@ struct DistanceTableResult {
                            0.0,
                            cfg.colour};
     scene.sheets.push_back(sheet);
-    StereoTrack st(bind(rig.left), bind(rig.right), rig.spec.baseline_m);
+    StereoTrack st(rig.bind(0), rig.bind(1), rig.spec.baseline_m);
     st.set_target_shape(cfg.shape);
     st.set_clut_model(cfg.clut_model);
     std::array<Rect, 2> windows;
@@ -380,13 +419,13 @@ struct DistanceTableResult {
       sim::SimPtuCamera& cam = rig.cam(i);
       cam.set_render(sim::static_scene(scene));
       const double bearing = (i == 0 ? b.left_rad : b.right_rad) - luts.offset_rad(i);
-      if (auto e = point_at(clock, cam, {bearing, 0.0})) {
+      if (auto e = point_at(clock, rig.ptu(i), {bearing, 0.0})) {
         out.device = e;
         out.error = e->describe();
         return out;
       }
       PanTiltd p;
-      (void)cam.position(p);
+      (void)rig.ptu(i).position(p);
       const auto lw = projected_window(cam.model(), p, sheet_corners(sheet), 0.6);
       if (!lw) {
         row.error = cam.name() + ": sheet not in view";
@@ -466,6 +505,8 @@ struct FollowStereoConfig {
   ClutModel clut_model = ClutModel::Discriminative;
   double fail_left_at_s = -1, fail_right_at_s = -1,
          fail_base_at_s = -1;  ///< simulated failures (< 0: none)
+  /// Hardware in the loop: real pan/tilt units as the left and right heads (null: simulated).
+  std::array<drivers::PanTiltUnit*, 2> ptus{};
 };
 
 /// One frame of the trace (world frame, ground truth beside the estimates).
@@ -492,6 +533,7 @@ struct FollowStereoResult {
   double travelled_m = 0;       ///< robot path length
   /// The left camera's view at learning (noise-free), learning window yellow, search window cyan.
   cv::Mat learning_view;
+  double end_left_duty = 0, end_right_duty = 0;  ///< the motors' duties when the run ended
   static constexpr double kPaperMeanM = 1.666920, kPaperSdM = 0.130456;  ///< paper 1, Sec. VI-B
 };
 
@@ -516,7 +558,9 @@ struct FollowStereoResult {
   if (cfg.fail_left_at_s >= 0) rig.left.fail_at(cfg.fail_left_at_s);
   if (cfg.fail_right_at_s >= 0) rig.right.fail_at(cfg.fail_right_at_s);
   if (cfg.fail_base_at_s >= 0) base.fail_at(cfg.fail_base_at_s);
-  StereoTrack st(bind(rig.left), bind(rig.right), cfg.rig.baseline_m);
+  for (int i = 0; i < 2; ++i)
+    if (drivers::PanTiltUnit* u = cfg.ptus[static_cast<std::size_t>(i)]) rig.attach(i, *u);
+  StereoTrack st(rig.bind(0), rig.bind(1), cfg.rig.baseline_m);
   st.set_target_shape(cfg.shape);
   st.set_clut_model(cfg.clut_model);
   // The operator points both cameras at the standing target and draws the learning window on the
@@ -530,7 +574,7 @@ struct FollowStereoResult {
   for (int i = 0; i < 2; ++i) {
     sim::SimPtuCamera& cam = rig.cam(i);
     const double pan = (i == 0 ? b.left_rad : b.right_rad) - luts.offset_rad(i);
-    if (auto e = point_at(world, cam, {pan, 0.0})) {
+    if (auto e = point_at(world, rig.ptu(i), {pan, 0.0})) {
       out.run.end = FollowEnd::DeviceFailed;
       out.run.device = e;
       out.error = e->describe();
@@ -541,7 +585,7 @@ struct FollowStereoResult {
       for (double dy : {-torso_r, torso_r})
         torso.emplace_back(target_base.x() - torso_r, target_base.y() + dy, z);
     PanTiltd p;
-    (void)cam.position(p);
+    (void)rig.ptu(i).position(p);
     const auto lw = projected_window(cam.model(), p, torso, cfg.follow.learn_shrink);
     if (!lw) {
       out.error = cam.name() + ": the target is not in view";
@@ -598,6 +642,8 @@ struct FollowStereoResult {
     out.trace.push_back(q);
   };
   out.run = follow_loop(st, base, world, cfg.follow, duration, observe, stop, progress);
+  out.end_left_duty = world.motor_duty_left();
+  out.end_right_duty = world.motor_duty_right();
   out.error = out.run.error;
   out.stats_from_s = cfg.scene.stand_s + cfg.settle_s;
   out.stats_to_s = out.trace.empty() ? 0.0 : out.trace.back().t_s;

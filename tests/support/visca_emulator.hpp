@@ -108,6 +108,10 @@ class ViscaEmulator {
   void error_during_next_move(std::uint8_t code) {
     locked([&] { error_during_move_ = code; });
   }
+  /// The next move's Completion is sent before its ACK (as reordered datagrams would arrive).
+  void completion_before_next_ack() {
+    locked([&] { completion_first_ = true; });
+  }
   void set_split_replies(bool on) {
     locked([&] { split_ = on; });
   }
@@ -333,7 +337,8 @@ class ViscaEmulator {
         return not_executable(static_cast<std::uint8_t>(0x60 | sock));
       ++moves_;
       busy_[static_cast<std::size_t>(sock)] = true;
-      queue_now({0x90, static_cast<std::uint8_t>(0x40 | sock), 0xFF});
+      const auto ack_at = Clock::now();
+      reply({0x90, static_cast<std::uint8_t>(0x40 | sock), 0xFF}, ack_at);
       if (close_after_ack_) {
         close_after_ack_ = false;
         close_after_flush_ = true;
@@ -348,8 +353,17 @@ class ViscaEmulator {
       target_pan_ = tp;
       target_tilt_ = tt;
       move_start_ = now;
-      move_end_ =
-          now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(dur));
+      // The Completion never before the ACK (a zero-length move completes at once).
+      move_end_ = std::max(ack_at, now + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(dur)));
+      if (completion_first_) {  // a zero-length wait, queued before the ACK
+        completion_first_ = false;
+        move_end_ = ack_at;
+        Pending done{ack_at, {}, sock};
+        for (const int x : {0x90, 0x50 | sock, 0xFF}) done.bytes.push(static_cast<std::uint8_t>(x));
+        pending_.insert(pending_.end() - 1, done);  // before the ACK (the sort is stable)
+        return;
+      }
       if (error_during_move_ != 0) {
         reply({0x90, static_cast<std::uint8_t>(0x60 | sock), error_during_move_, 0xFF},
               now + (move_end_ - now) / 2, sock);
@@ -440,7 +454,8 @@ class ViscaEmulator {
   double start_pan_ = 0, start_tilt_ = 0, target_pan_ = 0, target_tilt_ = 0;
   Clock::time_point move_start_{}, move_end_{};
   bool silent_ = false, garble_next_ = false, garble_completion_ = false, split_ = false,
-       close_after_ack_ = false, close_after_flush_ = false, error_on_inquiry_ = false;
+       close_after_ack_ = false, close_after_flush_ = false, error_on_inquiry_ = false,
+       completion_first_ = false;
   std::uint8_t error_next_ = 0, error_during_move_ = 0, control_error_ = 0;
   int address_sets_ = 0, if_clears_ = 0, inquiries_ = 0, moves_ = 0, seq_resets_ = 0;
   std::vector<drivers::visca::Message> commands_;
