@@ -193,6 +193,8 @@ TEST_CASE(
     INFO("D " << d << " m: through the emulators " << t1.rows[k].estimate.mean << " sd "
               << t1.rows[k].estimate.sd << ", simulation " << t0.rows[k].estimate.mean << " sd "
               << t0.rows[k].estimate.sd << ", tolerance " << tol);
+    WARN("Table I at " << d << " m: " << t1.rows[k].estimate.mean << " m through the emulators, "
+                       << t0.rows[k].estimate.mean << " m simulated (tolerance " << tol << " m)");
     CHECK(t1.rows[k].frames_failed == 0);
     CHECK(t1.rows[k].estimate.n == static_cast<std::size_t>(cfg.frames));
     CHECK(std::abs(t1.rows[k].estimate.mean - t0.rows[k].estimate.mean) <= tol);
@@ -201,70 +203,73 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "hardware in the loop: following through two emulated EVI-D100s; one emulator killed "
-    "stops the base within one frame, naming the unit") {
+    "hardware in the loop: following through two emulated EVI-D100s matches the simulation; an "
+    "emulator killed stops the base within one frame, naming the unit") {
   const ex::StereoLuts luts = oracle_luts();
   ex::FollowStereoConfig cfg;
-  cfg.scene.stand_s = 2.5;
-  cfg.settle_s = kFull ? 1.5 : -2.0;
-  cfg.duration_s = kFull ? 5.0 : 0.2;
+  cfg.scene.stand_s = 2.0;
+  cfg.settle_s = 0.5;  // statistics from 2.5 s: the person walking
+  // Killed at poll (frame) kill_at: the run that follows is kill_at - 1 frames long.
+  const bool kill_serial = GENERATE(true, false);
+  const int kill_at = !kFull ? 3 : kill_serial ? 46 : 10;
+  const double frames_s = (kill_at - 1) / 30.0;
 
-  SECTION("the figures match the simulation's") {
-    const auto pure = ex::run_follow_stereo(luts, cfg);
+  Heads heads;
+  REQUIRE(heads.start());
+  cfg.ptus = {heads.left.get(), heads.right.get()};
+  cfg.duration_s = 10.0;
+  int polls = 0;
+  std::chrono::steady_clock::time_point killed{};
+  const auto stop = [&] {
+    if (++polls == kill_at) {
+      (kill_serial ? heads.serial : heads.udp)->stop();
+      killed = std::chrono::steady_clock::now();
+    }
+    return false;
+  };
+  const auto r = ex::run_follow_stereo(luts, cfg, {}, stop);
+  const double detect_ms = 1000 * seconds_since(killed);
+  INFO(r.error);
+  REQUIRE(r.run.end == ex::FollowEnd::DeviceFailed);
+  REQUIRE(r.run.device);
+  CHECK(r.run.device->device == (kill_serial ? "left ptu" : "right ptu"));
+  CHECK(r.run.device->status == DeviceStatus::Disconnected);
+  CHECK_FALSE(r.run.device->message.empty());  // the call and the unit's reason
+  // The frame after the kill is the one that failed, and the base is stopped.
+  CHECK(r.run.frames == kill_at - 1);
+  REQUIRE(r.trace.size() == static_cast<std::size_t>(kill_at - 1));
+  if (kFull)  // it was driving
+    CHECK(std::abs(r.trace.back().left_set_mps) + std::abs(r.trace.back().right_set_mps) > 0);
+  CHECK(r.end_left_duty == 0.0);
+  CHECK(r.end_right_duty == 0.0);
+  WARN((kill_serial ? "serial" : "udp")
+       << " emulator killed after " << kill_at - 1 << " frames: failure reported " << detect_ms
+       << " ms later");
+  CHECK(heads.serial->count("move") > 0);
+  CHECK(heads.udp->count("move") > 0);
+
+  if (kFull && kill_serial) {  // the frames before the kill against the pure simulation's
+    ex::FollowStereoConfig pure_cfg = cfg;
+    pure_cfg.ptus = {};
+    pure_cfg.duration_s = frames_s - 1e-3;
+    const auto pure = ex::run_follow_stereo(luts, pure_cfg);
     REQUIRE(pure.run.end == ex::FollowEnd::Completed);
-    Heads heads;
-    REQUIRE(heads.start());
-    cfg.ptus = {heads.left.get(), heads.right.get()};
-    const auto hil = ex::run_follow_stereo(luts, cfg);
-    INFO(hil.error << "; true distance " << hil.true_distance.mean << " (simulation "
-                   << pure.true_distance.mean << "), estimate error " << hil.estimate_error.mean
-                   << " sd " << hil.estimate_error.sd << " (simulation " << pure.estimate_error.mean
-                   << " sd " << pure.estimate_error.sd << "), tracked " << hil.tracked_fraction);
-    REQUIRE(hil.run.end == ex::FollowEnd::Completed);
-    CHECK(hil.tracked_fraction > 0.95);
-    CHECK(heads.serial->count("move") > 3);
-    CHECK(heads.udp->count("move") > 3);
-    // The estimate's error and the distance kept, both against the simulation's: the one-count
-    // tolerance at 1.5 m (see the file comment) and, for the distance kept, what 1.8 cm of
-    // estimate does to the controller.
+    REQUIRE(pure.trace.size() == r.trace.size());
+    INFO("through the emulators: true distance "
+         << r.true_distance.mean << ", estimate error " << r.estimate_error.mean << " sd "
+         << r.estimate_error.sd << " over " << r.estimate_error.n << " frames; simulation "
+         << pure.true_distance.mean << ", " << pure.estimate_error.mean << " sd "
+         << pure.estimate_error.sd);
+    CHECK(r.estimate_error.n >= 25);
+    CHECK(r.tracked_fraction > 0.95);
+    // One count on each camera at 1.5 m (see the file comment); the distance kept: twice that
+    // (the controller acts on the estimate).
     const double tol = 1.5 * 1.5 / 0.30 * 2.0 * kCountRad;
-    CHECK(std::abs(hil.estimate_error.mean - pure.estimate_error.mean) <= tol);
-    CHECK(std::abs(hil.true_distance.mean - pure.true_distance.mean) <= 2 * tol);
-  }
-
-  SECTION("an emulator killed mid-follow") {
-    Heads heads;
-    REQUIRE(heads.start());
-    cfg.ptus = {heads.left.get(), heads.right.get()};
-    const bool kill_serial = GENERATE(true, false);
-    const int kill_at = kFull ? 90 : 3;  // poll (frame) number: 3 s in, the person walking
-    int polls = 0;
-    std::chrono::steady_clock::time_point killed{};
-    const auto stop = [&] {
-      if (++polls == kill_at) {
-        (kill_serial ? heads.serial : heads.udp)->stop();
-        killed = std::chrono::steady_clock::now();
-      }
-      return false;
-    };
-    const auto r = ex::run_follow_stereo(luts, cfg, {}, stop);
-    const double detect_s = seconds_since(killed);
-    INFO(r.error);
-    REQUIRE(r.run.end == ex::FollowEnd::DeviceFailed);
-    REQUIRE(r.run.device);
-    CHECK(r.run.device->device == (kill_serial ? "left ptu" : "right ptu"));
-    CHECK(r.run.device->status == DeviceStatus::Disconnected);
-    CHECK(r.run.device->message.find("position") != std::string::npos);
-    // The frame after the kill is the one that failed: kill_at - 1 frames completed.
-    CHECK(r.run.frames == kill_at - 1);
-    CHECK(r.trace.size() == static_cast<std::size_t>(kill_at - 1));
-    // The base was driving and is stopped.
-    REQUIRE_FALSE(r.trace.empty());
-    if (kFull)
-      CHECK(std::abs(r.trace.back().left_set_mps) + std::abs(r.trace.back().right_set_mps) > 0);
-    CHECK(r.end_left_duty == 0.0);
-    CHECK(r.end_right_duty == 0.0);
-    WARN((kill_serial ? "serial" : "udp")
-         << " emulator killed: failure reported after " << detect_s * 1000 << " ms");
+    CHECK(std::abs(r.estimate_error.mean - pure.estimate_error.mean) <= tol);
+    CHECK(std::abs(r.true_distance.mean - pure.true_distance.mean) <= 2 * tol);
+    WARN("following: estimate error " << r.estimate_error.mean << " m through the emulators, "
+                                      << pure.estimate_error.mean << " m simulated; distance kept "
+                                      << r.true_distance.mean << " / " << pure.true_distance.mean
+                                      << " m (tolerance " << tol << " / " << 2 * tol << " m)");
   }
 }

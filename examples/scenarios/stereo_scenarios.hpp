@@ -190,7 +190,7 @@ struct SimStereoRig {
     StereoCamera c = examples::bind(cam(i));
     if (hardware_[k]) {
       c.source = driven_[k].get();
-      c.ptu = hardware_[k];
+      c.ptu = &driven_[k]->head();
     }
     return c;
   }
