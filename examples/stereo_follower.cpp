@@ -4,19 +4,25 @@
 ///   stereo_follower calibrate            build both cameras' PTU look-up tables, save them as YAML
 ///   stereo_follower follow               load the LUTs, learn the shirt colour, follow at 1.5 m
 ///   stereo_follower scenario NAME        lut | distance-table | follow-stereo | all
+///   stereo_follower check --source hw    open every device of the rig, move each PTU a little
 ///
-/// Options, driver construction (the simulator), the scenario runs of
-/// examples/scenarios/stereo_scenarios.hpp and their reports (stereo_report.hpp). Every per-frame
-/// decision is the library's (pfollow::StereoFollower, pfollow::FollowController).
+/// Options, driver construction (the simulator, or the rig's devices with --source hw: see
+/// examples/common/stereo_rig.hpp), the scenario runs of examples/scenarios/stereo_scenarios.hpp
+/// and their reports (stereo_report.hpp). Every per-frame decision is the library's
+/// (pfollow::StereoFollower, pfollow::FollowController).
 
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <functional>
 #include <optional>
 #include <string>
 
 #include "common/options.hpp"
 #include "common/output.hpp"
 #include "common/progress.hpp"
+#include "common/stereo_rig.hpp"
 #include "pfollow/opencv/ptu_lut_io.hpp"
 #include "scenarios/stereo_lut_files.hpp"
 #include "scenarios/stereo_report.hpp"
@@ -43,8 +49,33 @@ const cli::OptionParser& parser() {
        {"scenario",
         "NAME",
         "Paper 1's scenarios with tables, CSV and plots.",
-        {"lut", "distance-table", "follow-stereo", "all"}}},
-      {{"source", "SRC", "the driver set: sim (the simulated hallway)"},
+        {"lut", "distance-table", "follow-stereo", "all"}},
+       {"check", "",
+        "Open every device of the rig (--source hw), print what each gives, move each\n"
+        "pan/tilt unit a little and back, stop the base."}},
+      {{"source", "SRC", "the driver set: sim (the simulated hallway) or hw (the rig's devices)"},
+       {"rig",
+        "FILE",
+        "hw: the rig file (YAML: baseline, mounting, cameras, PTUs, base;\n"
+        "examples/config/stereo_rig.yaml)",
+        {"calibrate", "follow", "check"}},
+       {"left-camera",
+        "CAM",
+        "hw: the left camera: 0, /dev/videoN, file:PATH or folder:PATH (wins over the rig file)",
+        {"calibrate", "follow", "check"}},
+       {"right-camera",
+        "CAM",
+        "hw: the right camera (as --left-camera)",
+        {"calibrate", "follow", "check"}},
+       {"left-ptu",
+        "DEV",
+        "hw: the left pan/tilt unit: /dev/ttyUSB0 (VISCA RS-232) or udp:HOST:PORT",
+        {"calibrate", "follow", "check"}},
+       {"right-ptu",
+        "DEV",
+        "hw: the right pan/tilt unit (as --left-ptu)",
+        {"calibrate", "follow", "check"}},
+       {"base", "DEV", "hw: the base's serial device", {"calibrate", "follow", "check"}},
        {"out", "DIR", "output folder for CSV logs, plots and LUTs (default stereo_follower_out)"},
        {"lut-dir",
         "DIR",
@@ -77,6 +108,10 @@ const cli::OptionParser& parser() {
 
 struct Options {
   std::string command, scenario, out_dir, lut_dir;
+  bool hw = false;
+  std::string rig_file;
+  std::array<std::string, 2> camera, ptu;
+  std::string base;
   std::uint64_t seed = 1;
   int grid_step_px = 10, frames = -1;
   double duration_s = -1;
@@ -90,7 +125,15 @@ std::optional<Options> options(const cli::Parsed& p, std::string& error) {
   cli::Values v(p);
   o.command = p.command;
   o.scenario = p.args.empty() ? "" : p.args[0];
-  (void)v.choice("source", {"sim"}, "sim");
+  o.hw = v.choice("source", {"sim", "hw"}, "sim") == "hw";
+  o.rig_file = v.text("rig", "");
+  o.camera = {v.text("left-camera", ""), v.text("right-camera", "")};
+  o.ptu = {v.text("left-ptu", ""), v.text("right-ptu", "")};
+  o.base = v.text("base", "");
+  if (o.command == "check" && !o.hw)
+    v.fail("source", "check needs the rig's devices", "sim (use --source hw)");
+  if (o.hw && o.command == "scenario") v.fail("source", "the scenarios run on the simulator", "hw");
+  if (o.hw && o.rig_file.empty()) v.fail("rig", "--source hw needs the rig file", "(none)");
   o.out_dir = v.text("out", "stereo_follower_out");
   o.lut_dir = v.text("lut-dir", o.out_dir);
   o.seed =
@@ -204,7 +247,115 @@ int run_follow(const Options& o, ex::OutputDir& out, const ex::StereoLuts& luts,
   return r.run.end == ex::FollowEnd::Stopped ? kStopped : kOk;
 }
 
+/// --source hw: the rig file, the command line's devices over it, every device opened, then the
+/// command. Device failures stop the base first and exit 3 naming the device and the call.
+int run_hw(const Options& o) {
+  std::string error;
+  auto rig = ex::load_rig_file(o.rig_file, error);
+  if (!rig) {
+    std::fprintf(stderr, "%s: --rig %s\n", kProgram, error.c_str());
+    return kBadOption;
+  }
+  for (std::size_t i = 0; i < 2; ++i) {
+    if (!o.camera[i].empty()) rig->side[i].camera = o.camera[i];
+    if (!o.ptu[i].empty()) rig->side[i].ptu = o.ptu[i];
+  }
+  if (!o.base.empty()) rig->base.device = o.base;
+  for (std::size_t i = 0; i < 2; ++i) {
+    const std::string k = ex::kRigSide[i];
+    const char* missing = rig->side[i].camera.empty() ? "camera"
+                          : rig->side[i].ptu.empty()  ? "ptu"
+                                                      : nullptr;
+    if (missing) {
+      std::fprintf(stderr, "%s: --rig %s: %s.%s: missing (or --%s-%s)\n", kProgram,
+                   o.rig_file.c_str(), k.c_str(), missing, k.c_str(), missing);
+      return kBadOption;
+    }
+  }
+  if (rig->base.device.empty()) {
+    std::fprintf(stderr, "%s: --rig %s: base.device: missing (or --base)\n", kProgram,
+                 o.rig_file.c_str());
+    return kBadOption;
+  }
+  ex::HardwareRig hw;
+  const auto print = [](const std::string& line) { std::printf("  %s\n", line.c_str()); };
+  const auto device_failed = [&](const ex::DeviceFailure& f) {
+    hw.stop_base();
+    std::fprintf(stderr, "%s: device failure, base stopped: %s\n", kProgram, f.describe().c_str());
+    return kDevice;
+  };
+  std::printf("rig %s (baseline %.3f m):\n", o.rig_file.c_str(), rig->baseline_m);
+  if (const auto f = hw.open(*rig, print)) return device_failed(*f);
+  int rc = kOk;
+  if (o.command == "check") {
+    if (const auto f = ex::check_rig(hw, 2.0 * M_PI / 180.0, print, ex::stop_requested))
+      return device_failed(*f);
+    std::printf("check passed: every device answered\n");
+  } else if (o.command == "calibrate") {
+    ex::RigCalibrationConfig cfg;
+    cfg.grid_step_px = o.grid_step_px;
+    ex::Progress progress;
+    const auto cal = ex::calibrate_rig(hw, cfg, std::ref(progress), ex::stop_requested);
+    progress.done();
+    hw.stop_base();
+    for (std::size_t i = 0; i < 2; ++i) {
+      if (cal[i].device) return device_failed(*cal[i].device);
+      if (cal[i].stopped) return kStopped;
+      if (!cal[i].ok) {
+        std::fprintf(stderr, "%s: %s camera: %s\n", kProgram, ex::kRigSide[i],
+                     cal[i].error.c_str());
+        return kFailed;
+      }
+      const std::string path = o.lut_dir + "/" + ex::kStereoLutFile[i];
+      const auto s =
+          pfollow::opencv::save_lut_yaml(path, *cal[i].lut, hw.camera(static_cast<int>(i)).name());
+      if (s != pfollow::opencv::LutFileStatus::Ok) {
+        std::fprintf(stderr, "%s: cannot write %s: %s\n", kProgram, path.c_str(),
+                     pfollow::opencv::to_string(s));
+        return kFailed;
+      }
+      std::printf("  %s camera: LUT saved to %s\n", ex::kRigSide[i], path.c_str());
+    }
+  } else if (o.command == "follow") {
+    std::array<pfollow::opencv::LutExpectation, 2> expect;
+    for (int i = 0; i < 2; ++i)
+      expect[static_cast<std::size_t>(i)] = {hw.camera(i).name(), hw.camera(i).width_px(),
+                                             hw.camera(i).height_px()};
+    const auto luts = ex::load_stereo_luts(o.lut_dir, kProgram, expect);
+    if (!luts) {
+      hw.stop_base();
+      return kFailed;
+    }
+    ex::RigFollowConfig cfg;
+    if (o.duration_s > 0) cfg.duration_s = o.duration_s;
+    if (o.search) {
+      cfg.follow.controller.lost_policy = pfollow::LostTargetPolicy::Search;
+      cfg.follow.head_search.enabled = true;
+    }
+    ex::Progress progress;
+    const auto r = ex::follow_rig(hw, *luts, cfg, std::ref(progress), ex::stop_requested);
+    progress.done();
+    hw.stop_base();
+    std::printf("  following ended (%s): %d frames, %d with a distance\n", ex::to_string(r.end),
+                r.frames, r.frames_with_estimate);
+    if (r.end == ex::FollowEnd::DeviceFailed && r.device &&
+        r.device->status == pfollow::drivers::DeviceStatus::EndOfStream) {
+      std::printf("  %s: the recorded stream ended; base stopped\n", r.device->device.c_str());
+    } else if (r.end == ex::FollowEnd::DeviceFailed) {
+      return device_failed(*r.device);
+    } else if (r.end == ex::FollowEnd::SetupFailed) {
+      std::fprintf(stderr, "%s: follow: %s\n", kProgram, r.error.c_str());
+      rc = kFailed;
+    } else if (r.end == ex::FollowEnd::Stopped) {
+      rc = kStopped;
+    }
+  }
+  hw.stop_base();
+  return rc;
+}
+
 int run(const Options& o, ex::OutputDir& out) {
+  if (o.hw) return run_hw(o);
   std::optional<ex::StereoLuts> luts;
   int rc = kOk;
   if (o.command == "calibrate" || o.command == "scenario") {
@@ -255,8 +406,8 @@ int main(int argc, char** argv) {
     }
   }
   ex::install_stop_signals();
-  std::printf("%s (paper 1: two uncalibrated pan/tilt cameras), source sim, seed %llu\n", kProgram,
-              static_cast<unsigned long long>(opt->seed));
+  std::printf("%s (paper 1: two uncalibrated pan/tilt cameras), source %s, seed %llu\n", kProgram,
+              opt->hw ? "hw" : "sim", static_cast<unsigned long long>(opt->seed));
   const auto t0 = std::chrono::steady_clock::now();
   int rc = run(*opt, out);
   if (!out.report(kProgram) && rc == kOk) rc = kFailed;

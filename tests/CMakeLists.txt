@@ -56,6 +56,18 @@ if(TARGET test_opencv_camera)
   target_link_libraries(test_opencv_camera PRIVATE opencv_videoio)
 endif()
 
+# The rig's test opens cameras (cv::VideoCapture) and runs the built stereo_follower end to end.
+if(TARGET test_stereo_rig)
+  find_package(OpenCV 4 REQUIRED COMPONENTS videoio)
+  target_link_libraries(test_stereo_rig PRIVATE opencv_videoio)
+  target_compile_definitions(test_stereo_rig PRIVATE PFOLLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(PFOLLOW_BUILD_EXAMPLES)
+    target_compile_definitions(test_stereo_rig PRIVATE
+                               PFOLLOW_STEREO_FOLLOWER="$<TARGET_FILE:stereo_follower>")
+    add_dependencies(test_stereo_rig stereo_follower)
+  endif()
+endif()
+
 # Fuzz targets: replayed on their seed corpus here; libFuzzer builds with PFOLLOW_BUILD_FUZZERS.
 # (A sanitizer build leaves the replays to scripts/fuzz.sh, which runs them under ASan + UBSan.)
 if(NOT PFOLLOW_SANITIZER_TEST_SET)
