@@ -290,6 +290,10 @@ int run_hw(const Options& o) {
   if (o.command == "check") {
     if (const auto f = ex::check_rig(hw, 2.0 * M_PI / 180.0, print, ex::stop_requested))
       return device_failed(*f);
+    if (ex::stop_requested()) {
+      hw.stop_base();
+      return kStopped;
+    }
     std::printf("check passed: every device answered\n");
   } else if (o.command == "calibrate") {
     ex::RigCalibrationConfig cfg;

@@ -102,6 +102,7 @@ TEST_CASE("DrivenPtuCamera: frames rendered where the emulated unit reports the 
   REQUIRE_FALSE(ex::point_at(clock, rig.ptu(0), target));
   pfollow::drivers::ColourFrame f;
   ex::StereoCamera cam = rig.bind(0);
+  cam.render_hint({300, 220, 40, 40});  // a small region: the frame's content is not checked here
   REQUIRE(cam.source->grab(f) == DeviceStatus::Ok);
   CHECK(cam.source->name() == "left camera");
   CHECK(cam.ptu->name() == "left ptu");
@@ -211,7 +212,8 @@ TEST_CASE(
   cfg.settle_s = 0.5;  // statistics from 2.5 s: the person walking
   // Killed at poll (frame) kill_at: the run that follows is kill_at - 1 frames long.
   const bool kill_serial = GENERATE(true, false);
-  const int kill_at = !kFull ? 3 : kill_serial ? 46 : 10;
+  // Short form: killed right after the colour learning (each rendered frame costs ~1 s there).
+  const int kill_at = !kFull ? 1 : kill_serial ? 46 : 10;
   const double frames_s = (kill_at - 1) / 30.0;
 
   Heads heads;
@@ -245,7 +247,7 @@ TEST_CASE(
   WARN((kill_serial ? "serial" : "udp")
        << " emulator killed after " << kill_at - 1 << " frames: failure reported " << detect_ms
        << " ms later");
-  CHECK(heads.serial->count("move") > 0);
+  CHECK(heads.serial->count("move") > 0);  // the heads were pointed through the emulators
   CHECK(heads.udp->count("move") > 0);
 
   if (kFull && kill_serial) {  // the frames before the kill against the pure simulation's

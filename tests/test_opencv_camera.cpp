@@ -237,17 +237,28 @@ TEST_CASE("vtest.avi (OpenCV's sample video; skipped when absent)") {
   REQUIRE(cam.open() == DeviceStatus::Ok);
   CHECK(cam.width_px() == 768);
   CHECK(cam.height_px() == 576);
+  CHECK(cam.frame_count() == 795);  // its README
+  // Every frame in optimised builds; the first 60 under the sanitizers (decoding is ~10x slower).
+#ifdef NDEBUG
+  const int limit = 2000;
+#else
+  const int limit = 60;
+#endif
   ColourFrame f;
   int n = 0;
   double last = -1;
   DeviceStatus s = DeviceStatus::Ok;
-  while ((s = cam.grab(f)) == DeviceStatus::Ok && n < 2000) {
+  while (n < limit && (s = cam.grab(f)) == DeviceStatus::Ok) {
     CHECK(f.bgr.cols == 768);
     CHECK(f.stamp_s > last);
     last = f.stamp_s;
     ++n;
   }
-  CHECK(s == DeviceStatus::EndOfStream);
-  CHECK(n == 795);  // its README
-  CHECK(last == Approx(794 / cam.fps()));
+  if (limit > 795) {
+    CHECK(s == DeviceStatus::EndOfStream);
+    CHECK(n == 795);
+    CHECK(last == Approx(794 / cam.fps()));
+  } else {
+    CHECK(n == limit);
+  }
 }

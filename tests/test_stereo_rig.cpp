@@ -92,6 +92,7 @@ struct Bench {
   ~Bench() { fs::remove_all(dir); }
 };
 
+#ifdef PFOLLOW_STEREO_FOLLOWER
 /// Runs the binary; returns its exit code, `out` its stdout + stderr.
 int run_binary(const std::string& args, std::string& out) {
   const std::string cmd = std::string(PFOLLOW_STEREO_FOLLOWER) + " " + args + " 2>&1";
@@ -103,6 +104,7 @@ int run_binary(const std::string& args, std::string& out) {
   const int status = ::pclose(p);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
+#endif
 
 }  // namespace
 
