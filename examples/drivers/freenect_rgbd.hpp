@@ -29,7 +29,7 @@
 /// grab() waits (condition variable, never longer than the timeout) for a pair newer than the one
 /// it returned last and returns it (a pair not taken in time is replaced by the next one, as a live
 /// sensor drops frames; depth and colour of a pair are never from different pairs). stamp_s is the
-/// arrival time of the later of the two on steady_now_s() (SteadyClock's time); the device's own
+/// arrival time of the later of the two on SteadyClock::seconds(); the device's own
 /// 32-bit timestamps are depth_timestamp() / colour_timestamp(). The first frame may take
 /// start_timeout_s (the Kinect needs about a second). A grab() after the first allocates nothing
 /// (buffers swapped, the frame's images reused).
@@ -88,7 +88,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/interfaces.hpp"
-#include "drivers/steady_clock.hpp"
 
 namespace pfollow::drivers {
 
@@ -156,7 +155,7 @@ struct FreenectAccel {
   double roll_rad = std::nan("");        ///< positive: right side down
   double tilt_motor_rad = std::nan("");  ///< the motor's own angle, positive looks down
   bool valid = false;                    ///< magnitude within [0.5 g, 1.5 g]
-  double stamp_s = 0;                    ///< steady_now_s() of the read
+  double stamp_s = 0;                    ///< SteadyClock::seconds() of the read
 };
 
 /// An accelerometer reading from raw counts (pure; the tests' oracle is the closed form).
@@ -502,7 +501,7 @@ class FreenectRgbdSource final : public RgbdSource {
       std::memcpy(self->depth_back_.data, data,
                   static_cast<std::size_t>(kFreenectWidthPx) * kFreenectHeightPx * 2);
       self->depth_ts_ = timestamp;
-      self->depth_arrival_s_ = steady_now_s();
+      self->depth_arrival_s_ = SteadyClock::seconds();
       self->depth_new_ = true;
       ++self->depth_count_;
       self->publish_if_complete();
@@ -517,7 +516,7 @@ class FreenectRgbdSource final : public RgbdSource {
       std::memcpy(self->video_back_.data, data,
                   static_cast<std::size_t>(kFreenectWidthPx) * kFreenectHeightPx * 3);
       self->video_ts_ = timestamp;
-      self->video_arrival_s_ = steady_now_s();
+      self->video_arrival_s_ = SteadyClock::seconds();
       self->video_new_ = true;
       self->publish_if_complete();
     }
@@ -567,7 +566,7 @@ class FreenectRgbdSource final : public RgbdSource {
         std::lock_guard<std::mutex> l(m_);
         error_ = name() + ": the tilt motor refused the command";
       }
-      const double now = steady_now_s();
+      const double now = SteadyClock::seconds();
       if (now >= next_accel_s && freenect_update_tilt_state(dev_) >= 0) {
         next_accel_s = now + config_.accel_period_s;
         if (freenect_raw_tilt_state* st = freenect_get_tilt_state(dev_)) {
