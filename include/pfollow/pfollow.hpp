@@ -10,6 +10,7 @@
 #include "pfollow/depth_people.hpp"
 #include "pfollow/detail/simd.hpp"
 #include "pfollow/diff_drive.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/follow_controller.hpp"
 #include "pfollow/fopdt_model.hpp"
 #include "pfollow/hs_histogram.hpp"
