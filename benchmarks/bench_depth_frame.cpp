@@ -97,7 +97,7 @@ struct Fixture {
     }
     for (int v = 0; v < kH; ++v)
       for (int u = 0; u < kW; ++u) {
-        const int d = std::min<int>(depth.at<std::uint16_t>(v, u), pfollow::max_packed_depth_mm);
+        const int d = std::min<int>(depth.at<std::uint16_t>(v, u), pfollow::kMaxPackedDepthMm);
         packed.at<std::uint16_t>(v, u) =
             pfollow::pack_kinect_depth(d, labels.at<std::uint8_t>(v, u));
       }

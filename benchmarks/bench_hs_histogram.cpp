@@ -178,7 +178,8 @@ void run_kernel(benchmark::State& state, RowKernel fn) {
     int n = 0;
     for (int j = 0; j < r.height; ++j) {
       n += fn(f.frame.ptr<std::uint8_t>(r.y + j) + 3 * r.x, r.width, true,
-              f.player.ptr<std::uint8_t>(r.y + j) + r.x, f.hist.kernel_tables(), idx.data());
+              f.player.ptr<std::uint8_t>(r.y + j) + r.x,
+              pfollow::detail::HsHistogrammerAccess::kernel_tables(f.hist), idx.data());
     }
     benchmark::DoNotOptimize(n);
     benchmark::DoNotOptimize(idx.data());

@@ -102,11 +102,11 @@ if(PFOLLOW_BUILD_TESTS AND TARGET stereo_follower)
   pfollow_cli_test(stereo_follower_missing_value 2 "--frames needs a value" ${sf} follow --frames)
   pfollow_cli_test(stereo_follower_bad_option 2 "unknown option --bogus" ${sf} follow --bogus 1)
   pfollow_cli_test(stereo_follower_bad_sim_fail 2 "--sim-fail: expected" ${sf} follow --sim-fail foo@1)
-  pfollow_cli_test(stereo_follower_missing_lut 1 "cannot load the left camera's LUT: cannot open"
+  pfollow_cli_test(stereo_follower_missing_lut 1 "cannot load the left camera's LUT: CannotOpen: cannot open"
                    ${sf} follow --lut-dir /nonexistent/pfollow --out ${pfollow_cli_out}/stereo_missing_lut)
   file(MAKE_DIRECTORY ${pfollow_cli_out}/stereo_bad_lut)
   file(WRITE ${pfollow_cli_out}/stereo_bad_lut/lut_left.yaml "x: [\n")
-  pfollow_cli_test(stereo_follower_malformed_lut 1 "cannot load the left camera's LUT: malformed"
+  pfollow_cli_test(stereo_follower_malformed_lut 1 "cannot load the left camera's LUT: Malformed: "
                    ${sf} follow --lut-dir ${pfollow_cli_out}/stereo_bad_lut --out ${pfollow_cli_out}/stereo_bad_lut)
   pfollow_cli_test(stereo_follower_command_help 0 "usage: stereo_follower follow" ${sf} follow --help)
   pfollow_cli_test(stereo_follower_not_for_command 2 "--sim-fail does not apply to 'scenario'"

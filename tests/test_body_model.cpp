@@ -412,6 +412,8 @@ TEST_CASE("BodyModelConfig::validate") {
   CHECK(bad.validate() == BodyModelError::Ok);
   bad.capacity = 0;
   CHECK_FALSE(pfollow::BodyModelLearnerd::create(bad).has_value());
+  CHECK(pfollow::BodyModelLearnerd::create(bad).error() == bad.validate());
+  CHECK(bad.validate() != BodyModelError::Ok);
   CHECK(pfollow::BodyModelLearnerd::create(c).has_value());
 }
 

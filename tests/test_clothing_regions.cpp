@@ -90,6 +90,7 @@ TEST_CASE("clothing config validate and to_string", "[clothing_regions]") {
   const auto expect = [](ClothingRegionConfig cfg, ClothingRegionError e) {
     CHECK(cfg.validate() == e);
     CHECK_FALSE(ClothingRegionExtractor::create(cfg).has_value());
+    CHECK(ClothingRegionExtractor::create(cfg).error() == e);
   };
   c = {}; c.shirt_margin_x = -0.5; expect(c, ClothingRegionError::InvalidShirtMarginX);
   c = {}; c.shirt_margin_x = 1.01; expect(c, ClothingRegionError::InvalidShirtMarginX);

@@ -766,6 +766,7 @@ TEMPLATE_TEST_CASE("ClutTracker: config validation and create()", "[clut]", floa
     INFO(pfollow::to_string(e));
     CHECK(c.validate() == e);
     CHECK_FALSE(Tracker::create(c).has_value());
+    CHECK(Tracker::create(c).error() == e);
   };
   auto c = cfg;
   c.learning.bins = 300;
@@ -1871,6 +1872,7 @@ TEMPLATE_TEST_CASE("ClutTracker (default): new config fields validate", "[clut]"
     INFO(pfollow::to_string(e));
     CHECK(c.validate() == e);
     CHECK_FALSE(pfollow::ClutTracker<TestType>::create(c).has_value());
+    CHECK(pfollow::ClutTracker<TestType>::create(c).error() == e);
   };
   CHECK(Config::paper().validate() == ClutConfigError::Ok);
   CHECK(Config::paper().learning.model == pfollow::ClutModel::Paper);

@@ -326,8 +326,8 @@ std::unique_ptr<DepthHistograms> make_histograms() {
 }  // namespace
 
 TEST_CASE("Kinect v1 packed pixel bits (paper 2, Fig. 2)", "[depth_frame]") {
-  STATIC_REQUIRE(pfollow::kinect_player_index_shift == 3);
-  STATIC_REQUIRE(pfollow::kinect_player_index_mask == 7);
+  STATIC_REQUIRE(pfollow::kKinectPlayerIndexShift == 3);
+  STATIC_REQUIRE(pfollow::kKinectPlayerIndexMask == 7);
   STATIC_REQUIRE(pfollow::packed_depth_mm(static_cast<std::uint16_t>((2345 << 3) | 5)) == 2345);
   STATIC_REQUIRE(pfollow::packed_player_index(static_cast<std::uint16_t>((2345 << 3) | 5)) == 5);
   int wrong = 0;

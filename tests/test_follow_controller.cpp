@@ -303,6 +303,8 @@ TEST_CASE("FollowController: bad time, bad observations, config validation, no a
   bad.distance_ki = -1;
   CHECK(bad.validate() == pfollow::FollowConfigError::InvalidGains);
   CHECK_FALSE(pfollow::FollowControllerd::create(bad));
+  CHECK(pfollow::FollowControllerd::create(bad).error() ==
+        pfollow::FollowConfigError::InvalidGains);
 
   pfollow::test::AllocationCounter count;
   for (int k = 0; k < 100; ++k) (void)ctl.update(2 + k * kDt, w.observe(2 + k * kDt), 1.0);

@@ -62,7 +62,8 @@ TEMPLATE_TEST_CASE("FopdtModel: validate() names each bad field, create() refuse
   CHECK(M{1, -1, 0}.validate() == FopdtError::BadTimeConstant);
   CHECK(M{1, 1, TestType(-0.01)}.validate() == FopdtError::NegativeDelay);
   CHECK_FALSE(M::create(0, 1, 0).has_value());
-  CHECK_FALSE(M::create(1, 1, -1).has_value());
+  CHECK(M::create(0, 1, 0).error() == FopdtError::ZeroGain);
+  CHECK(M::create(1, 1, -1).error() == FopdtError::NegativeDelay);
   const auto m = M::create(TestType(0.9), TestType(0.6), TestType(0.15));
   REQUIRE(m.has_value());
   CHECK(m->gain == TestType(0.9));

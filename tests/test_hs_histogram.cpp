@@ -19,6 +19,10 @@
 using namespace pfollow;
 
 namespace {
+// The histogrammer's per-pixel kernel tables (the detail:: accessor).
+const pfollow::detail::HsKernelTables& kernel_tables(const pfollow::HsHistogrammer& h) noexcept {
+  return pfollow::detail::HsHistogrammerAccess::kernel_tables(h);
+}
 
 HsHistogrammer make_histogrammer(int h_bins = 30, int s_bins = 32,
                                  HsWeighting w = HsWeighting::Uniform, int s_min = 0,
@@ -277,8 +281,8 @@ TEST_CASE("HSV and (hbin, sbin) match OpenCV for all 2^24 colours", "[hs_histogr
       std::int64_t wrong = 0;
       std::int64_t written = 0;
       for (int y = 0; y < 4096; ++y) {
-        const std::vector<std::uint16_t> idx = run_kernel(k.fn, src.ptr<std::uint8_t>(y), 4096,
-                                                          use_bgr, nullptr, hist.kernel_tables());
+        const std::vector<std::uint16_t> idx =
+            run_kernel(k.fn, src.ptr<std::uint8_t>(y), 4096, use_bgr, nullptr, kernel_tables(hist));
         written += static_cast<std::int64_t>(idx.size());
         const auto* hm = h_map.ptr<std::uint8_t>(y);
         const auto* sm = s_map.ptr<std::uint8_t>(y);
@@ -312,12 +316,12 @@ TEST_CASE("SIMD kernels equal the scalar reference with gating on all 2^24 colou
         }
         const bool use_bgr = (y & 1) != 0;
         const auto ref = run_kernel(&detail::hs_bins_row_scalar, row.data(), 4096, use_bgr, nullptr,
-                                    h->kernel_tables());
-        const auto got = run_kernel(k.fn, row.data(), 4096, use_bgr, nullptr, h->kernel_tables());
+                                    kernel_tables(*h));
+        const auto got = run_kernel(k.fn, row.data(), 4096, use_bgr, nullptr, kernel_tables(*h));
         REQUIRE(got.size() == ref.size());
         for (std::size_t x = 0; x < ref.size(); ++x) {
           wrong += static_cast<int>(got[x] != ref[x]);
-          trash += static_cast<int>(ref[x] == h->kernel_tables().trash);
+          trash += static_cast<int>(ref[x] == kernel_tables(*h).trash);
         }
       }
       CHECK(wrong == 0);
@@ -362,9 +366,9 @@ TEST_CASE("SIMD kernels equal the scalar reference on every row length, with and
           INFO("kernel " << k.name << " n " << n << " bgr " << use_bgr << " mask " << use_mask);
           const std::uint8_t* m = use_mask ? mask.ptr<std::uint8_t>(0) : nullptr;
           const auto ref = run_kernel(&detail::hs_bins_row_scalar, px.ptr<std::uint8_t>(0), n,
-                                      use_bgr, m, h.kernel_tables());
+                                      use_bgr, m, kernel_tables(h));
           const auto got =
-              run_kernel(k.fn, px.ptr<std::uint8_t>(0), n, use_bgr, m, h.kernel_tables());
+              run_kernel(k.fn, px.ptr<std::uint8_t>(0), n, use_bgr, m, kernel_tables(h));
           REQUIRE(got == ref);
           if (!use_mask) REQUIRE(static_cast<int>(ref.size()) == n);
           ++compared;
@@ -411,9 +415,9 @@ TEST_CASE("multi-row kernels give the scalar reference's indices (as a multiset)
           const std::uint8_t* px = img.ptr<std::uint8_t>(y) + 3 * x;
           const std::uint8_t* m = use_mask ? mask.ptr<std::uint8_t>(0) : nullptr;
           const int n_ref = detail::hs_bins_rows_scalar(px, img.step, width, rows, use_bgr, m,
-                                                        mask.step, h.kernel_tables(), ref.data());
+                                                        mask.step, kernel_tables(h), ref.data());
           const int n_got = k.second(px, img.step, width, rows, use_bgr, m, mask.step,
-                                     h.kernel_tables(), got.data());
+                                     kernel_tables(h), got.data());
           REQUIRE(n_got == n_ref);
           std::sort(ref.begin(), ref.begin() + n_ref);
           std::sort(got.begin(), got.begin() + n_got);
@@ -1023,6 +1027,7 @@ TEST_CASE("config validation and to_string", "[hs_histogram]") {
         }) == HsConfigError::Ok);
   c.h_bins = 0;
   CHECK_FALSE(HsHistogrammer::create(c).has_value());
+  CHECK(HsHistogrammer::create(c).error() == HsConfigError::InvalidHueBins);
 
   CHECK(std::string(to_string(HsConfigError::InvalidWeighting)) == "InvalidWeighting");
   CHECK(std::string(to_string(HsHistogramStatus::NoPixels)) == "NoPixels");

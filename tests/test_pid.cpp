@@ -685,6 +685,7 @@ TEMPLATE_TEST_CASE("Pid config: validate() names each bad field", "[pid]", float
     INFO("expected " << pfollow::to_string(k.error));
     CHECK(c.validate() == k.error);
     CHECK_FALSE(pfollow::Pid<T>::create(c).has_value());
+    CHECK(pfollow::Pid<T>::create(c).error() == k.error);
   }
   // Infinite output limits are fine (the default).
   C c;

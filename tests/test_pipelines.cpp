@@ -181,7 +181,7 @@ TEST_CASE("pipelines: stereo frame pair, no allocation in steady state", "[pipel
   const pfollow::PtuLutd lut = pfollow::test::linear_lut(kW, kH, kRadPerPx, 10);
   pfollow::TriangulationConfigd tri;
   tri.baseline_m = kBaselineM;
-  REQUIRE(tri.validate() == pfollow::TriangulationError::Ok);
+  REQUIRE(tri.validate() == pfollow::TriangulationStatus::Ok);
   // Both cameras level and pointing at (2 m, 0); the left pan axis at +w/2, the right at -w/2.
   StereoCamera left{{bearing_from(2.0, 0.0, kBaselineM / 2), 0.0}, kBaselineM / 2};
   StereoCamera right{{bearing_from(2.0, 0.0, -kBaselineM / 2), 0.0}, -kBaselineM / 2};

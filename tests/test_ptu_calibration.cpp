@@ -1020,8 +1020,8 @@ TEMPLATE_TEST_CASE("LutCalibrationConfig: every invalid field is reported", "[pt
     k.mutate(c);
     CHECK(c.validate() == k.expected);
     CHECK_FALSE(LutCalibration<Scalar>::create(c));
-    CHECK(std::string(to_string(k.expected)) != "ok");
-    CHECK(std::string(to_string(k.expected)) != "unknown");
+    CHECK(std::string(to_string(k.expected)) != "Ok");
+    CHECK(std::string(to_string(k.expected)) != "Unknown");
   }
   Config c;
   c.initial_probe_step_rad = inf;
@@ -1039,13 +1039,13 @@ TEMPLATE_TEST_CASE("LutCalibrationConfig: every invalid field is reported", "[pt
   std::sort(msgs.begin(), msgs.end());
   CHECK(std::unique(msgs.begin(), msgs.end()) == msgs.end());
   for (int f = 0; f <= static_cast<int>(CalibrationFailure::TooFewNodesMeasured); ++f)
-    CHECK(std::string(to_string(static_cast<CalibrationFailure>(f))) != "unknown");
+    CHECK(std::string(to_string(static_cast<CalibrationFailure>(f))) != "Unknown");
   for (int o = 0; o <= static_cast<int>(NodeOutcome::Skipped); ++o)
-    CHECK(std::string(to_string(static_cast<NodeOutcome>(o))) != "unknown");
+    CHECK(std::string(to_string(static_cast<NodeOutcome>(o))) != "Unknown");
   for (int p = 0; p <= static_cast<int>(CalibrationPhase::Failed); ++p)
-    CHECK(std::string(to_string(static_cast<CalibrationPhase>(p))) != "unknown");
+    CHECK(std::string(to_string(static_cast<CalibrationPhase>(p))) != "Unknown");
   for (int k = 0; k <= static_cast<int>(CalibrationCommandKind::Failed); ++k)
-    CHECK(std::string(to_string(static_cast<CalibrationCommandKind>(k))) != "unknown");
+    CHECK(std::string(to_string(static_cast<CalibrationCommandKind>(k))) != "Unknown");
 }
 
 TEMPLATE_TEST_CASE("LutCalibration: non-finite frames are counted and ignored", "[ptu_calibration]", float, double) {

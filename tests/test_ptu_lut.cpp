@@ -566,7 +566,7 @@ TEMPLATE_TEST_CASE("centring_move: equals lookup() at the node's own tilt, rejec
   PtuLutData<Scalar> d = lut.data();
   d.reference.tilt_rad = nan;
   CHECK(d.validate() == LutError::NonFiniteValue);
-  CHECK_FALSE(PtuLut<Scalar>::create(d).has_value());
+  CHECK(PtuLut<Scalar>::create(d).error() == LutError::NonFiniteValue);
   PtuLutBuilder<Scalar> b(LutGrid{});
   CHECK_FALSE(b.set_reference({nan, 0}));
 }
@@ -596,10 +596,9 @@ TEMPLATE_TEST_CASE(
       ++expected_measured;
     }
   CHECK(b.measured_count() == expected_measured);
-  LutError err = LutError::NoMeasuredNode;
-  const auto d = b.build(&err);
+  const auto d = b.build();
   REQUIRE(d.has_value());
-  CHECK(err == LutError::Ok);
+  CHECK(d.error() == LutError::Ok);
   CHECK(d->validate() == LutError::Ok);
   // Tolerances, in PTU counts (EVI-D100: 1 count = 1.21 mrad ~ 0.85 px here): interior holes < 0.25
   // count; the image border, extrapolated by a plane from the inside where distortion bends the LUT
@@ -676,13 +675,12 @@ TEMPLATE_TEST_CASE("PtuLutBuilder: nothing, one, two and collinear measured node
   SECTION("nothing measured: NoMeasuredNode") {
     PtuLutBuilder<S> b(g);
     CHECK(b.measured_count() == 0);
-    LutError err = LutError::Ok;
-    CHECK_FALSE(b.build(&err).has_value());
-    CHECK(err == LutError::NoMeasuredNode);
-    err = LutError::Ok;
-    CHECK_FALSE(b.build_lut(&err).has_value());
-    CHECK(err == LutError::NoMeasuredNode);
-    CHECK_FALSE(b.build().has_value());  // no error pointer
+    const auto d = b.build();
+    CHECK_FALSE(d.has_value());
+    CHECK(d.error() == LutError::NoMeasuredNode);
+    const auto lut = b.build_lut();
+    CHECK_FALSE(lut.has_value());
+    CHECK(lut.error() == LutError::NoMeasuredNode);
   }
   SECTION("a single measured node is copied everywhere") {
     PtuLutBuilder<S> b(g);
@@ -924,6 +922,7 @@ TEMPLATE_TEST_CASE("PtuLutData::validate and PtuLut::create: every invalid data 
   const auto expect = [](const PtuLutData<S>& d, LutError e) {
     CHECK(d.validate() == e);
     CHECK_FALSE(PtuLut<S>::create(d).has_value());
+    CHECK(PtuLut<S>::create(d).error() == e);
   };
   PtuLutData<S> d = good;
   d.delta_pan_rad.pop_back();
@@ -1026,10 +1025,9 @@ TEMPLATE_TEST_CASE("PtuLutBuilder: a plane beyond the Scalar range is filled fro
   for (int j = 0; j < g.nodes_v(); ++j)
     for (int i = 0; i < 3; ++i)
       REQUIRE(b.set_node(i, j, {static_cast<S>(i - 1) * big, (j % 2 ? S(-1) : S(1)) * big}));
-  LutError err = LutError::InvalidGridStep;
-  const auto lut = b.build_lut(&err);
-  REQUIRE(lut.has_value());  // it was nullopt with error Ok
-  CHECK(err == LutError::Ok);
+  const auto lut = b.build_lut();
+  REQUIRE(lut.has_value());  // it was once empty with error Ok
+  CHECK(lut.error() == LutError::Ok);
   CHECK(data_finite(lut->data()));
   for (int j = 0; j < g.nodes_v(); ++j) {
     CHECK(lut->node(3, j).pan_rad == big);  // the nearest measured node, (2, j)
@@ -1081,11 +1079,10 @@ TEMPLATE_TEST_CASE("PtuLut: randomised extreme nodes and queries, status Ok => f
                        static_cast<int>(rng() % static_cast<unsigned>(g.nodes_v())),
                        {pick(), pick()});
     (void)b.set_reference({pick(), pick()});
-    LutError err = LutError::Ok;
-    const auto lut = b.build_lut(&err);
+    const auto lut = b.build_lut();
     INFO("trial " << trial);
     if (!lut) {
-      CHECK(err != LutError::Ok);
+      CHECK(lut.error() != LutError::Ok);
       continue;
     }
     REQUIRE(data_finite(lut->data()));

@@ -557,12 +557,14 @@ TEST_CASE("LUT YAML: every prefix of a file and random byte corruption never cra
   CHECK(statuses_seen_ok < 400);
 }
 
-TEST_CASE("LutFileStatus: every status has a description") {
-  for (LutFileStatus s :
-       {LutFileStatus::Ok, LutFileStatus::CannotOpen, LutFileStatus::Malformed,
-        LutFileStatus::UnsupportedVersion, LutFileStatus::GridMismatch, LutFileStatus::InvalidData,
-        LutFileStatus::CameraMismatch, LutFileStatus::ImageSizeMismatch})
-    CHECK(std::string(pfollow::opencv::to_string(s)).size() > 1);
-  CHECK(std::string(pfollow::opencv::to_string(LutFileStatus::Malformed)) !=
-        pfollow::opencv::to_string(LutFileStatus::InvalidData));
+TEST_CASE("LutFileStatus: every status is named by its enumerator") {
+  const std::vector<std::string> names = {
+      "Ok",           "CannotOpen",  "Malformed",      "UnsupportedVersion",
+      "GridMismatch", "InvalidData", "CameraMismatch", "ImageSizeMismatch"};
+  const auto last = static_cast<int>(LutFileStatus::ImageSizeMismatch);
+  REQUIRE(static_cast<int>(names.size()) == last + 1);
+  for (int i = 0; i <= last; ++i)
+    CHECK(pfollow::opencv::to_string(static_cast<LutFileStatus>(i)) ==
+          names[static_cast<std::size_t>(i)]);
+  CHECK(std::string(pfollow::opencv::to_string(static_cast<LutFileStatus>(last + 1))) == "Unknown");
 }

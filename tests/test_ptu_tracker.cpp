@@ -222,7 +222,8 @@ TEST_CASE("PtuTracker: bad inputs give a status and change nothing", "[ptu_track
   bad = {};
   bad.tracker.search_scale = 0.5;
   CHECK(bad.validate() == pfollow::PtuTrackerConfigError::InvalidTracker);
-  CHECK_FALSE(pfollow::PtuTrackerd::create(bad, pfollow::test::linear_lut(kW, kH, kK)));
+  CHECK(pfollow::PtuTrackerd::create(bad, pfollow::test::linear_lut(kW, kH, kK)).error() ==
+        pfollow::PtuTrackerConfigError::InvalidTracker);
   CHECK(std::string(pfollow::to_string(pfollow::PtuTrackStatus::OutsideLut)) == "OutsideLut");
 }
 

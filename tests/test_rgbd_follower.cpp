@@ -154,9 +154,16 @@ TEST_CASE("RgbdFollower: bad frames give InvalidFrame and Stop; configs say why"
   c = config();
   c.obstacle_rows_fraction = -1;
   CHECK(c.validate() == pfollow::RgbdFollowerConfigError::InvalidObstacleWindow);
-  CHECK(pfollow::RgbdFollowerd::check(config(), 5000, 10) ==
+  CHECK(pfollow::RgbdFollowerd::create(config(), 5000, 10).error() ==
         pfollow::RgbdFollowerConfigError::InvalidImageSize);
-  CHECK_FALSE(pfollow::RgbdFollowerd::create(config(), 0, 10));
+  CHECK(pfollow::RgbdFollowerd::create(config(), 0, 10).error() ==
+        pfollow::RgbdFollowerConfigError::InvalidImageSize);
+  c = config();
+  c.horizontal_fov_rad = 0;
+  CHECK(pfollow::RgbdFollowerd::create(c, 640, 480).error() ==
+        pfollow::RgbdFollowerConfigError::InvalidFieldOfView);
+  CHECK(pfollow::RgbdFollowerd::create(config(), 640, 480).error() ==
+        pfollow::RgbdFollowerConfigError::Ok);
 }
 
 TEST_CASE("RgbdFollower: update() does not allocate", "[rgbd_follower][alloc]") {

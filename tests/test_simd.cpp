@@ -37,10 +37,10 @@ TEST_CASE("simd_isa follows the compiler flags and PFOLLOW_FORCE_SCALAR", "[simd
 }
 
 TEST_CASE("SimdIsa names", "[simd]") {
-  CHECK(std::string(pfollow::to_string(SimdIsa::Scalar)) == "scalar");
-  CHECK(std::string(pfollow::to_string(SimdIsa::Sse2)) == "SSE2");
-  CHECK(std::string(pfollow::to_string(SimdIsa::Avx2)) == "AVX2");
-  CHECK(std::string(pfollow::to_string(SimdIsa::Avx512)) == "AVX-512");
+  CHECK(std::string(pfollow::to_string(SimdIsa::Scalar)) == "Scalar");
+  CHECK(std::string(pfollow::to_string(SimdIsa::Sse2)) == "Sse2");
+  CHECK(std::string(pfollow::to_string(SimdIsa::Avx2)) == "Avx2");
+  CHECK(std::string(pfollow::to_string(SimdIsa::Avx512)) == "Avx512");
   CHECK(std::string(pfollow::to_string(static_cast<SimdIsa>(9))) == "Unknown");
 }
 

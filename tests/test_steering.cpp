@@ -120,6 +120,7 @@ TEMPLATE_TEST_CASE("Steering config: defaults are paper 2's, validate() flags ea
     CHECK(c.validate() == k.expected);
     CHECK(std::string(pfollow::to_string(c.validate())) == pfollow::to_string(k.expected));
     CHECK_FALSE(pfollow::Steering<TestType>::create(c).has_value());
+    CHECK(pfollow::Steering<TestType>::create(c).error() == k.expected);
     const pfollow::SteeringDecision d = pfollow::steer(c, input<TestType>(320, 2.0));
     CHECK(d.command == SteeringCommand::Stop);
     CHECK(d.reason == SteeringReason::InvalidConfig);

@@ -106,6 +106,26 @@ TEST_CASE("triangulate_pair: frames too far apart, a camera not tracking, rays t
   CHECK(bad.validate() == pfollow::StereoConfigError::InvalidRig);
 }
 
+TEST_CASE("StereoFollower::create names what is invalid: the rig, or which camera",
+          "[stereo_follower]") {
+  using pfollow::StereoConfigError;
+  const auto lut = pfollow::test::linear_lut(320, 241, 0.0025);
+  pfollow::PtuTrackerConfigd good, bad;
+  bad.min_move_rad = -1;
+  REQUIRE(bad.validate() != pfollow::PtuTrackerConfigError::Ok);
+  auto broken_rig = rig();
+  broken_rig.rig.baseline_m = 0;
+  CHECK(pfollow::StereoFollowerd::create(broken_rig, good, lut, good, lut).error() ==
+        StereoConfigError::InvalidRig);
+  CHECK(pfollow::StereoFollowerd::create(rig(), bad, lut, good, lut).error() ==
+        StereoConfigError::InvalidLeftCamera);
+  CHECK(pfollow::StereoFollowerd::create(rig(), good, lut, bad, lut).error() ==
+        StereoConfigError::InvalidRightCamera);
+  const auto ok = pfollow::StereoFollowerd::create(rig(), good, lut, good, lut);
+  CHECK(ok.has_value());
+  CHECK(ok.error() == StereoConfigError::Ok);
+}
+
 TEST_CASE("StereoFollower: painted frames of both cameras give the target's distance",
           "[stereo_follower]") {
   constexpr int kW = 320, kH = 241, kBlobW = 21, kBlobH = 31;  // odd: integer centre row

@@ -197,6 +197,7 @@ TEST_CASE("target identifier: config validation", "[target_identifier]") {
     INFO(pfollow::to_string(e));
     CHECK(c.validate() == e);
     CHECK_FALSE(pfollow::TargetIdentifierd::create(c).has_value());
+    CHECK(pfollow::TargetIdentifierd::create(c).error() == e);
   };
   auto c = ok;
   c.beta = 1.1;
@@ -261,31 +262,29 @@ TEMPLATE_TEST_CASE("target identifier: Eq. (5) combination", "[target_identifier
   using S = TestType;
   const S nan = std::numeric_limits<S>::quiet_NaN();
   const S inf = std::numeric_limits<S>::infinity();
-  auto both = pfollow::combine_confidence<S>(S(0.9), true, S(0.6), true, S(0.5));
+  auto both = pfollow::combine_confidence<S>(S(0.9), S(0.6), S(0.5));
   CHECK(both.cues == CueSet::Both);
   CHECK(both.p == Approx(0.75).epsilon(1e-6));
   CHECK_FALSE(both.single_cue());
-  auto w = pfollow::combine_confidence<S>(S(0.9), true, S(0.6), true, S(0.8));
+  auto w = pfollow::combine_confidence<S>(S(0.9), S(0.6), S(0.8));
   CHECK(w.p == Approx(0.8 * 0.9 + 0.2 * 0.6).epsilon(1e-6));
-  CHECK(pfollow::combine_confidence<S>(S(0.9), true, S(0.6), true, S(1)).p ==
-        Approx(0.9).epsilon(1e-6));
-  CHECK(pfollow::combine_confidence<S>(S(0.9), true, S(0.6), true, S(0)).p ==
-        Approx(0.6).epsilon(1e-6));
+  CHECK(pfollow::combine_confidence<S>(S(0.9), S(0.6), S(1)).p == Approx(0.9).epsilon(1e-6));
+  CHECK(pfollow::combine_confidence<S>(S(0.9), S(0.6), S(0)).p == Approx(0.6).epsilon(1e-6));
   // One cue: that score alone (not beta * score, which could never pass 0.75 with beta 0.5).
-  auto c_only = pfollow::combine_confidence<S>(S(0.9), true, S(0.6), false, S(0.5));
+  auto c_only = pfollow::combine_confidence<S>(S(0.9), std::nullopt, S(0.5));
   CHECK(c_only.cues == CueSet::ClothingOnly);
   CHECK(c_only.p == S(0.9));
   CHECK(c_only.single_cue());
   for (S bad : {nan, inf, -inf, S(-0.1), S(1.5)}) {
     INFO("bad score " << bad);
-    auto b_only = pfollow::combine_confidence<S>(bad, true, S(0.6), true, S(0.5));
+    auto b_only = pfollow::combine_confidence<S>(bad, S(0.6), S(0.5));
     CHECK(b_only.cues == CueSet::BodyOnly);
     CHECK(b_only.p == S(0.6));
-    auto none = pfollow::combine_confidence<S>(bad, true, bad, true, S(0.5));
+    auto none = pfollow::combine_confidence<S>(bad, bad, S(0.5));
     CHECK(none.cues == CueSet::None);
     CHECK(none.p == S(0));
   }
-  CHECK(pfollow::combine_confidence<S>(S(0.9), false, S(0.6), false, S(0.5)).cues == CueSet::None);
+  CHECK(pfollow::combine_confidence<S>(std::nullopt, std::nullopt, S(0.5)).cues == CueSet::None);
 }
 
 TEMPLATE_TEST_CASE("target identifier: Get Sample", "[target_identifier]", float, double) {
@@ -967,7 +966,7 @@ template <typename S>
 struct RgbdPipeline {
   std::unique_ptr<pfollow::DepthHistograms> depth_hist =
       std::make_unique<pfollow::DepthHistograms>();
-  std::array<cv::Mat, pfollow::max_players> masks;
+  std::array<cv::Mat, pfollow::kMaxPlayers> masks;
   pfollow::PlayerMasks player_masks{};
   pfollow::ClothingRegionExtractor regions = *pfollow::ClothingRegionExtractor::create({});
   pfollow::HsHistogrammer hs = *pfollow::HsHistogrammer::create({});

@@ -16,7 +16,6 @@
 #include "pfollow/triangulation.hpp"
 #include "support/alloc_counter.hpp"
 
-using pfollow::TriangulationError;
 using pfollow::TriangulationStatus;
 
 namespace {
@@ -76,23 +75,23 @@ struct Moments {
 
 TEST_CASE("TriangulationConfig::validate and to_string") {
   pfollow::TriangulationConfigd c;
-  CHECK(c.validate() == TriangulationError::InvalidBaseline);  // baseline must be set
+  CHECK(c.validate() == TriangulationStatus::InvalidBaseline);  // baseline must be set
   c.baseline_m = 0.3;
-  CHECK(c.validate() == TriangulationError::Ok);
+  CHECK(c.validate() == TriangulationStatus::Ok);
   CHECK(c.max_range_m == 100.0);
   c.max_range_m = std::numeric_limits<double>::infinity();
-  CHECK(c.validate() == TriangulationError::Ok);
+  CHECK(c.validate() == TriangulationStatus::Ok);
   for (double bad : {0.0, -0.3, std::nan(""), std::numeric_limits<double>::infinity()}) {
     c.baseline_m = bad;
-    CHECK(c.validate() == TriangulationError::InvalidBaseline);
+    CHECK(c.validate() == TriangulationStatus::InvalidBaseline);
   }
   c.baseline_m = 0.3;
   for (double bad : {0.0, -1.0, std::nan("")}) {
     c.max_range_m = bad;
-    CHECK(c.validate() == TriangulationError::InvalidMaxRange);
+    CHECK(c.validate() == TriangulationStatus::InvalidMaxRange);
   }
-  static_assert(pfollow::TriangulationConfigf{0.3f, 10.0f}.validate() == TriangulationError::Ok);
-  CHECK(std::string(to_string(TriangulationError::InvalidMaxRange)) == "InvalidMaxRange");
+  static_assert(pfollow::TriangulationConfigf{0.3f, 10.0f}.validate() == TriangulationStatus::Ok);
+  CHECK(std::string(to_string(TriangulationStatus::InvalidMaxRange)) == "InvalidMaxRange");
   CHECK(std::string(to_string(TriangulationStatus::RaysDoNotMeet)) == "RaysDoNotMeet");
   CHECK(std::string(to_string(TriangulationStatus::BehindBaseline)) == "BehindBaseline");
   CHECK(std::string(to_string(TriangulationStatus::Ok)) == "Ok");

@@ -65,7 +65,14 @@ TEST_CASE("WheelSpeedLoop: rest, bad samples and allocations", "[wheel_speed_loo
   CHECK(loop->update({0.5, 0.5}, {0, 0}, 4.9e-324).left <= 1.0);
   pfollow::WheelSpeedLoopConfigd bad;
   bad.feed_forward_duty_per_mps = -1;
+  CHECK(bad.validate() == pfollow::WheelLoopConfigError::InvalidFeedForward);
   CHECK_FALSE(pfollow::WheelSpeedLoopd::create(bad));
+  CHECK(pfollow::WheelSpeedLoopd::create(bad).error() ==
+        pfollow::WheelLoopConfigError::InvalidFeedForward);
+  bad = {};
+  bad.pid.kp = -1;
+  CHECK(pfollow::WheelSpeedLoopd::create(bad).error() == pfollow::WheelLoopConfigError::InvalidPid);
+  CHECK(pfollow::WheelSpeedLoopConfigd{}.validate() == pfollow::WheelLoopConfigError::Ok);
   pfollow::test::AllocationCounter count;
   for (int k = 0; k < 100; ++k) (void)loop->update({0.3, 0.2}, {0.1, 0.1}, 0.005);
   CHECK(count.allocations() == 0);

@@ -128,11 +128,11 @@ struct CameraCalibration {
   tc.search_scale = cfg.search_scale;
   auto tracker = ClutTrackerd::create(tc);
   if (!calibration) {
-    out.error = std::string("calibration config: ") + to_string(cc.validate());
+    out.error = std::string("calibration config: ") + to_string(calibration.error());
     return out;
   }
   if (!tracker) {
-    out.error = "tracker config invalid";
+    out.error = std::string("tracker config: ") + to_string(tracker.error());
     return out;
   }
   drivers::ColourFrame frame;

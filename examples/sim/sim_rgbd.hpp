@@ -105,7 +105,7 @@ struct RgbdTruth {
   static constexpr int kNone = -1;
   std::array<int, drivers::kMaxBodies>
       person_of_skeleton{};                             ///< world person index of skeleton slot s
-  std::array<int, max_players + 1> person_of_player{};  ///< world person of player index p (kNone)
+  std::array<int, kMaxPlayers + 1> person_of_player{};  ///< world person of player index p (kNone)
   int skeleton_count = 0;
   double stamp_s = 0;
   [[nodiscard]] int skeleton_of_person(int person) const noexcept {
@@ -229,8 +229,8 @@ class SimRgbdSensor : public drivers::RgbdSource {
   }
 
   [[nodiscard]] int next_free_player() {
-    for (int k = 0; k < max_players; ++k) {
-      const int p = (last_player_ + k) % max_players + 1;
+    for (int k = 0; k < kMaxPlayers; ++k) {
+      const int p = (last_player_ + k) % kMaxPlayers + 1;
       const bool used = std::any_of(tracks_.begin(), tracks_.end(),
                                     [p](const PersonTrack& t) { return t.player == p; });
       if (!used) {
@@ -290,7 +290,7 @@ class SimRgbdSensor : public drivers::RgbdSource {
     // Skeletons in player-index order.
     out.skeleton_count = 0;
     truth_.skeleton_count = 0;
-    for (int p = 1; p <= max_players && out.skeleton_count < spec_.max_skeletons; ++p) {
+    for (int p = 1; p <= kMaxPlayers && out.skeleton_count < spec_.max_skeletons; ++p) {
       const int person = truth_.person_of_player[static_cast<std::size_t>(p)];
       if (person == RgbdTruth::kNone) continue;
       const PersonTrack& t = tracks_[static_cast<std::size_t>(person)];

@@ -48,6 +48,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "pfollow/detail/math.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/skeleton.hpp"
 
 namespace pfollow {
@@ -492,7 +494,7 @@ template <typename Scalar>
       ls.status = LengthStatus::Ok;
       ls.z = (m.length_m - st.mean_m) / st.sigma_m;
       const Scalar z2 = std::isfinite(ls.z) ? ls.z * ls.z : std::numeric_limits<Scalar>::max();
-      ls.score = std::exp(Scalar(-0.5) * z2);
+      ls.score = length_score(m.length_m, st.mean_m, st.sigma_m);  // 0 for an infinite z
       w[i] = alpha[i] * q;
       weight_sum += w[i];
       weighted += w[i] * ls.score;
@@ -702,7 +704,7 @@ template <typename Scalar>
 /// Variance of a standard normal truncated to [-k, k], over the untruncated variance.
 [[nodiscard]] inline double truncated_normal_variance_factor(double k) noexcept {
   if (!std::isfinite(k)) return 1.0;
-  const double pdf = std::exp(-0.5 * k * k) / std::sqrt(2.0 * 3.14159265358979323846);
+  const double pdf = std::exp(-0.5 * k * k) / std::sqrt(2.0 * detail::kPi<double>);
   const double mass = std::erf(k / std::sqrt(2.0));  // 2 Phi(k) - 1
   return 1.0 - 2.0 * k * pdf / mass;
 }
@@ -725,10 +727,10 @@ class BodyModelLearner {
  public:
   using Config = BodyModelConfig<Scalar>;
 
-  /// A learner for a valid config, nullopt otherwise. Allocates (kBodyLengthCount + 1) * capacity
+  /// A learner for a valid config, else why not. Allocates (kBodyLengthCount + 1) * capacity
   /// scalars.
-  [[nodiscard]] static std::optional<BodyModelLearner> create(const Config& config) {
-    if (config.validate() != BodyModelError::Ok) return std::nullopt;
+  [[nodiscard]] static Expected<BodyModelLearner, BodyModelError> create(const Config& config) {
+    if (const BodyModelError e = config.validate(); e != BodyModelError::Ok) return unexpected(e);
     return BodyModelLearner(config);
   }
 

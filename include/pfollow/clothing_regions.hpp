@@ -39,6 +39,7 @@
 #include <optional>
 
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/image_view.hpp"
 #include "pfollow/skeleton.hpp"
 
@@ -229,9 +230,11 @@ class ClothingRegionExtractor {
  public:
   using Config = ClothingRegionConfig;
 
-  /// nullopt when config.validate() != ClothingRegionError::Ok.
-  [[nodiscard]] static std::optional<ClothingRegionExtractor> create(const Config& config) noexcept {
-    if (config.validate() != ClothingRegionError::Ok) return std::nullopt;
+  /// An extractor for a valid config, else why not (config.validate()).
+  [[nodiscard]] static Expected<ClothingRegionExtractor, ClothingRegionError> create(
+      const Config& config) noexcept {
+    if (const ClothingRegionError e = config.validate(); e != ClothingRegionError::Ok)
+      return unexpected(e);
     return ClothingRegionExtractor(config);
   }
 
@@ -323,7 +326,7 @@ struct BodyBoxRegionConfig {
 enum class RegionMaskStatus : std::uint8_t {
   Ok,
   InvalidLabels,  ///< the label image is not a valid Gray8 view
-  InvalidPlayer,  ///< player outside 1..max_players
+  InvalidPlayer,  ///< player outside 1..kMaxPlayers
   EmptyRegion,    ///< the rectangle is empty or lies outside the label image
   InvalidMask,    ///< the mask is not a valid Gray8 view of the clipped rectangle's size
   NoPixels,       ///< no pixel of the region has the player's label (the mask is written, all 0)
@@ -361,7 +364,7 @@ struct RegionMask {
                                                    const MutableImageView& mask) noexcept {
   RegionMask out;
   if (!labels.valid() || labels.format != PixelFormat::Gray8) return out;
-  if (player < 1 || player > max_players) {
+  if (player < 1 || player > kMaxPlayers) {
     out.status = RegionMaskStatus::InvalidPlayer;
     return out;
   }

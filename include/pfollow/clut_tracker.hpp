@@ -13,9 +13,9 @@
 /// - "More than 1 % of the learning window size": bin count > threshold_fraction * (pixel count of
 ///   the clipped learning window, background pixels included).
 /// - A frame with too few target pixels (min_pixels) is "lost"; the search window then keeps its
-///   centre and grows by lost_growth per frame, in Config::paper() until it covers the whole
-///   image, so the person is found again wherever they reappear. The paper has no lost state. By
-///   default the centre moves on with the predicted velocity, the window grows to at most
+///   centre and grows by lost_growth per frame, in ClutTrackerConfig::paper() until it covers the
+///   whole image, so the person is found again wherever they reappear. The paper has no lost state.
+///   By default the centre moves on with the predicted velocity, the window grows to at most
 ///   max_lost_growth times its size, and the most confident of the densest candidate blobs in it
 ///   is taken back.
 /// - Tracking starts at the centre of mass of the learned target pixels in the learning window.
@@ -45,6 +45,7 @@
 #include "pfollow/detail/assert.hpp"
 #include "pfollow/detail/clut_kernel.hpp"
 #include "pfollow/detail/mean.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/image_view.hpp"
 
 namespace pfollow {
@@ -59,7 +60,7 @@ namespace pfollow {
   return static_cast<std::uint8_t>(detail::chroma8_nonzero(c, sum + static_cast<int>(sum == 0)));
 }
 
-/// Errors of ClutLearnConfig::validate() and ClutTracker::Config::validate().
+/// Errors of ClutLearnConfig::validate() and ClutTrackerConfig::validate().
 enum class ClutConfigError : std::uint8_t {
   Ok,
   InvalidBins,               ///< bins outside [2, 256]
@@ -831,13 +832,13 @@ struct ClutTrackResult {
   /// Population standard deviation of the target pixels' rows about v (px); NaN unless Tracking.
   Scalar sigma_v = std::numeric_limits<Scalar>::quiet_NaN();
   std::int64_t pixel_count = 0;  ///< target pixels found (in the last mean-shift window)
-  /// Without blob_confidence (Config::paper()): pixel_count / learned target pixel count, clamped
-  /// to [0, 1]. Otherwise the weakest of three agreements with the learned blob, each in [0, 1]:
-  /// count min(n / n_e, n_e / n) with n_e = reference count * scale^2; spread min over u and v
-  /// of min(rho, 1 / rho), rho = sigma / (reference sigma * scale); fill: 1 up to a quarter of
-  /// max_excess_fill, falling linearly to 0 at max_excess_fill. The reference is the learning
-  /// frame measured as update() measures a frame. Low when the blob shrinks (occlusion) and
-  /// when it grows over the background. 0 unless Tracking or Ambiguous.
+  /// Without blob_confidence (ClutTrackerConfig::paper()): pixel_count / learned target pixel
+  /// count, clamped to [0, 1]. Otherwise the weakest of three agreements with the learned blob,
+  /// each in [0, 1]: count min(n / n_e, n_e / n) with n_e = reference count * scale^2; spread min
+  /// over u and v of min(rho, 1 / rho), rho = sigma / (reference sigma * scale); fill: 1 up to a
+  /// quarter of max_excess_fill, falling linearly to 0 at max_excess_fill. The reference is the
+  /// learning frame measured as update() measures a frame. Low when the blob shrinks (occlusion)
+  /// and when it grows over the background. 0 unless Tracking or Ambiguous.
   Scalar confidence = 0;
   Rect search_window;   ///< the (clipped) search window scanned this frame
   int lost_frames = 0;  ///< consecutive Lost frames including this one (0 when Tracking)
@@ -855,6 +856,117 @@ struct ClutTrackResult {
   [[nodiscard]] constexpr bool ok() const noexcept { return status == ClutTrackStatus::Tracking; }
 };
 
+/// Configuration of a ClutTracker (learning, search window, and the additions beyond the paper; see
+/// ClutTracker).
+template <typename Scalar = double>
+struct ClutTrackerConfig {
+  ClutLearnConfig learning;  ///< model, bins, the 1 % threshold, background threshold, ring
+  Scalar search_scale = 2;   ///< search window size / learning window size, per axis (paper: 2)
+  Scalar min_pixels_fraction =
+      Scalar(0.1);            ///< Lost below this fraction of the learned target pixel count...
+  int min_pixels_floor = 10;  ///< ...or below this many pixels (the larger of the two applies)
+  Scalar lost_growth = Scalar(1.5);  ///< search window growth per Lost frame (1 = no growth)...
+  /// ...up to this many times the tracking window, >= 1 (paper: infinity, i.e. until the window
+  /// covers the image). A person does not cross the image in a few frames; a window over the
+  /// whole image finds whoever else wears the colour.
+  Scalar max_lost_growth = Scalar(3);
+  /// Box size follows the blob's spread (false: the learned size throughout, as in the paper).
+  bool adapt_size = true;
+  Scalar max_size_step = Scalar(0.05);  ///< largest relative size change per frame, in [0, 1)
+  Scalar min_size_scale = Scalar(0.5);  ///< size limits relative to the learned box, in
+  Scalar max_size_scale = Scalar(2.0);  ///< (0, 1] and [1, 100]
+  /// Ambiguous when the excess fill e = (f - f0) / (1 - f0) exceeds this, in (0, 1] (1: never):
+  /// f the share of the search window labelled target, f0 that share on the learning frame. e is
+  /// the share of what was not target around the blob that now is: the colour has spread over
+  /// the background. Relative to f0 because a learning window well inside the target (paper 1:
+  /// the operator's window on the torso) fills much of its search window by design.
+  Scalar max_excess_fill = Scalar(0.5);
+  /// Ambiguous above this many times the expected pixel count, >= 1 (infinity: never).
+  Scalar max_count_ratio = Scalar(4);
+  /// Lost also when the blob holds fewer than this times its expected pixel count (occlusion, or
+  /// the person left and something smaller of the colour remains), in [0, 1] (paper: 0).
+  Scalar min_count_ratio = Scalar(0.3);
+  /// After Lost frames a blob is taken (Tracking) only at this confidence, in [0, 1] (paper: 0).
+  Scalar min_reacquire_confidence = Scalar(0.5);
+  /// After Lost frames in a grown window, this many candidate blobs (0..8) are scored and the
+  /// most confident taken, instead of the window's centre of mass (paper: 0).
+  int reacquire_candidates = 3;
+  /// Constant-velocity prediction of the search centre: gain in [0, 1) of the smoothed
+  /// frame-to-frame motion (0: the window stays on the last centre, as in the paper)...
+  Scalar velocity_gain = Scalar(0.5);
+  int max_predicted_frames = 10;  ///< ...carried on through at most this many Lost frames, >= 0
+  /// The reference blob (count, spread, fill) is re-measured on this many first frames with
+  /// enough pixels after learn(), >= 0: the learning frame may show only the learning window (a
+  /// camera reading a region of interest), or the target may reach beyond the core window.
+  int reference_frames = 2;
+  int mean_shift_iterations = 2;    ///< core-window re-centrings per frame, 0..10 (paper: 0)
+  Scalar core_scale = Scalar(1.5);  ///< core window / learning window, per axis, >= 1...
+  /// ...or this many reference spreads (sigma) if more, >= 0 (a flat target larger than its
+  /// learning window is then measured whole: its spread feeds triangulate_planar_target()).
+  Scalar core_sigmas = Scalar(4);
+  /// Slow model update (0: never, the default): after every model_update_interval consecutive
+  /// Tracking frames with confidence >= model_update_min_confidence (the guard: a doubtful frame
+  /// would teach the background), the tracker relearns (learn_clut(), same config) on the
+  /// current frame from its learning window and person box, placed and scaled as the box is,
+  /// and takes the new table only when it learns Ok (it still tells the person from the ring
+  /// and the image). The reference blob is kept. For slowly changing light.
+  int model_update_interval = 0;
+  Scalar model_update_min_confidence = Scalar(0.8);  ///< in [0, 1]
+  /// Confidence from the blob's agreement with the learned one (ClutTrackResult::confidence);
+  /// false: the pixel share min(1, n / learned count).
+  bool blob_confidence = true;
+
+  /// Paper 1 as printed: the paper's table, fixed size, one centre of mass per frame, no
+  /// ambiguity, confidence = pixel share.
+  [[nodiscard]] static ClutTrackerConfig paper() noexcept {
+    ClutTrackerConfig c;
+    c.learning.model = ClutModel::Paper;
+    c.adapt_size = false;
+    c.max_excess_fill = 1;
+    c.max_count_ratio = std::numeric_limits<Scalar>::infinity();
+    c.mean_shift_iterations = 0;
+    c.min_count_ratio = 0;
+    c.min_reacquire_confidence = 0;
+    c.blob_confidence = false;
+    c.reacquire_candidates = 0;
+    c.velocity_gain = 0;
+    c.max_lost_growth = std::numeric_limits<Scalar>::infinity();
+    return c;
+  }
+
+  [[nodiscard]] ClutConfigError validate() const noexcept {
+    const ClutConfigError e = learning.validate();
+    if (e != ClutConfigError::Ok) return e;
+    if (!(search_scale >= 1 && std::isfinite(search_scale)))
+      return ClutConfigError::InvalidSearchScale;
+    if (!(min_pixels_fraction >= 0 && min_pixels_fraction <= 1))
+      return ClutConfigError::InvalidMinPixelsFraction;
+    if (min_pixels_floor < 1) return ClutConfigError::InvalidMinPixelsFloor;
+    if (!(lost_growth >= 1 && std::isfinite(lost_growth)) || !(max_lost_growth >= 1))
+      return ClutConfigError::InvalidLostGrowth;
+    if (!(max_size_step >= 0 && max_size_step < 1) ||
+        !(min_size_scale > 0 && min_size_scale <= 1) ||
+        !(max_size_scale >= 1 && max_size_scale <= 100))
+      return ClutConfigError::InvalidSizeLimits;
+    if (!(max_excess_fill > 0 && max_excess_fill <= 1) || !(max_count_ratio >= 1) ||
+        !(min_count_ratio >= 0 && min_count_ratio <= 1) ||
+        !(min_reacquire_confidence >= 0 && min_reacquire_confidence <= 1))
+      return ClutConfigError::InvalidAmbiguityLimits;
+    if (mean_shift_iterations < 0 || mean_shift_iterations > 10 ||
+        !(core_scale >= 1 && std::isfinite(core_scale)) ||
+        !(core_sigmas >= 0 && core_sigmas <= 100) || reacquire_candidates < 0 ||
+        reacquire_candidates > 8 || !(velocity_gain >= 0 && velocity_gain < 1) ||
+        max_predicted_frames < 0 || reference_frames < 0)
+      return ClutConfigError::InvalidMeanShift;
+    if (model_update_interval < 0 ||
+        !(model_update_min_confidence >= 0 && model_update_min_confidence <= 1))
+      return ClutConfigError::InvalidModelUpdate;
+    return ClutConfigError::Ok;
+  }
+};
+using ClutTrackerConfigd = ClutTrackerConfig<double>;
+using ClutTrackerConfigf = ClutTrackerConfig<float>;
+
 /// The CLUT tracker of paper 1, Sec. V: learn() on a learning window on the torso, then update()
 /// once per frame. The search window is search_scale (paper: 2) times the learning window (times
 /// the current scale) in each direction and is centred (Rect::centered) on the last centre of
@@ -862,9 +974,9 @@ struct ClutTrackResult {
 /// pixels it is Lost: the centre stays and the window grows by lost_growth per frame until it
 /// covers the image, after which the whole image is searched.
 ///
-/// Beyond the paper (all off in Config::paper()): after the centre of mass of the search window,
-/// mean_shift_iterations re-centre a core window (core_scale times the learning window) on the
-/// centre of mass of its own target pixels (a flat-kernel mean shift, as cv::meanShift does);
+/// Beyond the paper (all off in ClutTrackerConfig::paper()): after the centre of mass of the search
+/// window, mean_shift_iterations re-centre a core window (core_scale times the learning window) on
+/// the centre of mass of its own target pixels (a flat-kernel mean shift, as cv::meanShift does);
 /// the scale follows sqrt(sigma_u sigma_v) of the blob against the learned one, by at most
 /// max_size_step per frame, within [min_size_scale, max_size_scale] (CamShift's size from the
 /// second moments); Ambiguous when the window fills up; an optional slow model update.
@@ -872,115 +984,12 @@ struct ClutTrackResult {
 template <typename Scalar = double>
 class ClutTracker {
  public:
-  struct Config {
-    ClutLearnConfig learning;  ///< model, bins, the 1 % threshold, background threshold, ring
-    Scalar search_scale = 2;   ///< search window size / learning window size, per axis (paper: 2)
-    Scalar min_pixels_fraction =
-        Scalar(0.1);            ///< Lost below this fraction of the learned target pixel count...
-    int min_pixels_floor = 10;  ///< ...or below this many pixels (the larger of the two applies)
-    Scalar lost_growth = Scalar(1.5);  ///< search window growth per Lost frame (1 = no growth)...
-    /// ...up to this many times the tracking window, >= 1 (paper: infinity, i.e. until the window
-    /// covers the image). A person does not cross the image in a few frames; a window over the
-    /// whole image finds whoever else wears the colour.
-    Scalar max_lost_growth = Scalar(3);
-    /// Box size follows the blob's spread (false: the learned size throughout, as in the paper).
-    bool adapt_size = true;
-    Scalar max_size_step = Scalar(0.05);  ///< largest relative size change per frame, in [0, 1)
-    Scalar min_size_scale = Scalar(0.5);  ///< size limits relative to the learned box, in
-    Scalar max_size_scale = Scalar(2.0);  ///< (0, 1] and [1, 100]
-    /// Ambiguous when the excess fill e = (f - f0) / (1 - f0) exceeds this, in (0, 1] (1: never):
-    /// f the share of the search window labelled target, f0 that share on the learning frame. e is
-    /// the share of what was not target around the blob that now is: the colour has spread over
-    /// the background. Relative to f0 because a learning window well inside the target (paper 1:
-    /// the operator's window on the torso) fills much of its search window by design.
-    Scalar max_excess_fill = Scalar(0.5);
-    /// Ambiguous above this many times the expected pixel count, >= 1 (infinity: never).
-    Scalar max_count_ratio = Scalar(4);
-    /// Lost also when the blob holds fewer than this times its expected pixel count (occlusion, or
-    /// the person left and something smaller of the colour remains), in [0, 1] (paper: 0).
-    Scalar min_count_ratio = Scalar(0.3);
-    /// After Lost frames a blob is taken (Tracking) only at this confidence, in [0, 1] (paper: 0).
-    Scalar min_reacquire_confidence = Scalar(0.5);
-    /// After Lost frames in a grown window, this many candidate blobs (0..8) are scored and the
-    /// most confident taken, instead of the window's centre of mass (paper: 0).
-    int reacquire_candidates = 3;
-    /// Constant-velocity prediction of the search centre: gain in [0, 1) of the smoothed
-    /// frame-to-frame motion (0: the window stays on the last centre, as in the paper)...
-    Scalar velocity_gain = Scalar(0.5);
-    int max_predicted_frames = 10;  ///< ...carried on through at most this many Lost frames, >= 0
-    /// The reference blob (count, spread, fill) is re-measured on this many first frames with
-    /// enough pixels after learn(), >= 0: the learning frame may show only the learning window (a
-    /// camera reading a region of interest), or the target may reach beyond the core window.
-    int reference_frames = 2;
-    int mean_shift_iterations = 2;    ///< core-window re-centrings per frame, 0..10 (paper: 0)
-    Scalar core_scale = Scalar(1.5);  ///< core window / learning window, per axis, >= 1...
-    /// ...or this many reference spreads (sigma) if more, >= 0 (a flat target larger than its
-    /// learning window is then measured whole: its spread feeds triangulate_planar_target()).
-    Scalar core_sigmas = Scalar(4);
-    /// Slow model update (0: never, the default): after every model_update_interval consecutive
-    /// Tracking frames with confidence >= model_update_min_confidence (the guard: a doubtful frame
-    /// would teach the background), the tracker relearns (learn_clut(), same config) on the
-    /// current frame from its learning window and person box, placed and scaled as the box is,
-    /// and takes the new table only when it learns Ok (it still tells the person from the ring
-    /// and the image). The reference blob is kept. For slowly changing light.
-    int model_update_interval = 0;
-    Scalar model_update_min_confidence = Scalar(0.8);  ///< in [0, 1]
-    /// Confidence from the blob's agreement with the learned one (ClutTrackResult::confidence);
-    /// false: the pixel share min(1, n / learned count).
-    bool blob_confidence = true;
+  using Config = ClutTrackerConfig<Scalar>;
 
-    /// Paper 1 as printed: the paper's table, fixed size, one centre of mass per frame, no
-    /// ambiguity, confidence = pixel share.
-    [[nodiscard]] static Config paper() noexcept {
-      Config c;
-      c.learning.model = ClutModel::Paper;
-      c.adapt_size = false;
-      c.max_excess_fill = 1;
-      c.max_count_ratio = std::numeric_limits<Scalar>::infinity();
-      c.mean_shift_iterations = 0;
-      c.min_count_ratio = 0;
-      c.min_reacquire_confidence = 0;
-      c.blob_confidence = false;
-      c.reacquire_candidates = 0;
-      c.velocity_gain = 0;
-      c.max_lost_growth = std::numeric_limits<Scalar>::infinity();
-      return c;
-    }
-
-    [[nodiscard]] ClutConfigError validate() const noexcept {
-      const ClutConfigError e = learning.validate();
-      if (e != ClutConfigError::Ok) return e;
-      if (!(search_scale >= 1 && std::isfinite(search_scale)))
-        return ClutConfigError::InvalidSearchScale;
-      if (!(min_pixels_fraction >= 0 && min_pixels_fraction <= 1))
-        return ClutConfigError::InvalidMinPixelsFraction;
-      if (min_pixels_floor < 1) return ClutConfigError::InvalidMinPixelsFloor;
-      if (!(lost_growth >= 1 && std::isfinite(lost_growth)) || !(max_lost_growth >= 1))
-        return ClutConfigError::InvalidLostGrowth;
-      if (!(max_size_step >= 0 && max_size_step < 1) ||
-          !(min_size_scale > 0 && min_size_scale <= 1) ||
-          !(max_size_scale >= 1 && max_size_scale <= 100))
-        return ClutConfigError::InvalidSizeLimits;
-      if (!(max_excess_fill > 0 && max_excess_fill <= 1) || !(max_count_ratio >= 1) ||
-          !(min_count_ratio >= 0 && min_count_ratio <= 1) ||
-          !(min_reacquire_confidence >= 0 && min_reacquire_confidence <= 1))
-        return ClutConfigError::InvalidAmbiguityLimits;
-      if (mean_shift_iterations < 0 || mean_shift_iterations > 10 ||
-          !(core_scale >= 1 && std::isfinite(core_scale)) ||
-          !(core_sigmas >= 0 && core_sigmas <= 100) || reacquire_candidates < 0 ||
-          reacquire_candidates > 8 || !(velocity_gain >= 0 && velocity_gain < 1) ||
-          max_predicted_frames < 0 || reference_frames < 0)
-        return ClutConfigError::InvalidMeanShift;
-      if (model_update_interval < 0 ||
-          !(model_update_min_confidence >= 0 && model_update_min_confidence <= 1))
-        return ClutConfigError::InvalidModelUpdate;
-      return ClutConfigError::Ok;
-    }
-  };
-
-  /// A tracker for a valid config, nullopt otherwise.
-  [[nodiscard]] static std::optional<ClutTracker> create(const Config& config) noexcept {
-    if (config.validate() != ClutConfigError::Ok) return std::nullopt;
+  /// A tracker for a valid config, else why not (config.validate()).
+  [[nodiscard]] static Expected<ClutTracker, ClutConfigError> create(
+      const Config& config) noexcept {
+    if (const ClutConfigError e = config.validate(); e != ClutConfigError::Ok) return unexpected(e);
     return ClutTracker(config);
   }
 

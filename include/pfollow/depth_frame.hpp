@@ -41,35 +41,38 @@
 #include "pfollow/detail/assert.hpp"
 #include "pfollow/detail/mean.hpp"
 #include "pfollow/detail/simd.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/image_view.hpp"
 
 namespace pfollow {
 
 /// Kinect SDK 1.x `NUI_IMAGE_PLAYER_INDEX_SHIFT`: the depth in mm starts at bit 3 (paper 2, Fig.
 /// 2).
-inline constexpr int kinect_player_index_shift = 3;
+inline constexpr int kKinectPlayerIndexShift = 3;
 /// Kinect SDK 1.x `NUI_IMAGE_PLAYER_INDEX_MASK`: bits 0-2 hold the player index.
-inline constexpr std::uint16_t kinect_player_index_mask = 7;
+inline constexpr std::uint16_t kKinectPlayerIndexMask = 7;
 /// Players a Kinect segments at once (v1: 6, of which 2 with skeletons; v2: 6 bodies).
-inline constexpr int max_players = 6;
+inline constexpr int kMaxPlayers = 6;
+/// The former name of kMaxPlayers.
+inline constexpr int max_players = kMaxPlayers;
 /// Largest depth a packed pixel can hold (13 bits), mm.
-inline constexpr int max_packed_depth_mm = 8191;
+inline constexpr int kMaxPackedDepthMm = 8191;
 /// Histogram bins per player, one per mm: the valid range may span at most this many mm.
-inline constexpr int depth_histogram_bins = 8192;
+inline constexpr int kDepthHistogramBins = 8192;
 
 /// Depth in mm of a packed Kinect v1 pixel (bits 3-15).
 [[nodiscard]] constexpr std::uint16_t packed_depth_mm(std::uint16_t packed) noexcept {
-  return static_cast<std::uint16_t>(packed >> kinect_player_index_shift);
+  return static_cast<std::uint16_t>(packed >> kKinectPlayerIndexShift);
 }
 /// Player index of a packed Kinect v1 pixel (bits 0-2): 0 = none, 1-6 = player, 7 = invalid label.
 [[nodiscard]] constexpr int packed_player_index(std::uint16_t packed) noexcept {
-  return packed & kinect_player_index_mask;
+  return packed & kKinectPlayerIndexMask;
 }
 /// Packs depth (mm) and player index (0..7) into one Kinect v1 pixel. Precondition: depth_mm in
 /// [0, 8191], player in [0, 7].
 [[nodiscard]] constexpr std::uint16_t pack_kinect_depth(int depth_mm, int player) noexcept {
-  PFOLLOW_ASSERT(depth_mm >= 0 && depth_mm <= max_packed_depth_mm && player >= 0 && player <= 7);
-  return static_cast<std::uint16_t>((depth_mm << kinect_player_index_shift) | player);
+  PFOLLOW_ASSERT(depth_mm >= 0 && depth_mm <= kMaxPackedDepthMm && player >= 0 && player <= 7);
+  return static_cast<std::uint16_t>((depth_mm << kKinectPlayerIndexShift) | player);
 }
 
 /// Non-owning view of a 16-bit single-channel image (depth in mm or packed depth), the 16-bit
@@ -145,9 +148,9 @@ enum class BodyIndexConvention : std::uint8_t {
 [[nodiscard]] constexpr int body_index_player(std::uint8_t value, BodyIndexConvention c) noexcept {
   if (c == BodyIndexConvention::KinectV2) {
     if (value == 255) return 0;
-    return value < max_players ? value + 1 : 7;
+    return value < kMaxPlayers ? value + 1 : 7;
   }
-  return value <= max_players ? value : 7;
+  return value <= kMaxPlayers ? value : 7;
 }
 
 /// Errors of DepthConfig::validate().
@@ -155,7 +158,7 @@ enum class DepthConfigError : std::uint8_t {
   Ok,
   InvalidMinDepth,             ///< min_depth_mm < 1 (0 means "no reading") or > 65535
   InvalidMaxDepth,             ///< max_depth_mm < min_depth_mm or > 65535
-  RangeTooWide,                ///< max_depth_mm - min_depth_mm + 1 > depth_histogram_bins (8192)
+  RangeTooWide,                ///< max_depth_mm - min_depth_mm + 1 > kDepthHistogramBins (8192)
   InvalidBodyIndexConvention,  ///< not a BodyIndexConvention value
 };
 
@@ -194,7 +197,7 @@ struct DepthConfig {
     if (min_depth_mm < 1 || min_depth_mm > 65535) return DepthConfigError::InvalidMinDepth;
     if (max_depth_mm < min_depth_mm || max_depth_mm > 65535)
       return DepthConfigError::InvalidMaxDepth;
-    if (max_depth_mm - min_depth_mm + 1 > depth_histogram_bins)
+    if (max_depth_mm - min_depth_mm + 1 > kDepthHistogramBins)
       return DepthConfigError::RangeTooWide;
     if (body_index != BodyIndexConvention::OneBased &&
         body_index != BodyIndexConvention::KinectV2) {
@@ -202,8 +205,10 @@ struct DepthConfig {
     }
     return DepthConfigError::Ok;
   }
-  [[nodiscard]] static constexpr std::optional<DepthConfig> create(const DepthConfig& c) noexcept {
-    if (c.validate() != DepthConfigError::Ok) return std::nullopt;
+  /// c when it is valid, else why not (c.validate()).
+  [[nodiscard]] static constexpr Expected<DepthConfig, DepthConfigError> create(
+      const DepthConfig& c) noexcept {
+    if (const DepthConfigError e = c.validate(); e != DepthConfigError::Ok) return unexpected(e);
     return c;
   }
   /// True when d is a valid depth (precondition: validate() == Ok).
@@ -216,7 +221,7 @@ struct DepthConfig {
 /// (6 x 8192 x 4 bytes = 192 KiB). Allocate it once (e.g. std::make_unique) and reuse it for every
 /// frame; its content between calls is irrelevant (each call clears the bins it uses).
 struct DepthHistograms {
-  std::array<std::array<std::uint32_t, depth_histogram_bins>, max_players> bins;
+  std::array<std::array<std::uint32_t, kDepthHistogramBins>, kMaxPlayers> bins;
 };
 
 /// Statistics of one player's pixels in one frame. Depth fields are 0 when valid_depth_count == 0;
@@ -256,7 +261,7 @@ struct PlayerStats {
 /// Optional outputs of segment_players(). Every non-null view must be a valid Gray8 view of the
 /// depth image's size (any stride); null views (the default) are not written.
 struct PlayerMasks {
-  std::array<MutableImageView, max_players>
+  std::array<MutableImageView, kMaxPlayers>
       player{};               ///< player[p - 1]: 255 where player p, else 0
   MutableImageView labels{};  ///< player index 1..6, 0 for no player and for invalid labels
 };
@@ -291,7 +296,7 @@ enum class PlayerSegmentStatus : std::uint8_t {
 /// person region"). All counts are 0 and no output is written unless ok().
 struct PlayerSegmentation {
   PlayerSegmentStatus status = PlayerSegmentStatus::InvalidDepth;
-  std::array<PlayerStats, max_players> players{};  ///< players[p - 1] for player p
+  std::array<PlayerStats, kMaxPlayers> players{};  ///< players[p - 1] for player p
   std::int64_t background_count = 0;               ///< pixels of no player (label 0)
   std::int64_t invalid_label_count =
       0;  ///< pixels with an invalid label (packed 7, see the file comment)
@@ -299,7 +304,7 @@ struct PlayerSegmentation {
   [[nodiscard]] constexpr bool ok() const noexcept { return status == PlayerSegmentStatus::Ok; }
   /// Statistics of player p. Precondition: 1 <= p <= 6.
   [[nodiscard]] const PlayerStats& player(int p) const noexcept {
-    PFOLLOW_ASSERT(p >= 1 && p <= max_players);
+    PFOLLOW_ASSERT(p >= 1 && p <= kMaxPlayers);
     return players[static_cast<std::size_t>(p - 1)];
   }
   /// Number of players with at least one pixel.
@@ -350,7 +355,7 @@ struct LabelAccum {
   int min_u = std::numeric_limits<int>::max(), max_u = -1, min_v = std::numeric_limits<int>::max(),
       max_v = -1;
 };
-using LabelAccums = std::array<LabelAccum, max_players + 2>;  ///< index = label 0..7
+using LabelAccums = std::array<LabelAccum, kMaxPlayers + 2>;  ///< index = label 0..7
 
 /// InvalidMask when a non-null mask or label view is not a Gray8 view of width x height, else Ok.
 [[nodiscard]] inline PlayerSegmentStatus check_player_masks(const PlayerMasks& masks, int width,
@@ -377,7 +382,7 @@ inline void finish_players(const LabelAccums& acc, const DepthHistograms& hist, 
   out.status = PlayerSegmentStatus::Ok;
   out.background_count = acc[0].count;
   out.invalid_label_count = acc[7].count;
-  for (int p = 1; p <= max_players; ++p) {
+  for (int p = 1; p <= kMaxPlayers; ++p) {
     const LabelAccum& a = acc[static_cast<std::size_t>(p)];
     PlayerStats& s = out.players[static_cast<std::size_t>(p - 1)];
     s.pixel_count = a.count;
@@ -419,10 +424,10 @@ template <typename Decoder>
   const int hi = config.max_depth_mm;
   clear_depth_histograms(hist, lo, hi);
   LabelAccums acc{};
-  std::array<std::uint8_t*, max_players + 2> mask_row{};
+  std::array<std::uint8_t*, kMaxPlayers + 2> mask_row{};
   for (int v = 0; v < height; ++v) {
     dec.set_row(v);
-    for (int p = 1; p <= max_players; ++p) {
+    for (int p = 1; p <= kMaxPlayers; ++p) {
       const MutableImageView& m = masks.player[static_cast<std::size_t>(p - 1)];
       mask_row[static_cast<std::size_t>(p)] = m.data != nullptr ? m.row(v) : nullptr;
       if (m.data != nullptr) std::fill(m.row(v), m.row(v) + width, std::uint8_t{0});
@@ -433,7 +438,7 @@ template <typename Decoder>
       const std::size_t li = static_cast<std::size_t>(label);
       LabelAccum& a = acc[li];
       ++a.count;
-      if (label == 0 || label > max_players) {
+      if (label == 0 || label > kMaxPlayers) {
         if (label_row != nullptr) label_row[u] = 0;
         continue;
       }
@@ -468,7 +473,7 @@ template <typename Decoder>
 /// One-bit-per-pixel masks of a block of up to 32 packed pixels (bit k = pixel u0 + k), built by
 /// the SIMD kernels and consumed by accumulate_block().
 struct PackedBlockMasks {
-  std::array<std::uint32_t, max_players> player{};  ///< player[p - 1]: label p
+  std::array<std::uint32_t, kMaxPlayers> player{};  ///< player[p - 1]: label p
   std::uint32_t zero = 0;                           ///< depth 0
   std::uint32_t valid = 0;                          ///< depth in [lo, hi]
   std::uint32_t far = 0;                            ///< depth > hi
@@ -477,7 +482,7 @@ struct PackedBlockMasks {
 /// Histogram slot of lane k of a block: (p - 1) * 8192 + (d - lo) for a valid depth of player p,
 /// else the scratch bin kScratchBin0 + k of player 1 (read only when the valid range leaves it
 /// unused).
-inline constexpr int kScratchBin0 = depth_histogram_bins - 32;
+inline constexpr int kScratchBin0 = kDepthHistogramBins - 32;
 
 /// Sum of the set bit positions of a 32-bit mask (one popcount per bit of the position).
 [[nodiscard]] inline int bit_index_sum(std::uint32_t m) noexcept {
@@ -498,7 +503,7 @@ inline void
 accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, int n, bool all_lanes,
                  int u0, int v, LabelAccums& acc, DepthHistograms& hist) noexcept {
   std::uint32_t valid_players = 0;
-  for (int p = 1; p <= max_players; ++p) {
+  for (int p = 1; p <= kMaxPlayers; ++p) {
     const std::uint32_t m = bm.player[static_cast<std::size_t>(p - 1)];
     if (m == 0) continue;
     LabelAccum& a = acc[static_cast<std::size_t>(p)];
@@ -520,7 +525,7 @@ accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, int n, b
     valid_players |= m & bm.valid;
   }
   const auto bump = [&hist](std::uint16_t s) {
-    ++hist.bins[s >> 13][s & (depth_histogram_bins - 1)];
+    ++hist.bins[s >> 13][s & (kDepthHistogramBins - 1)];
   };
   if (all_lanes && popcount32(valid_players) >= 8) {
     for (int k = 0; k < n; ++k) bump(slot[k]);
@@ -535,7 +540,7 @@ accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, int n, b
 inline void finish_players_from_histograms(LabelAccums& acc, const DepthHistograms& hist, int lo,
                                            int hi, PlayerSegmentation& out) noexcept {
   const int span = hi - lo + 1;
-  for (int p = 1; p <= max_players; ++p) {
+  for (int p = 1; p <= kMaxPlayers; ++p) {
     LabelAccum& a = acc[static_cast<std::size_t>(p)];
     if (a.valid == 0) continue;
     const auto& h = hist.bins[static_cast<std::size_t>(p - 1)];
@@ -598,12 +603,12 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
   // Unsigned 16-bit d >= lo as max(d, lo) == d; d <= hi as min(d, hi) == d (lo, hi <= 65535).
   const __m256i vlo = _mm256_set1_epi16(static_cast<short>(lo));
   const __m256i vhi = _mm256_set1_epi16(static_cast<short>(std::min(hi, 65535)));
-  __m256i label_of[max_players + 1];
-  for (int p = 0; p <= max_players; ++p) label_of[p] = _mm256_set1_epi16(static_cast<short>(p));
+  __m256i label_of[kMaxPlayers + 1];
+  for (int p = 0; p <= kMaxPlayers; ++p) label_of[p] = _mm256_set1_epi16(static_cast<short>(p));
   alignas(32) std::uint16_t tail[16];
   alignas(32) std::uint16_t slots[16];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
-  const __m256i slot_bias = _mm256_set1_epi16(static_cast<short>(lo + depth_histogram_bins));
+  const __m256i slot_bias = _mm256_set1_epi16(static_cast<short>(lo + kDepthHistogramBins));
   const __m256i scratch =
       _mm256_setr_epi16(kScratchBin0, kScratchBin0 + 1, kScratchBin0 + 2, kScratchBin0 + 3,
                         kScratchBin0 + 4, kScratchBin0 + 5, kScratchBin0 + 6, kScratchBin0 + 7,
@@ -611,8 +616,8 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
                         kScratchBin0 + 12, kScratchBin0 + 13, kScratchBin0 + 14, kScratchBin0 + 15);
   for (int v = 0; v < packed.height; ++v) {
     const std::uint16_t* row = packed.row(v);
-    std::uint8_t* mask_row[max_players];
-    for (int p = 0; p < max_players; ++p) {
+    std::uint8_t* mask_row[kMaxPlayers];
+    for (int p = 0; p < kMaxPlayers; ++p) {
       const MutableImageView& m = masks.player[static_cast<std::size_t>(p)];
       mask_row[p] = m.data != nullptr ? m.row(v) : nullptr;
     }
@@ -647,7 +652,7 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
       acc[7].count += popcount32(inv);
       const bool any_player = (bg | inv) != lanes;
       PackedBlockMasks bm;
-      for (int p = 1; p <= max_players; ++p) {
+      for (int p = 1; p <= kMaxPlayers; ++p) {
         std::uint8_t* mr = mask_row[p - 1];
         if (!any_player) {
           if (mr != nullptr) std::fill(mr + u0, mr + u0 + n, std::uint8_t{0});
@@ -666,7 +671,7 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
         }
       }
       if (!any_player) continue;
-      const __m256i d = _mm256_srli_epi16(x, kinect_player_index_shift);
+      const __m256i d = _mm256_srli_epi16(x, kKinectPlayerIndexShift);
       bm.zero = depth_bits_avx2(_mm256_cmpeq_epi16(d, zero));
       const __m256i ge_lo = _mm256_cmpeq_epi16(_mm256_max_epu16(d, vlo), d);
       const __m256i le_hi = _mm256_cmpeq_epi16(_mm256_min_epu16(d, vhi), d);
@@ -709,15 +714,15 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
   const __m512i vhi = _mm512_set1_epi16(static_cast<short>(std::min(hi, 65535)));
   alignas(64) std::uint16_t slots[32];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
-  const __m512i slot_bias = _mm512_set1_epi16(static_cast<short>(lo + depth_histogram_bins));
+  const __m512i slot_bias = _mm512_set1_epi16(static_cast<short>(lo + kDepthHistogramBins));
   const __m512i scratch =
       _mm512_add_epi16(_mm512_set1_epi16(kScratchBin0),
                        _mm512_set_epi16(31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17,
                                         16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0));
   for (int v = 0; v < packed.height; ++v) {
     const std::uint16_t* row = packed.row(v);
-    std::uint8_t* mask_row[max_players];
-    for (int p = 0; p < max_players; ++p) {
+    std::uint8_t* mask_row[kMaxPlayers];
+    for (int p = 0; p < kMaxPlayers; ++p) {
       const MutableImageView& m = masks.player[static_cast<std::size_t>(p)];
       mask_row[p] = m.data != nullptr ? m.row(v) : nullptr;
     }
@@ -739,7 +744,7 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
       acc[7].count += popcount32(inv);
       const bool any_player = (bg | inv) != lanes;
       PackedBlockMasks bm;
-      for (int p = 1; p <= max_players; ++p) {
+      for (int p = 1; p <= kMaxPlayers; ++p) {
         const __mmask32 k = any_player ? _mm512_mask_cmpeq_epi16_mask(
                                              lanes, label, _mm512_set1_epi16(static_cast<short>(p)))
                                        : 0;
@@ -748,7 +753,7 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
           _mm256_mask_storeu_epi8(mask_row[p - 1] + u0, lanes, _mm256_movm_epi8(k));
       }
       if (!any_player) continue;
-      const __m512i d = _mm512_srli_epi16(x, kinect_player_index_shift);
+      const __m512i d = _mm512_srli_epi16(x, kKinectPlayerIndexShift);
       bm.zero = _mm512_testn_epi16_mask(d, d);
       const __mmask32 le_hi = _mm512_cmple_epu16_mask(d, vhi);
       const __mmask32 valid = _mm512_mask_cmpge_epu16_mask(le_hi, d, vlo);
@@ -904,7 +909,7 @@ namespace detail {
                                                        Rect& w) noexcept {
   if (config.validate() != DepthConfigError::Ok) return ClosestDepthStatus::InvalidConfig;
   if (!view_valid) return ClosestDepthStatus::InvalidView;
-  if (q.exclude_player < 0 || q.exclude_player > max_players)
+  if (q.exclude_player < 0 || q.exclude_player > kMaxPlayers)
     return ClosestDepthStatus::InvalidQuery;
   if (!labels_valid) return ClosestDepthStatus::InvalidBodyIndex;
   if (q.u0 >= q.u1 || q.v0 >= q.v1) return ClosestDepthStatus::EmptyRange;

@@ -29,6 +29,7 @@
 #include <limits>
 #include <optional>
 
+#include "pfollow/expected.hpp"
 #include "pfollow/pid.hpp"
 
 namespace pfollow {
@@ -194,9 +195,10 @@ class FollowController {
  public:
   using Config = FollowControllerConfig<Scalar>;
 
-  /// nullopt for an invalid config (config.validate() says why).
-  [[nodiscard]] static std::optional<FollowController> create(const Config& c) noexcept {
-    if (c.validate() != FollowConfigError::Ok) return std::nullopt;
+  /// A controller for a valid config, else why not (c.validate()).
+  [[nodiscard]] static Expected<FollowController, FollowConfigError> create(
+      const Config& c) noexcept {
+    if (const FollowConfigError e = c.validate(); e != FollowConfigError::Ok) return unexpected(e);
     PidConfig<Scalar> d;
     d.kp = c.distance_kp, d.ki = c.distance_ki;
     d.action = PidAction::Reverse;  // farther than the set point -> forward
@@ -212,7 +214,8 @@ class FollowController {
     if (c.max_turn_rad_s == 0) b.output_min = -1, b.output_max = 1;
     auto pd = Pid<Scalar>::create(d);
     auto pb = Pid<Scalar>::create(b);
-    if (!pd || !pb) return std::nullopt;
+    // A config that validates gives valid PID configs; a gain is named should that ever break.
+    if (!pd || !pb) return unexpected(FollowConfigError::InvalidGains);
     return FollowController(c, *pd, *pb);
   }
 

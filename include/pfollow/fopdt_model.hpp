@@ -16,6 +16,8 @@
 #include <cstdint>
 #include <optional>
 
+#include "pfollow/expected.hpp"
+
 namespace pfollow {
 
 /// Errors of FopdtModel::validate().
@@ -62,11 +64,11 @@ struct FopdtModel {
     return FopdtError::Ok;
   }
 
-  /// The model if validate() passes, else nullopt.
-  [[nodiscard]] static std::optional<FopdtModel> create(Scalar gain, Scalar time_constant_s,
-                                                        Scalar delay_s) noexcept {
+  /// The model if validate() passes, else why not.
+  [[nodiscard]] static Expected<FopdtModel, FopdtError> create(Scalar gain, Scalar time_constant_s,
+                                                               Scalar delay_s) noexcept {
     const FopdtModel m{gain, time_constant_s, delay_s};
-    if (m.validate() != FopdtError::Ok) return std::nullopt;
+    if (const FopdtError e = m.validate(); e != FopdtError::Ok) return unexpected(e);
     return m;
   }
 

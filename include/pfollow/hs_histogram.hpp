@@ -80,6 +80,7 @@
 #include "pfollow/detail/assert.hpp"
 #include "pfollow/detail/hs_kernel.hpp"
 #include "pfollow/detail/hsv.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/image_view.hpp"
 
 namespace pfollow {
@@ -291,14 +292,25 @@ struct HsBin {
   }
 };
 
+class HsHistogrammer;
+
+namespace detail {
+/// The look-up tables a histogrammer hands its per-pixel kernels, for tests and benchmarks that
+/// call detail::hs_bins_row_* directly.
+struct HsHistogrammerAccess {
+  [[nodiscard]] static const HsKernelTables& kernel_tables(const HsHistogrammer& h) noexcept;
+};
+}  // namespace detail
+
 /// Computes Eq. (1) histograms for one configuration (holds the bin look-up tables, ~2 KiB).
 class HsHistogrammer {
  public:
   using Config = HsHistogramConfig;
 
-  /// nullopt when config.validate() != HsConfigError::Ok.
-  [[nodiscard]] static std::optional<HsHistogrammer> create(const Config& config) noexcept {
-    if (config.validate() != HsConfigError::Ok) return std::nullopt;
+  /// A histogrammer for a valid config, else why not (config.validate()).
+  [[nodiscard]] static Expected<HsHistogrammer, HsConfigError> create(
+      const Config& config) noexcept {
+    if (const HsConfigError e = config.validate(); e != HsConfigError::Ok) return unexpected(e);
     return HsHistogrammer(config);
   }
 
@@ -379,10 +391,9 @@ class HsHistogrammer {
     return out;
   }
 
-  /// The look-up tables of the per-pixel kernels (for tests of detail::hs_bins_row_*).
-  [[nodiscard]] const detail::HsKernelTables& kernel_tables() const noexcept { return tables_; }
-
  private:
+  friend struct detail::HsHistogrammerAccess;
+
   explicit HsHistogrammer(const Config& c) noexcept : config_(c) {
     const int n = c.h_bins * c.s_bins;
     tables_.s_bins = c.s_bins;
@@ -638,6 +649,11 @@ class HsHistogrammer {
   std::array<std::int8_t, 256> h_bin_{};  // hue bin per H value (-1 = not counted)
   std::array<std::uint8_t, 256> s_bin_{};  // saturation bin per S value
 };
+
+inline const detail::HsKernelTables& detail::HsHistogrammerAccess::kernel_tables(
+    const HsHistogrammer& h) noexcept {
+  return h.tables_;
+}
 
 // ---------------------------------------------------------------------------------------------
 // Histogram intersection, Eq. (2) of paper 2.

@@ -59,6 +59,7 @@
 #include <vector>
 
 #include "pfollow/detail/assert.hpp"
+#include "pfollow/detail/math.hpp"
 #include "pfollow/fopdt_model.hpp"
 
 namespace pfollow {
@@ -569,7 +570,7 @@ inline std::vector<std::complex<double>> fft_roots(std::size_t len) {
   std::vector<std::complex<double>> roots(std::max<std::size_t>(len, 2));
   const std::size_t top = len / 2;
   for (std::size_t j = 0; j < top; ++j) {
-    const double phi = 3.14159265358979323846 * static_cast<double>(j) / static_cast<double>(top);
+    const double phi = detail::kPi<double> * static_cast<double>(j) / static_cast<double>(top);
     roots[top + j] = {std::cos(phi), -std::sin(phi)};
   }
   for (std::size_t h = top / 2; h >= 1; h /= 2) {

@@ -11,6 +11,8 @@
 #include <optional>
 #include <type_traits>
 
+#include "pfollow/expected.hpp"
+
 namespace pfollow {
 
 /// Anti-windup scheme, see the Pid class comment.
@@ -275,9 +277,9 @@ class Pid {
   using Config = PidConfig<Scalar>;
   using Result = PidResult<Scalar>;
 
-  /// nullopt if config.validate() != Ok.
-  [[nodiscard]] static std::optional<Pid> create(const Config& config) noexcept {
-    if (config.validate() != PidConfigError::Ok) return std::nullopt;
+  /// A controller for a valid config, else why not (config.validate()).
+  [[nodiscard]] static Expected<Pid, PidConfigError> create(const Config& config) noexcept {
+    if (const PidConfigError e = config.validate(); e != PidConfigError::Ok) return unexpected(e);
     return Pid(config);
   }
 

@@ -69,6 +69,7 @@
 #include <Eigen/Core>
 
 #include "pfollow/detail/assert.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/ptu_lut.hpp"
 
 namespace pfollow {
@@ -95,28 +96,42 @@ enum class CalibrationError : std::uint8_t {
 };
 [[nodiscard]] constexpr const char* to_string(CalibrationError e) noexcept {
   switch (e) {
-    case CalibrationError::Ok: return "ok";
-    case CalibrationError::InvalidGrid: return "invalid LUT grid";
-    case CalibrationError::InvalidNodeTolerance: return "node_tolerance_px must be finite and > 0";
-    case CalibrationError::InvalidFramesToAverage: return "frames_to_average and reference_frames must be >= 1";
-    case CalibrationError::InvalidSettleFrames: return "settle_frames must be >= 0";
-    case CalibrationError::InvalidPositionTolerance: return "position_tolerance_rad must be finite and > 0";
-    case CalibrationError::InvalidLimits: return "PTU limits must be finite with min < max";
-    case CalibrationError::InvalidIterationLimit: return "max_iterations_per_node must be >= 1";
+    case CalibrationError::Ok:
+      return "Ok";
+    case CalibrationError::InvalidGrid:
+      return "InvalidGrid";
+    case CalibrationError::InvalidNodeTolerance:
+      return "InvalidNodeTolerance";
+    case CalibrationError::InvalidFramesToAverage:
+      return "InvalidFramesToAverage";
+    case CalibrationError::InvalidSettleFrames:
+      return "InvalidSettleFrames";
+    case CalibrationError::InvalidPositionTolerance:
+      return "InvalidPositionTolerance";
+    case CalibrationError::InvalidLimits:
+      return "InvalidLimits";
+    case CalibrationError::InvalidIterationLimit:
+      return "InvalidIterationLimit";
     case CalibrationError::InvalidFrameLimit:
-      return "max_frames_per_node must be >= settle_frames + frames_to_average + 1";
-    case CalibrationError::InvalidMoveTimeout: return "move_timeout_frames must be >= 1";
-    case CalibrationError::InvalidLostFrames: return "max_lost_frames must be >= 0";
+      return "InvalidFrameLimit";
+    case CalibrationError::InvalidMoveTimeout:
+      return "InvalidMoveTimeout";
+    case CalibrationError::InvalidLostFrames:
+      return "InvalidLostFrames";
     case CalibrationError::InvalidSetupFrameLimit:
-      return "max_setup_frames must be >= 4 * (settle_frames + frames_to_average + 1) + reference_frames";
+      return "InvalidSetupFrameLimit";
     case CalibrationError::InvalidProbeStep:
-      return "initial_probe_step_rad must be finite and > 0, max_probe_step_rad >= it";
-    case CalibrationError::InvalidProbeDisplacement: return "min_probe_displacement_px must be finite and > 0";
-    case CalibrationError::InvalidBorderMargin: return "border_margin_px must be finite, >= 0 and leave a node";
-    case CalibrationError::InvalidLimitMargin: return "outside_limits_margin_rad must be finite and >= 0";
-    case CalibrationError::InvalidMinMeasuredNodes: return "min_measured_nodes must be in [1, node count]";
+      return "InvalidProbeStep";
+    case CalibrationError::InvalidProbeDisplacement:
+      return "InvalidProbeDisplacement";
+    case CalibrationError::InvalidBorderMargin:
+      return "InvalidBorderMargin";
+    case CalibrationError::InvalidLimitMargin:
+      return "InvalidLimitMargin";
+    case CalibrationError::InvalidMinMeasuredNodes:
+      return "InvalidMinMeasuredNodes";
   }
-  return "unknown";
+  return "Unknown";
 }
 
 /// Order in which the grid nodes are visited.
@@ -128,30 +143,33 @@ enum class VisitOrder : std::uint8_t {
 /// Configuration of LutCalibration. Angles in radians, pixels in the image's coordinates.
 template <typename Scalar = double>
 struct LutCalibrationConfig {
-  static constexpr Scalar deg = static_cast<Scalar>(0.017453292519943295);  ///< one degree, rad
+  static constexpr Scalar kDegRad = static_cast<Scalar>(0.017453292519943295);  ///< one degree, rad
   /// One Sony EVI-D100 count: 1/14.4 deg.
-  static constexpr Scalar evi_d100_count_rad = static_cast<Scalar>(0.017453292519943295 / 14.4);
+  static constexpr Scalar kEviD100CountRad = static_cast<Scalar>(0.017453292519943295 / 14.4);
 
   LutGrid grid{};                      ///< data-collection grid (default 640 x 480, every 10 px)
   Scalar node_tolerance_px = 1;        ///< the paper's "empirically chosen threshold" on |mean - node|
   int frames_to_average = 10;          ///< centroids averaged per measurement (paper: 10)
   int reference_frames = 40;           ///< centroids averaged for theta_ref once centred (it offsets every LUT value)
   int settle_frames = 2;               ///< frames skipped after the read-back reaches the command, counting the arrival frame
-  Scalar position_tolerance_rad = evi_d100_count_rad;  ///< read-back within this of the command = arrived
-  Scalar pan_min_rad = -100 * deg;     ///< PTU limits (EVI-D100 defaults); commands are clamped to them
-  Scalar pan_max_rad = 100 * deg;
-  Scalar tilt_min_rad = -25 * deg;
-  Scalar tilt_max_rad = 25 * deg;
+  Scalar position_tolerance_rad =
+      kEviD100CountRad;  ///< read-back within this of the command = arrived
+  Scalar pan_min_rad =
+      -100 * kDegRad;  ///< PTU limits (EVI-D100 defaults); commands are clamped to them
+  Scalar pan_max_rad = 100 * kDegRad;
+  Scalar tilt_min_rad = -25 * kDegRad;
+  Scalar tilt_max_rad = 25 * kDegRad;
   int max_iterations_per_node = 8;     ///< moves per node (also for centering) before TimedOut
   int max_frames_per_node = 250;       ///< frames per node before TimedOut
   int move_timeout_frames = 60;        ///< frames to wait for the read-back to reach a command
   int max_lost_frames = 5;             ///< consecutive frames without a blob tolerated while collecting
   int max_setup_frames = 2000;         ///< frame budget of probing + centering together
-  Scalar initial_probe_step_rad = 1 * deg;
-  Scalar max_probe_step_rad = 10 * deg;
+  Scalar initial_probe_step_rad = 1 * kDegRad;
+  Scalar max_probe_step_rad = 10 * kDegRad;
   Scalar min_probe_displacement_px = 8;  ///< a probe moving the blob less than this is grown (x2)
   Scalar border_margin_px = 0;         ///< nodes closer than this to the border are Skipped (0 = try all)
-  Scalar outside_limits_margin_rad = 1 * deg;  ///< predictions beyond a limit by more are OutsideLimits at once
+  Scalar outside_limits_margin_rad =
+      1 * kDegRad;  ///< predictions beyond a limit by more are OutsideLimits at once
   int min_measured_nodes = 3;          ///< fewer measured nodes -> Failed(TooFewNodesMeasured)
   bool refine_with_jacobian = true;    ///< record theta_read + J^-1 (node - mean) (see the file comment)
   VisitOrder order = VisitOrder::Serpentine;
@@ -207,6 +225,7 @@ struct CalibrationFrame {
   PanTilt<Scalar> current;
 };
 
+/// What the driver does next.
 enum class CalibrationCommandKind : std::uint8_t {
   Wait,      ///< no new move: keep feeding frames (target = the outstanding command)
   MoveTo,    ///< send the PTU to `target` (absolute, inside the configured limits)
@@ -215,12 +234,16 @@ enum class CalibrationCommandKind : std::uint8_t {
 };
 [[nodiscard]] constexpr const char* to_string(CalibrationCommandKind k) noexcept {
   switch (k) {
-    case CalibrationCommandKind::Wait: return "wait";
-    case CalibrationCommandKind::MoveTo: return "move to";
-    case CalibrationCommandKind::Finished: return "finished";
-    case CalibrationCommandKind::Failed: return "failed";
+    case CalibrationCommandKind::Wait:
+      return "Wait";
+    case CalibrationCommandKind::MoveTo:
+      return "MoveTo";
+    case CalibrationCommandKind::Finished:
+      return "Finished";
+    case CalibrationCommandKind::Failed:
+      return "Failed";
   }
-  return "unknown";
+  return "Unknown";
 }
 
 /// The command step() returns.
@@ -230,16 +253,28 @@ struct CalibrationCommand {
   PanTilt<Scalar> target;  ///< absolute pan/tilt, rad
 };
 
-enum class CalibrationPhase : std::uint8_t { Probing, Centering, CollectingNodes, Finished, Failed };
+/// Where a calibration is.
+enum class CalibrationPhase : std::uint8_t {
+  Probing,          ///< small probe moves measure the image Jacobian
+  Centering,        ///< moves bring the blob to the image centre (theta_ref)
+  CollectingNodes,  ///< each grid node's LUT value is measured
+  Finished,         ///< result() holds the LUT
+  Failed,           ///< aborted, see failure()
+};
 [[nodiscard]] constexpr const char* to_string(CalibrationPhase p) noexcept {
   switch (p) {
-    case CalibrationPhase::Probing: return "probing";
-    case CalibrationPhase::Centering: return "centering";
-    case CalibrationPhase::CollectingNodes: return "collecting nodes";
-    case CalibrationPhase::Finished: return "finished";
-    case CalibrationPhase::Failed: return "failed";
+    case CalibrationPhase::Probing:
+      return "Probing";
+    case CalibrationPhase::Centering:
+      return "Centering";
+    case CalibrationPhase::CollectingNodes:
+      return "CollectingNodes";
+    case CalibrationPhase::Finished:
+      return "Finished";
+    case CalibrationPhase::Failed:
+      return "Failed";
   }
-  return "unknown";
+  return "Unknown";
 }
 
 /// Per-node outcome.
@@ -253,14 +288,20 @@ enum class NodeOutcome : std::uint8_t {
 };
 [[nodiscard]] constexpr const char* to_string(NodeOutcome o) noexcept {
   switch (o) {
-    case NodeOutcome::Pending: return "pending";
-    case NodeOutcome::Measured: return "measured";
-    case NodeOutcome::OutsideLimits: return "outside limits";
-    case NodeOutcome::TimedOut: return "timed out";
-    case NodeOutcome::BlobLost: return "blob lost";
-    case NodeOutcome::Skipped: return "skipped";
+    case NodeOutcome::Pending:
+      return "Pending";
+    case NodeOutcome::Measured:
+      return "Measured";
+    case NodeOutcome::OutsideLimits:
+      return "OutsideLimits";
+    case NodeOutcome::TimedOut:
+      return "TimedOut";
+    case NodeOutcome::BlobLost:
+      return "BlobLost";
+    case NodeOutcome::Skipped:
+      return "Skipped";
   }
-  return "unknown";
+  return "Unknown";
 }
 
 /// Why a calibration failed (None unless phase Failed).
@@ -278,18 +319,28 @@ enum class CalibrationFailure : std::uint8_t {
 };
 [[nodiscard]] constexpr const char* to_string(CalibrationFailure f) noexcept {
   switch (f) {
-    case CalibrationFailure::None: return "none";
-    case CalibrationFailure::BlobLostDuringProbing: return "blob lost while probing";
-    case CalibrationFailure::NoImageMotion: return "probe moves do not move the blob";
-    case CalibrationFailure::DegenerateJacobian: return "degenerate image Jacobian";
-    case CalibrationFailure::BlobLostDuringCentering: return "blob lost while centering";
-    case CalibrationFailure::CenteringDidNotConverge: return "centering did not converge";
-    case CalibrationFailure::CentreOutsideLimits: return "centering needs angles beyond the PTU limits";
-    case CalibrationFailure::PtuNotResponding: return "PTU did not reach a command";
-    case CalibrationFailure::SetupTimedOut: return "probing and centering took too many frames";
-    case CalibrationFailure::TooFewNodesMeasured: return "too few nodes measured";
+    case CalibrationFailure::None:
+      return "None";
+    case CalibrationFailure::BlobLostDuringProbing:
+      return "BlobLostDuringProbing";
+    case CalibrationFailure::NoImageMotion:
+      return "NoImageMotion";
+    case CalibrationFailure::DegenerateJacobian:
+      return "DegenerateJacobian";
+    case CalibrationFailure::BlobLostDuringCentering:
+      return "BlobLostDuringCentering";
+    case CalibrationFailure::CenteringDidNotConverge:
+      return "CenteringDidNotConverge";
+    case CalibrationFailure::CentreOutsideLimits:
+      return "CentreOutsideLimits";
+    case CalibrationFailure::PtuNotResponding:
+      return "PtuNotResponding";
+    case CalibrationFailure::SetupTimedOut:
+      return "SetupTimedOut";
+    case CalibrationFailure::TooFewNodesMeasured:
+      return "TooFewNodesMeasured";
   }
-  return "unknown";
+  return "Unknown";
 }
 
 /// Node counts by outcome.
@@ -331,9 +382,10 @@ class LutCalibration {
   using Command = CalibrationCommand<Scalar>;
   using Matrix2 = Eigen::Matrix<Scalar, 2, 2>;
 
-  /// A calibration in phase Probing, or nullopt when config.validate() != Ok.
-  [[nodiscard]] static std::optional<LutCalibration> create(const Config& config) {
-    if (config.validate() != CalibrationError::Ok) return std::nullopt;
+  /// A calibration in phase Probing, or why not (config.validate()).
+  [[nodiscard]] static Expected<LutCalibration, CalibrationError> create(const Config& config) {
+    if (const CalibrationError e = config.validate(); e != CalibrationError::Ok)
+      return unexpected(e);
     return LutCalibration(config);
   }
 
@@ -411,12 +463,6 @@ class LutCalibration {
     PanTilt<Scalar> pose;
     Scalar u = 0;
     Scalar v = 0;
-  };
-
-  /// A command beyond a limit (by more than half the position tolerance) is hopeless when beyond
-  /// by more than the margin, or beyond a limit the read-back already sits on.
-  struct LimitCheck {
-    bool hopeless = false;
   };
 
   explicit LutCalibration(const Config& c)
@@ -553,23 +599,27 @@ class LutCalibration {
     return std::abs(c.pan_rad) < h && std::abs(c.tilt_rad) < h;
   }
 
-  /// `raw` against the limits; `at` = the read-back the correction was measured at (or nullptr).
-  LimitCheck check_limits(const PanTilt<Scalar>& raw, const PanTilt<Scalar>* at) const noexcept {
-    LimitCheck r;
+  /// True when the command `raw` is hopeless: beyond a limit (by more than half the position
+  /// tolerance) by more than the margin, or beyond a limit the read-back already sits on. `at` =
+  /// the read-back the correction was measured at (or nullptr).
+  bool beyond_limits(const PanTilt<Scalar>& raw, const PanTilt<Scalar>* at) const noexcept {
+    bool hopeless = false;
     const Scalar half = config_.position_tolerance_rad / 2;
     const Scalar tol = config_.position_tolerance_rad;
     const auto axis = [&](Scalar x, Scalar lo, Scalar hi, Scalar cur) {
       const Scalar above = x - hi, below = lo - x;
       if (above > half) {
-        if (above > config_.outside_limits_margin_rad || (at && std::abs(cur - hi) <= tol)) r.hopeless = true;
+        if (above > config_.outside_limits_margin_rad || (at && std::abs(cur - hi) <= tol))
+          hopeless = true;
       }
       if (below > half) {
-        if (below > config_.outside_limits_margin_rad || (at && std::abs(cur - lo) <= tol)) r.hopeless = true;
+        if (below > config_.outside_limits_margin_rad || (at && std::abs(cur - lo) <= tol))
+          hopeless = true;
       }
     };
     axis(raw.pan_rad, config_.pan_min_rad, config_.pan_max_rad, at ? at->pan_rad : Scalar(0));
     axis(raw.tilt_rad, config_.tilt_min_rad, config_.tilt_max_rad, at ? at->tilt_rad : Scalar(0));
-    return r;
+    return hopeless;
   }
 
   /// Broyden rank-1 update from a secant (d theta, d pixel); skipped when noise dominated or when it
@@ -735,7 +785,7 @@ class LutCalibration {
       return fail(CalibrationFailure::CenteringDidNotConverge);
     ++centre_iterations_;
     const PanTilt<Scalar> raw = m.pose + corr;
-    if (check_limits(raw, &m.pose).hopeless) return fail(CalibrationFailure::CentreOutsideLimits);
+    if (beyond_limits(raw, &m.pose)) return fail(CalibrationFailure::CentreOutsideLimits);
     return move_to(raw);
   }
 
@@ -835,7 +885,7 @@ class LutCalibration {
       Scalar au = u, av = v;
       approach_point(au, av, std::sqrt((u - pu) * (u - pu) + (v - pv) * (v - pv)));
       const PanTilt<Scalar> raw = pose + solve(au - pu, av - pv);
-      if (check_limits(raw, nullptr).hopeless) {
+      if (beyond_limits(raw, nullptr)) {
         record(NodeOutcome::OutsideLimits);
         ++node_pos_;
         continue;
@@ -886,7 +936,7 @@ class LutCalibration {
     Scalar au = static_cast<Scalar>(g.node_u(node_i_)), av = static_cast<Scalar>(g.node_v(node_j_));
     approach_point(au, av, std::sqrt(ru * ru + rv * rv));
     const PanTilt<Scalar> raw = m.pose + solve(au - m.u, av - m.v);
-    if (check_limits(raw, &m.pose).hopeless) return end_node(NodeOutcome::OutsideLimits);
+    if (beyond_limits(raw, &m.pose)) return end_node(NodeOutcome::OutsideLimits);
     ++node_iterations_;
     return move_to(raw);
   }

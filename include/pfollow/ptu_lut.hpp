@@ -25,6 +25,7 @@
 #include <Eigen/Cholesky>
 
 #include "pfollow/detail/assert.hpp"
+#include "pfollow/expected.hpp"
 
 namespace pfollow {
 
@@ -44,22 +45,29 @@ using PanTiltf = PanTilt<float>;
 /// Why a LUT configuration or its data is invalid (Ok when valid).
 enum class LutError : std::uint8_t {
   Ok,
-  InvalidImageSize,  ///< width or height < 2 (or huge)
-  InvalidGridStep,   ///< step < 1 px, or so fine that the grid has more than LutGrid::max_node_count nodes
-  SizeMismatch,      ///< value arrays do not hold node_count() entries
+  InvalidImageSize,  ///< width or height outside [2, 65536]
+  InvalidGridStep,   ///< step < 1 px, or so fine that the grid has more than LutGrid::kMaxNodeCount
+                     ///< nodes
+  SizeMismatch,      ///< the node arrays do not hold the grid's node_count() entries
   NonFiniteValue,    ///< a node value is NaN or infinite
   NoMeasuredNode,    ///< nothing was measured, nothing can be filled
 };
 [[nodiscard]] constexpr const char* to_string(LutError e) noexcept {
   switch (e) {
-    case LutError::Ok: return "ok";
-    case LutError::InvalidImageSize: return "image width and height must be in [2, 65536]";
-    case LutError::InvalidGridStep: return "grid step must be >= 1 px and give at most 2^24 nodes";
-    case LutError::SizeMismatch: return "node arrays do not match the grid's node count";
-    case LutError::NonFiniteValue: return "a node value is not finite";
-    case LutError::NoMeasuredNode: return "no node was measured";
+    case LutError::Ok:
+      return "Ok";
+    case LutError::InvalidImageSize:
+      return "InvalidImageSize";
+    case LutError::InvalidGridStep:
+      return "InvalidGridStep";
+    case LutError::SizeMismatch:
+      return "SizeMismatch";
+    case LutError::NonFiniteValue:
+      return "NonFiniteValue";
+    case LutError::NoMeasuredNode:
+      return "NoMeasuredNode";
   }
-  return "unknown";
+  return "Unknown";
 }
 
 /// The data-collection grid: nodes at u = 0, s, 2s, ... and a last column at width - 1 (likewise in v),
@@ -70,13 +78,14 @@ struct LutGrid {
   int step_px = 10;  ///< paper 1, footnote 1
 
   /// Upper bound on node_count() (keeps int indices from overflowing; 4096 x 4096 at step 1).
-  static constexpr long long max_node_count = 1LL << 24;
+  static constexpr long long kMaxNodeCount = 1LL << 24;
 
   [[nodiscard]] constexpr LutError validate() const noexcept {
     if (image_width < 2 || image_height < 2 || image_width > 65536 || image_height > 65536)
       return LutError::InvalidImageSize;
     if (step_px < 1) return LutError::InvalidGridStep;
-    if (static_cast<long long>(nodes_u()) * nodes_v() > max_node_count) return LutError::InvalidGridStep;
+    if (static_cast<long long>(nodes_u()) * nodes_v() > kMaxNodeCount)
+      return LutError::InvalidGridStep;
     return LutError::Ok;
   }
   /// Nodes along u (>= 2 when valid).
@@ -131,12 +140,16 @@ enum class LutStatus : std::uint8_t {
 };
 [[nodiscard]] constexpr const char* to_string(LutStatus s) noexcept {
   switch (s) {
-    case LutStatus::Ok: return "ok";
-    case LutStatus::NonFinite: return "non-finite input";
-    case LutStatus::OutsideGrid: return "outside the LUT grid";
-    case LutStatus::NotConverged: return "no pixel has that LUT value";
+    case LutStatus::Ok:
+      return "Ok";
+    case LutStatus::NonFinite:
+      return "NonFinite";
+    case LutStatus::OutsideGrid:
+      return "OutsideGrid";
+    case LutStatus::NotConverged:
+      return "NotConverged";
   }
-  return "unknown";
+  return "Unknown";
 }
 
 /// delta = the move that brings the queried pixel to the image centre (valid when ok()).
@@ -160,9 +173,9 @@ struct PixelPrediction {
 template <typename Scalar = double>
 class PtuLut {
  public:
-  /// A LUT over valid data (see PtuLutData::validate for the reason when this gives nullopt).
-  [[nodiscard]] static std::optional<PtuLut> create(PtuLutData<Scalar> data) {
-    if (data.validate() != LutError::Ok) return std::nullopt;
+  /// A LUT over valid data, else why not (data.validate()).
+  [[nodiscard]] static Expected<PtuLut, LutError> create(PtuLutData<Scalar> data) {
+    if (const LutError e = data.validate(); e != LutError::Ok) return unexpected(e);
     return PtuLut(std::move(data));
   }
 
@@ -387,34 +400,24 @@ class PtuLutBuilder {
     return static_cast<int>(std::count(measured_.begin(), measured_.end(), std::uint8_t{1}));
   }
 
-  /// The complete LUT data, unmeasured nodes filled (see the class comment). nullopt with `error`
-  /// = NoMeasuredNode when nothing was measured, or the reason PtuLutData::validate() gives (never
-  /// nullopt with Ok).
-  [[nodiscard]] std::optional<PtuLutData<Scalar>> build(LutError* error = nullptr) const {
-    if (error) *error = LutError::Ok;
-    if (measured_count() == 0) {
-      if (error) *error = LutError::NoMeasuredNode;
-      return std::nullopt;
-    }
+  /// The complete LUT data, unmeasured nodes filled (see the class comment); else NoMeasuredNode
+  /// when nothing was measured, or the reason PtuLutData::validate() gives.
+  [[nodiscard]] Expected<PtuLutData<Scalar>, LutError> build() const {
+    if (measured_count() == 0) return unexpected(LutError::NoMeasuredNode);
     PtuLutData<Scalar> out{grid_, pan_, tilt_, measured_, reference_};
     const int nu = grid_.nodes_u(), nv = grid_.nodes_v();
     for (int j = 0; j < nv; ++j)
       for (int i = 0; i < nu; ++i)
         if (!is_measured(i, j)) fill(i, j, out);
-    if (const LutError e = out.validate(); e != LutError::Ok) {  // defensive: fill() keeps finite
-      if (error) *error = e;
-      return std::nullopt;
-    }
+    // Defensive: fill() keeps the values finite.
+    if (const LutError e = out.validate(); e != LutError::Ok) return unexpected(e);
     return out;
   }
 
-  /// build() and create() in one step (nullopt with the reason in `error`, never with Ok).
-  [[nodiscard]] std::optional<PtuLut<Scalar>> build_lut(LutError* error = nullptr) const {
-    auto d = build(error);
-    if (!d) return std::nullopt;
-    const LutError e = d->validate();
-    if (error) *error = e;
-    if (e != LutError::Ok) return std::nullopt;
+  /// build() and PtuLut::create() in one step (the reason of whichever fails).
+  [[nodiscard]] Expected<PtuLut<Scalar>, LutError> build_lut() const {
+    auto d = build();
+    if (!d) return unexpected(d.error());
     return PtuLut<Scalar>::create(std::move(*d));
   }
 

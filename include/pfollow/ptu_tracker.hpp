@@ -25,6 +25,7 @@
 #include <utility>
 
 #include "pfollow/clut_tracker.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/image_view.hpp"
 #include "pfollow/ptu_lut.hpp"
 
@@ -90,7 +91,7 @@ enum class PtuTrackerConfigError : std::uint8_t {
 /// Configuration of a PtuTracker.
 template <typename Scalar = double>
 struct PtuTrackerConfig {
-  typename ClutTracker<Scalar>::Config tracker{};  ///< the CLUT tracker (search_scale: [P1] 2)
+  ClutTrackerConfig<Scalar> tracker{};  ///< the CLUT tracker (search_scale: [P1] 2)
   /// Mounting offset of the calibration (PtuLut::bearing_offset_rad() for a LUT calibrated on a
   /// blob straight ahead), rad.
   Scalar bearing_offset_rad = 0;
@@ -199,11 +200,13 @@ class PtuTracker {
   using Config = PtuTrackerConfig<Scalar>;
   using Result = PtuTrackResult<Scalar>;
 
-  /// A tracker for a valid config, nullopt otherwise (config.validate() says why).
-  [[nodiscard]] static std::optional<PtuTracker> create(const Config& config, PtuLut<Scalar> lut) {
-    if (config.validate() != PtuTrackerConfigError::Ok) return std::nullopt;
+  /// A tracker for a valid config, else why not (config.validate()).
+  [[nodiscard]] static Expected<PtuTracker, PtuTrackerConfigError> create(const Config& config,
+                                                                          PtuLut<Scalar> lut) {
+    if (const PtuTrackerConfigError e = config.validate(); e != PtuTrackerConfigError::Ok)
+      return unexpected(e);
     auto tracker = ClutTracker<Scalar>::create(config.tracker);
-    if (!tracker) return std::nullopt;
+    if (!tracker) return unexpected(PtuTrackerConfigError::InvalidTracker);
     return PtuTracker(config, std::move(lut), std::move(*tracker));
   }
 

@@ -38,7 +38,9 @@
 
 #include "pfollow/clothing_regions.hpp"
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/detail/math.hpp"
 #include "pfollow/diff_drive.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/hs_histogram.hpp"
 #include "pfollow/image_view.hpp"
 #include "pfollow/skeleton.hpp"
@@ -135,7 +137,7 @@ struct RgbdFollowerConfig {
   Scalar obstacle_widen_fraction = Scalar(0.5);
   Scalar obstacle_rows_fraction = Scalar(0.8);
   /// Horizontal field of view of the (registered) image, rad. Kinect v1 depth: 58.5 deg.
-  Scalar horizontal_fov_rad = Scalar(58.5 * 3.14159265358979323846 / 180.0);
+  Scalar horizontal_fov_rad = Scalar(58.5 * detail::kPi<double> / 180.0);
   SteeringSpeeds<Scalar> speeds{};
 
   [[nodiscard]] RgbdFollowerConfigError validate() const noexcept {
@@ -148,7 +150,7 @@ struct RgbdFollowerConfig {
     if (!(obstacle_widen_fraction >= 0 && std::isfinite(obstacle_widen_fraction)) ||
         !(obstacle_rows_fraction >= 0 && std::isfinite(obstacle_rows_fraction)))
       return E::InvalidObstacleWindow;
-    if (!(horizontal_fov_rad > 0 && horizontal_fov_rad < Scalar(3.14159265358979323846)))
+    if (!(horizontal_fov_rad > 0 && horizontal_fov_rad < detail::kPi<Scalar>))
       return E::InvalidFieldOfView;
     if (!speeds.valid()) return E::InvalidSpeeds;
     return E::Ok;
@@ -244,25 +246,23 @@ class RgbdFollower {
  public:
   using Config = RgbdFollowerConfig<Scalar>;
 
-  /// A follower for frames of width_px x height_px (1..4096), nullopt for an invalid config
-  /// (validate() says why).
-  [[nodiscard]] static std::optional<RgbdFollower> create(const Config& c, int width_px,
-                                                          int height_px) {
-    if (c.validate() != RgbdFollowerConfigError::Ok || !valid_size(width_px, height_px))
-      return std::nullopt;
+  /// A follower for frames of width_px x height_px (1..4096), else why not (c.validate(), or
+  /// InvalidImageSize).
+  [[nodiscard]] static Expected<RgbdFollower, RgbdFollowerConfigError> create(const Config& c,
+                                                                              int width_px,
+                                                                              int height_px) {
+    using E = RgbdFollowerConfigError;
+    if (const E e = c.validate(); e != E::Ok) return unexpected(e);
+    if (!valid_size(width_px, height_px)) return unexpected(E::InvalidImageSize);
     auto id = TargetIdentifier<Scalar>::create(c.identifier);
+    if (!id) return unexpected(E::InvalidIdentifier);
     auto st = Steering<Scalar>::create(c.steering);
+    if (!st) return unexpected(E::InvalidSteering);
     auto rg = ClothingRegionExtractor::create(c.regions);
+    if (!rg) return unexpected(E::InvalidRegions);
     auto hs = HsHistogrammer::create(c.histogram);
-    if (!id || !st || !rg || !hs) return std::nullopt;
+    if (!hs) return unexpected(E::InvalidHistogram);
     return RgbdFollower(c, width_px, height_px, std::move(*id), *st, *rg, *hs);
-  }
-  /// Why create() would fail (Ok when it would not).
-  [[nodiscard]] static RgbdFollowerConfigError check(const Config& c, int width_px,
-                                                     int height_px) noexcept {
-    if (const auto e = c.validate(); e != RgbdFollowerConfigError::Ok) return e;
-    return valid_size(width_px, height_px) ? RgbdFollowerConfigError::Ok
-                                           : RgbdFollowerConfigError::InvalidImageSize;
   }
 
   RgbdFollower(RgbdFollower&&) noexcept = default;
@@ -361,15 +361,15 @@ class RgbdFollower {
         regions_(rg),
         hs_(hs),
         depth_hist_(std::make_unique<DepthHistograms>()),
-        mask_buffer_(static_cast<std::size_t>(max_players + 1) * static_cast<std::size_t>(w) *
+        mask_buffer_(static_cast<std::size_t>(kMaxPlayers + 1) * static_cast<std::size_t>(w) *
                          static_cast<std::size_t>(h),
                      std::uint8_t{0}) {
     const std::size_t plane = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-    for (std::size_t i = 0; i < static_cast<std::size_t>(max_players); ++i)
+    for (std::size_t i = 0; i < static_cast<std::size_t>(kMaxPlayers); ++i)
       masks_.player[i] =
           MutableImageView::packed(mask_buffer_.data() + i * plane, w, h, PixelFormat::Gray8);
     masks_.labels = MutableImageView::packed(
-        mask_buffer_.data() + static_cast<std::size_t>(max_players) * plane, w, h,
+        mask_buffer_.data() + static_cast<std::size_t>(kMaxPlayers) * plane, w, h,
         PixelFormat::Gray8);
     for (std::size_t i = 0; i < kMaxTargetCandidates; ++i) {
       shirts_[i] = std::make_unique<HsHistogram>();
@@ -382,7 +382,7 @@ class RgbdFollower {
     const auto si = static_cast<std::size_t>(s);
     const Skeleton<Scalar>& sk = f.skeletons[si];
     int p = 0;
-    if (f.player_index != nullptr && f.player_index[si] >= 1 && f.player_index[si] <= max_players)
+    if (f.player_index != nullptr && f.player_index[si] >= 1 && f.player_index[si] <= kMaxPlayers)
       p = f.player_index[si];
     else
       p = player_vote(sk);
@@ -404,7 +404,7 @@ class RgbdFollower {
 
   /// Majority label under the torso joints (see the file comment).
   [[nodiscard]] int player_vote(const Skeleton<Scalar>& sk) const noexcept {
-    std::array<int, max_players + 1> votes{};
+    std::array<int, kMaxPlayers + 1> votes{};
     for (Joint j : {Joint::HipCenter, Joint::Spine, Joint::ShoulderCenter, Joint::ShoulderLeft,
                     Joint::ShoulderRight, Joint::HipLeft, Joint::HipRight}) {
       if (sk.state(j) == TrackingState::NotTracked) continue;
@@ -415,10 +415,10 @@ class RgbdFollower {
             v < static_cast<Scalar>(height_)))
         continue;
       const std::uint8_t l = masks_.labels.row(static_cast<int>(v))[static_cast<int>(u)];
-      if (l >= 1 && l <= max_players) ++votes[l];
+      if (l >= 1 && l <= kMaxPlayers) ++votes[l];
     }
     int best = 0;
-    for (int p = 1; p <= max_players; ++p)
+    for (int p = 1; p <= kMaxPlayers; ++p)
       if (votes[static_cast<std::size_t>(p)] > votes[static_cast<std::size_t>(best)]) best = p;
     return votes[static_cast<std::size_t>(best)] > 0 ? best : 0;
   }
@@ -488,7 +488,7 @@ class RgbdFollower {
   ClothingRegionExtractor regions_;
   HsHistogrammer hs_;
   std::unique_ptr<DepthHistograms> depth_hist_;
-  std::vector<std::uint8_t> mask_buffer_;  // max_players masks, then the label image
+  std::vector<std::uint8_t> mask_buffer_;  // kMaxPlayers masks, then the label image
   PlayerMasks masks_{};
   std::array<std::unique_ptr<HsHistogram>, kMaxTargetCandidates> shirts_, trousers_;
   std::array<TargetCandidate<Scalar>, kMaxTargetCandidates> candidates_{};

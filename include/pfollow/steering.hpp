@@ -41,6 +41,9 @@
 #include <string_view>
 #include <type_traits>
 
+#include "pfollow/detail/math.hpp"
+#include "pfollow/expected.hpp"
+
 namespace pfollow {
 
 /// Motion command of paper 2's table (T, R, L, B) plus Stop (letter 'S', decided: the paper's
@@ -265,16 +268,6 @@ struct ColumnRange {
   [[nodiscard]] constexpr bool empty() const noexcept { return end <= begin; }
 };
 
-namespace detail {
-template <typename T>
-struct SteeringNonDeduced {
-  using type = T;
-};
-/// Keeps scalar arguments out of template deduction (Scalar comes from the config).
-template <typename T>
-using steering_scalar_t = typename SteeringNonDeduced<T>::type;
-}  // namespace detail
-
 /// Third boundaries at width_px (> 0, not checked; config assumed valid).
 template <typename Scalar>
 [[nodiscard]] inline ThirdBounds<Scalar> third_bounds(const SteeringConfig<Scalar>& config, int width_px) noexcept {
@@ -287,7 +280,7 @@ template <typename Scalar>
 /// is invalid, width_px <= 0, or u is NaN, infinite or outside [-0.5, W - 0.5].
 template <typename Scalar>
 [[nodiscard]] inline ImageThird classify_third(const SteeringConfig<Scalar>& config,
-                                               detail::steering_scalar_t<Scalar> u_px, int width_px,
+                                               detail::non_deduced_t<Scalar> u_px, int width_px,
                                                ImageThird previous = ImageThird::None) noexcept {
   if (config.validate() != SteeringError::Ok || width_px <= 0) return ImageThird::None;
   const Scalar w = static_cast<Scalar>(width_px);
@@ -336,9 +329,9 @@ template <typename Scalar>
 /// SteeringConfig::distance_hysteresis_m; d <= stop_distance_m is always TooClose). None if the
 /// config is invalid or d is not finite and > 0.
 template <typename Scalar>
-[[nodiscard]] inline DistanceBand classify_distance(const SteeringConfig<Scalar>& config,
-                                                    detail::steering_scalar_t<Scalar> distance_m,
-                                                    DistanceBand previous = DistanceBand::None) noexcept {
+[[nodiscard]] inline DistanceBand classify_distance(
+    const SteeringConfig<Scalar>& config, detail::non_deduced_t<Scalar> distance_m,
+    DistanceBand previous = DistanceBand::None) noexcept {
   if (config.validate() != SteeringError::Ok) return DistanceBand::None;
   const Scalar d = distance_m;
   if (!(d > 0 && d < std::numeric_limits<Scalar>::infinity())) return DistanceBand::None;
@@ -431,8 +424,9 @@ class Steering {
   using Input = SteeringInput<Scalar>;
 
   /// A Steering for a valid config, nullopt otherwise.
-  [[nodiscard]] static std::optional<Steering> create(const Config& config) noexcept {
-    if (config.validate() != SteeringError::Ok) return std::nullopt;
+  /// A steering rule for a valid config, else why not (config.validate()).
+  [[nodiscard]] static Expected<Steering, SteeringError> create(const Config& config) noexcept {
+    if (const SteeringError e = config.validate(); e != SteeringError::Ok) return unexpected(e);
     return Steering(config);
   }
 
@@ -444,7 +438,8 @@ class Steering {
   }
 
   /// The third update() would use for u at width_px (for choosing the obstacle columns), or None.
-  [[nodiscard]] ImageThird peek_third(detail::steering_scalar_t<Scalar> u_px, int width_px) const noexcept {
+  [[nodiscard]] ImageThird peek_third(detail::non_deduced_t<Scalar> u_px,
+                                      int width_px) const noexcept {
     return classify_third(config_, u_px, width_px, memory_.third);
   }
 

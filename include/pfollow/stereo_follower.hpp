@@ -12,6 +12,7 @@
 #include <optional>
 #include <utility>
 
+#include "pfollow/expected.hpp"
 #include "pfollow/image_view.hpp"
 #include "pfollow/ptu_lut.hpp"
 #include "pfollow/ptu_tracker.hpp"
@@ -40,9 +41,11 @@ enum class TargetShape : std::uint8_t {
 /// Why a StereoConfig is invalid (Ok = valid).
 enum class StereoConfigError : std::uint8_t {
   Ok,
-  InvalidRig,      ///< rig.validate() failed (baseline, max range)
-  InvalidMaxSkew,  ///< max_skew_s negative or NaN
-  InvalidShape,    ///< shape holds no enumerator
+  InvalidRig,          ///< rig.validate() failed (baseline, max range)
+  InvalidMaxSkew,      ///< max_skew_s negative or NaN
+  InvalidShape,        ///< shape holds no enumerator
+  InvalidLeftCamera,   ///< StereoFollower::create(): the left PtuTrackerConfig does not validate
+  InvalidRightCamera,  ///< StereoFollower::create(): the right PtuTrackerConfig does not validate
 };
 
 [[nodiscard]] constexpr const char* to_string(StereoConfigError e) noexcept {
@@ -55,6 +58,10 @@ enum class StereoConfigError : std::uint8_t {
       return "InvalidMaxSkew";
     case StereoConfigError::InvalidShape:
       return "InvalidShape";
+    case StereoConfigError::InvalidLeftCamera:
+      return "InvalidLeftCamera";
+    case StereoConfigError::InvalidRightCamera:
+      return "InvalidRightCamera";
   }
   return "Unknown";
 }
@@ -68,7 +75,7 @@ struct StereoConfig {
   Scalar max_skew_s = Scalar(0.02);
 
   [[nodiscard]] StereoConfigError validate() const noexcept {
-    if (rig.validate() != TriangulationError::Ok) return StereoConfigError::InvalidRig;
+    if (rig.validate() != TriangulationStatus::Ok) return StereoConfigError::InvalidRig;
     if (!(max_skew_s >= 0)) return StereoConfigError::InvalidMaxSkew;
     if (shape != TargetShape::Round && shape != TargetShape::Flat)
       return StereoConfigError::InvalidShape;
@@ -159,16 +166,17 @@ using StereoStepf = StereoStep<float>;
 template <typename Scalar = double>
 class StereoFollower {
  public:
-  /// nullopt when a config is invalid (StereoConfig / PtuTrackerConfig ::validate() say why).
-  [[nodiscard]] static std::optional<StereoFollower> create(const StereoConfig<Scalar>& config,
-                                                            const PtuTrackerConfig<Scalar>& left,
-                                                            PtuLut<Scalar> left_lut,
-                                                            const PtuTrackerConfig<Scalar>& right,
-                                                            PtuLut<Scalar> right_lut) {
-    if (config.validate() != StereoConfigError::Ok) return std::nullopt;
+  /// A follower for valid configs, else why not: config.validate(), or which camera's
+  /// PtuTrackerConfig does not validate (its own validate() gives the detail).
+  [[nodiscard]] static Expected<StereoFollower, StereoConfigError> create(
+      const StereoConfig<Scalar>& config, const PtuTrackerConfig<Scalar>& left,
+      PtuLut<Scalar> left_lut, const PtuTrackerConfig<Scalar>& right, PtuLut<Scalar> right_lut) {
+    if (const StereoConfigError e = config.validate(); e != StereoConfigError::Ok)
+      return unexpected(e);
     auto l = PtuTracker<Scalar>::create(left, std::move(left_lut));
+    if (!l) return unexpected(StereoConfigError::InvalidLeftCamera);
     auto r = PtuTracker<Scalar>::create(right, std::move(right_lut));
-    if (!l || !r) return std::nullopt;
+    if (!r) return unexpected(StereoConfigError::InvalidRightCamera);
     return StereoFollower(config, std::move(*l), std::move(*r));
   }
 

@@ -54,6 +54,8 @@
 #include <type_traits>
 
 #include "pfollow/body_model.hpp"
+#include "pfollow/detail/math.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/hs_histogram.hpp"
 #include "pfollow/skeleton.hpp"
 
@@ -108,26 +110,27 @@ template <typename Scalar>
 }
 }  // namespace detail
 
-/// Eq. (5) of paper 2: P = beta * pc + (1 - beta) * pb. A score is used only when its flag is set
-/// and it is finite and in [0, 1] (NaN, inf, -0.1, 1.5 count as unavailable). With one usable score,
-/// P is that score alone (cues ClothingOnly / BodyOnly); with none, P = 0 (None).
+/// Eq. (5) of paper 2: P = beta * pc + (1 - beta) * pb. A score is used only when it is present
+/// and finite and in [0, 1] (NaN, inf, -0.1, 1.5 count as unavailable). With one usable score, P is
+/// that score alone (cues ClothingOnly / BodyOnly); with none, P = 0 (None).
 /// Precondition: beta in [0, 1] (asserted).
 template <typename Scalar>
-[[nodiscard]] inline CombinedConfidence<Scalar> combine_confidence(Scalar pc, bool has_pc, Scalar pb, bool has_pb,
-                                                                   Scalar beta) noexcept {
+[[nodiscard]] inline CombinedConfidence<Scalar> combine_confidence(
+    std::optional<Scalar> pc, std::optional<Scalar> pb,
+    detail::non_deduced_t<Scalar> beta) noexcept {
   PFOLLOW_ASSERT(beta >= Scalar(0) && beta <= Scalar(1));
-  const bool c = has_pc && detail::unit_score(pc);
-  const bool b = has_pb && detail::unit_score(pb);
+  const bool c = pc && detail::unit_score(*pc);
+  const bool b = pb && detail::unit_score(*pb);
   CombinedConfidence<Scalar> out;
   if (c && b) {
     out.cues = CueSet::Both;
-    out.p = std::clamp(beta * pc + (Scalar(1) - beta) * pb, Scalar(0), Scalar(1));
+    out.p = std::clamp(beta * *pc + (Scalar(1) - beta) * *pb, Scalar(0), Scalar(1));
   } else if (c) {
     out.cues = CueSet::ClothingOnly;
-    out.p = pc;
+    out.p = *pc;
   } else if (b) {
     out.cues = CueSet::BodyOnly;
-    out.p = pb;
+    out.p = *pb;
   }
   return out;
 }
@@ -404,11 +407,14 @@ class TargetIdentifier {
   using Candidate = TargetCandidate<Scalar>;
   using Result = IdentifyResult<Scalar>;
 
-  /// nullopt when config.validate() != Ok. Allocates the body learner and the histogram models.
-  [[nodiscard]] static std::optional<TargetIdentifier> create(const Config& config) {
-    if (config.validate() != TargetIdentifierError::Ok) return std::nullopt;
+  /// An identifier for a valid config, else why not (config.validate()). Allocates the body
+  /// learner and the histogram models.
+  [[nodiscard]] static Expected<TargetIdentifier, TargetIdentifierError> create(
+      const Config& config) {
+    if (const TargetIdentifierError e = config.validate(); e != TargetIdentifierError::Ok)
+      return unexpected(e);
     auto learner = BodyModelLearner<Scalar>::create(config.body);
-    if (!learner) return std::nullopt;
+    if (!learner) return unexpected(TargetIdentifierError::InvalidBodyConfig);
     return TargetIdentifier(config, std::move(*learner));
   }
 
@@ -570,7 +576,9 @@ class TargetIdentifier {
     s.body_status = bs.status;
     s.has_pb = bs.ok() && std::isfinite(bs.score);
     s.pb = s.has_pb ? bs.score : Scalar(0);
-    const CombinedConfidence<Scalar> cc = combine_confidence(s.pc, s.has_pc, s.pb, s.has_pb, config_.beta);
+    const CombinedConfidence<Scalar> cc = combine_confidence<Scalar>(
+        s.has_pc ? std::optional<Scalar>(s.pc) : std::nullopt,
+        s.has_pb ? std::optional<Scalar>(s.pb) : std::nullopt, config_.beta);
     s.cues = cc.cues;
     s.p = cc.p;
     if (cc.cues == CueSet::None) {

@@ -35,26 +35,25 @@
 #include <limits>
 #include <type_traits>
 
+#include "pfollow/detail/math.hpp"
+
 namespace pfollow {
 
-/// Why a TriangulationConfig is invalid (Ok = valid).
-enum class TriangulationError {
+/// Outcome of TriangulationConfig::validate() (Ok, InvalidBaseline, InvalidMaxRange) and of
+/// triangulate() (any). When several apply, the first in this order is reported.
+enum class TriangulationStatus {
   Ok,
-  InvalidBaseline,  ///< baseline_m is not finite or not > 0
-  InvalidMaxRange,  ///< max_range_m is NaN or not > 0 (+inf is valid: no limit)
+  InvalidBaseline,  ///< config.baseline_m not finite or not > 0
+  InvalidMaxRange,  ///< config.max_range_m NaN or not > 0 (+inf is valid: no limit)
+  NonFiniteInput,   ///< a bearing (or, in predict_bearings, a coordinate) is NaN or infinite
+  BehindBaseline,   ///< L or R outside (0, pi) (|beta| >= pi/2: a ray points backwards), or x <= 0
+  RaysDoNotMeet,    ///< L + R >= pi (beta_left >= beta_right): parallel or diverging rays
+  BeyondMaxRange,   ///< d > config.max_range_m (or d not representable)
+  InvalidSigma,     ///< uncertainty / planar target only: a sigma is negative or not finite
+  /// l, r or d underflows to 0 (a baseline of a few denormals): no positive distance is
+  /// representable. Checked after BeyondMaxRange.
+  Underflow,
 };
-
-[[nodiscard]] constexpr const char* to_string(TriangulationError e) noexcept {
-  switch (e) {
-    case TriangulationError::Ok:
-      return "Ok";
-    case TriangulationError::InvalidBaseline:
-      return "InvalidBaseline";
-    case TriangulationError::InvalidMaxRange:
-      return "InvalidMaxRange";
-  }
-  return "Unknown";
-}
 
 /// Geometry of the camera pair.
 template <typename Scalar = double>
@@ -66,30 +65,15 @@ struct TriangulationConfig {
   /// rays give a status instead of an absurd distance. +inf disables the limit.
   Scalar max_range_m = 100;
 
-  [[nodiscard]] constexpr TriangulationError validate() const noexcept {
+  [[nodiscard]] constexpr TriangulationStatus validate() const noexcept {
     if (!(baseline_m > 0 && baseline_m <= std::numeric_limits<Scalar>::max()))
-      return TriangulationError::InvalidBaseline;
-    if (!(max_range_m > 0)) return TriangulationError::InvalidMaxRange;
-    return TriangulationError::Ok;
+      return TriangulationStatus::InvalidBaseline;
+    if (!(max_range_m > 0)) return TriangulationStatus::InvalidMaxRange;
+    return TriangulationStatus::Ok;
   }
 };
 using TriangulationConfigd = TriangulationConfig<double>;
 using TriangulationConfigf = TriangulationConfig<float>;
-
-/// Outcome of triangulate(). When several apply, the first in this order is reported.
-enum class TriangulationStatus {
-  Ok,
-  InvalidBaseline,  ///< config.baseline_m not finite or not > 0
-  InvalidMaxRange,  ///< config.max_range_m NaN or not > 0
-  NonFiniteInput,   ///< a bearing (or, in predict_bearings, a coordinate) is NaN or infinite
-  BehindBaseline,   ///< L or R outside (0, pi) (|beta| >= pi/2: a ray points backwards), or x <= 0
-  RaysDoNotMeet,    ///< L + R >= pi (beta_left >= beta_right): parallel or diverging rays
-  BeyondMaxRange,   ///< d > config.max_range_m (or d not representable)
-  InvalidSigma,     ///< uncertainty / planar target only: a sigma is negative or not finite
-  /// l, r or d underflows to 0 (a baseline of a few denormals): no positive distance is
-  /// representable. Checked after BeyondMaxRange.
-  Underflow,
-};
 
 [[nodiscard]] constexpr const char* to_string(TriangulationStatus s) noexcept {
   switch (s) {
@@ -178,14 +162,6 @@ using BearingPredictionf = BearingPrediction<float>;
 
 namespace detail {
 
-template <typename T>
-struct TriangulationNonDeduced {
-  using type = T;
-};
-/// Keeps the scalar arguments out of template deduction (Scalar comes from the config).
-template <typename T>
-using triangulation_scalar_t = typename TriangulationNonDeduced<T>::type;
-
 /// Trigonometric terms shared by triangulate() and triangulation_uncertainty().
 template <typename Scalar>
 struct TriangulationTerms {
@@ -199,9 +175,7 @@ struct TriangulationTerms {
 /// Bearing wrapped into [-pi, pi] (unchanged when already there, so no rounding is added).
 template <typename Scalar>
 [[nodiscard]] inline Scalar wrap_bearing(Scalar beta) noexcept {
-  constexpr Scalar pi = static_cast<Scalar>(3.14159265358979323846264338327950288L);
-  constexpr Scalar two_pi = static_cast<Scalar>(6.28318530717958647692528676655900577L);
-  return std::abs(beta) > pi ? std::remainder(beta, two_pi) : beta;
+  return std::abs(beta) > kPi<Scalar> ? std::remainder(beta, kTwoPi<Scalar>) : beta;
 }
 
 template <typename Scalar>
@@ -217,15 +191,7 @@ template <typename Scalar>
     const TriangulationConfig<Scalar>& config, Scalar beta_left, Scalar beta_right,
     TriangulationTerms<Scalar>& t) noexcept {
   using Status = TriangulationStatus;
-  constexpr Scalar half_pi = static_cast<Scalar>(1.57079632679489661923132169163975144L);
-  switch (config.validate()) {
-    case TriangulationError::Ok:
-      break;
-    case TriangulationError::InvalidBaseline:
-      return triangulation_failure<Scalar>(Status::InvalidBaseline);
-    case TriangulationError::InvalidMaxRange:
-      return triangulation_failure<Scalar>(Status::InvalidMaxRange);
-  }
+  if (const Status e = config.validate(); e != Status::Ok) return triangulation_failure<Scalar>(e);
   if (!std::isfinite(beta_left) || !std::isfinite(beta_right))
     return triangulation_failure<Scalar>(Status::NonFiniteInput);
   const Scalar bl = wrap_bearing(beta_left);
@@ -269,8 +235,8 @@ template <typename Scalar>
   res.bearing_rad = std::atan2(y, x);
   res.x_m = x;
   res.y_m = y;
-  res.interior_left_rad = half_pi + bl;
-  res.interior_right_rad = half_pi - br;
+  res.interior_left_rad = kHalfPi<Scalar> + bl;
+  res.interior_right_rad = kHalfPi<Scalar> - br;
   return res;
 }
 
@@ -282,8 +248,8 @@ template <typename Scalar>
 /// BehindBaseline, RaysDoNotMeet, BeyondMaxRange, Underflow. noexcept, no allocation.
 template <typename Scalar>
 [[nodiscard]] inline TriangulationResult<Scalar> triangulate(
-    const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
-    detail::triangulation_scalar_t<Scalar> beta_right_rad) noexcept {
+    const TriangulationConfig<Scalar>& config, detail::non_deduced_t<Scalar> beta_left_rad,
+    detail::non_deduced_t<Scalar> beta_right_rad) noexcept {
   detail::TriangulationTerms<Scalar> t;
   return detail::triangulate_impl(config, beta_left_rad, beta_right_rad, t);
 }
@@ -307,8 +273,8 @@ template <typename Scalar>
 /// max_range_m).
 template <typename Scalar>
 [[nodiscard]] inline TriangulationUncertainty<Scalar> triangulation_uncertainty(
-    const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
-    detail::triangulation_scalar_t<Scalar> beta_right_rad,
+    const TriangulationConfig<Scalar>& config, detail::non_deduced_t<Scalar> beta_left_rad,
+    detail::non_deduced_t<Scalar> beta_right_rad,
     const TriangulationNoise<Scalar>& noise) noexcept {
   TriangulationUncertainty<Scalar> u{};
   detail::TriangulationTerms<Scalar> t;
@@ -420,10 +386,9 @@ template <typename Scalar>
 /// allocation.
 template <typename Scalar>
 [[nodiscard]] inline TriangulationResult<Scalar> triangulate_planar_target(
-    const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> beta_left_rad,
-    detail::triangulation_scalar_t<Scalar> beta_right_rad,
-    detail::triangulation_scalar_t<Scalar> left_sigma_rad,
-    detail::triangulation_scalar_t<Scalar> right_sigma_rad) noexcept {
+    const TriangulationConfig<Scalar>& config, detail::non_deduced_t<Scalar> beta_left_rad,
+    detail::non_deduced_t<Scalar> beta_right_rad, detail::non_deduced_t<Scalar> left_sigma_rad,
+    detail::non_deduced_t<Scalar> right_sigma_rad) noexcept {
   detail::TriangulationTerms<Scalar> t;
   TriangulationResult<Scalar> res =
       detail::triangulate_impl(config, beta_left_rad, beta_right_rad, t);
@@ -470,8 +435,8 @@ template <typename Scalar>
 /// returns the point up to rounding.
 template <typename Scalar>
 [[nodiscard]] inline BearingPrediction<Scalar> predict_bearings(
-    const TriangulationConfig<Scalar>& config, detail::triangulation_scalar_t<Scalar> x_m,
-    detail::triangulation_scalar_t<Scalar> y_m) noexcept {
+    const TriangulationConfig<Scalar>& config, detail::non_deduced_t<Scalar> x_m,
+    detail::non_deduced_t<Scalar> y_m) noexcept {
   BearingPrediction<Scalar> p{};
   const Scalar w = config.baseline_m;
   if (!(w > 0 && w <= std::numeric_limits<Scalar>::max())) {

@@ -10,9 +10,29 @@
 #include <optional>
 
 #include "pfollow/diff_drive.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/pid.hpp"
 
 namespace pfollow {
+
+/// Why a WheelSpeedLoopConfig is invalid (Ok = valid).
+enum class WheelLoopConfigError : std::uint8_t {
+  Ok,
+  InvalidPid,          ///< pid.validate() != PidConfigError::Ok
+  InvalidFeedForward,  ///< feed_forward_duty_per_mps negative or not finite
+};
+
+[[nodiscard]] constexpr const char* to_string(WheelLoopConfigError e) noexcept {
+  switch (e) {
+    case WheelLoopConfigError::Ok:
+      return "Ok";
+    case WheelLoopConfigError::InvalidPid:
+      return "InvalidPid";
+    case WheelLoopConfigError::InvalidFeedForward:
+      return "InvalidFeedForward";
+  }
+  return "Unknown";
+}
 
 /// Configuration of a WheelSpeedLoop.
 template <typename Scalar = double>
@@ -34,10 +54,13 @@ struct WheelSpeedLoopConfig {
   /// the encoder noise while the robot stands).
   bool zero_at_rest = true;
 
-  [[nodiscard]] bool valid() const noexcept {
-    return pid.validate() == PidConfigError::Ok && feed_forward_duty_per_mps >= 0 &&
-           std::isfinite(feed_forward_duty_per_mps);
+  [[nodiscard]] WheelLoopConfigError validate() const noexcept {
+    if (pid.validate() != PidConfigError::Ok) return WheelLoopConfigError::InvalidPid;
+    if (!(feed_forward_duty_per_mps >= 0) || !std::isfinite(feed_forward_duty_per_mps))
+      return WheelLoopConfigError::InvalidFeedForward;
+    return WheelLoopConfigError::Ok;
   }
+  [[nodiscard]] bool valid() const noexcept { return validate() == WheelLoopConfigError::Ok; }
 };
 using WheelSpeedLoopConfigd = WheelSpeedLoopConfig<double>;
 using WheelSpeedLoopConfigf = WheelSpeedLoopConfig<float>;
@@ -74,11 +97,14 @@ template <typename Scalar = double>
 class WheelSpeedLoop {
  public:
   using Config = WheelSpeedLoopConfig<Scalar>;
-  [[nodiscard]] static std::optional<WheelSpeedLoop> create(const Config& c) noexcept {
-    if (!c.valid()) return std::nullopt;
+  /// A loop for a valid config, else why not (c.validate()).
+  [[nodiscard]] static Expected<WheelSpeedLoop, WheelLoopConfigError> create(
+      const Config& c) noexcept {
+    if (const WheelLoopConfigError e = c.validate(); e != WheelLoopConfigError::Ok)
+      return unexpected(e);
     auto l = Pid<Scalar>::create(c.pid);
     auto r = Pid<Scalar>::create(c.pid);
-    if (!l || !r) return std::nullopt;
+    if (!l || !r) return unexpected(WheelLoopConfigError::InvalidPid);
     return WheelSpeedLoop(c, *l, *r);
   }
 

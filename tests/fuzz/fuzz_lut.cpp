@@ -27,9 +27,8 @@ void run(pfollow::fuzz::FuzzInput& in) {
             "set_node accepts exactly the in-grid finite values");
   }
   (void)b.set_reference({in.scalar<Scalar>(), in.scalar<Scalar>()});
-  pfollow::LutError err = pfollow::LutError::Ok;
-  const auto lut = b.build_lut(&err);
-  require(lut.has_value() == (err == pfollow::LutError::Ok), "nullopt exactly with an error");
+  const auto lut = b.build_lut();
+  require(lut.has_value() == (lut.error() == pfollow::LutError::Ok), "empty exactly with an error");
   if (!lut) return;
   const auto& d = lut->data();
   for (std::size_t k = 0; k < d.delta_pan_rad.size(); ++k)

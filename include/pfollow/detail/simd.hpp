@@ -5,8 +5,7 @@
 /// AVX-512 F + BW + VL + DQ + VNNI (e.g. `-march=native` on a Zen 4 or Ice Lake), else AVX2 when it
 /// targets AVX2 + FMA, else SSE2 (always on x86-64), else portable scalar code.
 /// `PFOLLOW_FORCE_SCALAR` (a macro, or the CMake option of the same name on the pfollow target)
-/// forces the scalar path everywhere; the older `PFOLLOW_CLUT_NO_SIMD` means the same. There is no
-/// run-time dispatch.
+/// forces the scalar path everywhere. There is no run-time dispatch.
 ///
 /// On GCC and Clang for x86 the AVX2 and AVX-512 kernels are compiled in every build, with
 /// `__attribute__((target(...)))` on each kernel function, so that a test binary built without
@@ -16,10 +15,6 @@
 #pragma once
 
 #include <cstdint>
-
-#if defined(PFOLLOW_CLUT_NO_SIMD) && !defined(PFOLLOW_FORCE_SCALAR)
-#define PFOLLOW_FORCE_SCALAR 1
-#endif
 
 #if !defined(PFOLLOW_FORCE_SCALAR) && \
     (defined(__SSE2__) || defined(_M_X64) || (defined(_M_IX86_FP) && _M_IX86_FP >= 2))
@@ -83,13 +78,13 @@ enum class SimdIsa : std::uint8_t {
 [[nodiscard]] constexpr const char* to_string(SimdIsa isa) noexcept {
   switch (isa) {
     case SimdIsa::Scalar:
-      return "scalar";
+      return "Scalar";
     case SimdIsa::Sse2:
-      return "SSE2";
+      return "Sse2";
     case SimdIsa::Avx2:
-      return "AVX2";
+      return "Avx2";
     case SimdIsa::Avx512:
-      return "AVX-512";
+      return "Avx512";
   }
   return "Unknown";
 }

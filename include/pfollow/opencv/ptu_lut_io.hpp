@@ -44,9 +44,9 @@
 namespace pfollow::opencv {
 
 /// Value of the "format" field.
-inline constexpr const char* lut_format_name = "pfollow.ptu_lut";
+inline constexpr const char* kLutFormatName = "pfollow.ptu_lut";
 /// Value of the "version" field written by this header, and the only one it reads.
-inline constexpr int lut_format_version = 1;
+inline constexpr int kLutFormatVersion = 1;
 
 /// Outcome of loading (and, for CannotOpen, saving) a LUT file.
 enum class LutFileStatus : std::uint8_t {
@@ -54,7 +54,7 @@ enum class LutFileStatus : std::uint8_t {
   CannotOpen,  ///< the file cannot be opened, read or written (missing, a directory, no permission)
   Malformed,   ///< not YAML, not cv::FileStorage YAML, a field missing or of the wrong type, wrong
                ///< format name
-  UnsupportedVersion,  ///< "version" is an integer other than lut_format_version
+  UnsupportedVersion,  ///< "version" is an integer other than kLutFormatVersion
   GridMismatch,  ///< the file's image size or grid step differ from the caller's expected grid
   InvalidData,  ///< well-formed but invalid: bad grid, matrix sizes, NaN/inf or out-of-range value,
                 ///< bad mask
@@ -64,23 +64,23 @@ enum class LutFileStatus : std::uint8_t {
 [[nodiscard]] constexpr const char* to_string(LutFileStatus s) noexcept {
   switch (s) {
     case LutFileStatus::Ok:
-      return "ok";
+      return "Ok";
     case LutFileStatus::CannotOpen:
-      return "cannot open the file";
+      return "CannotOpen";
     case LutFileStatus::Malformed:
-      return "malformed LUT file";
+      return "Malformed";
     case LutFileStatus::UnsupportedVersion:
-      return "unsupported LUT file version";
+      return "UnsupportedVersion";
     case LutFileStatus::GridMismatch:
-      return "LUT grid differs from the expected one";
+      return "GridMismatch";
     case LutFileStatus::InvalidData:
-      return "invalid LUT data";
+      return "InvalidData";
     case LutFileStatus::CameraMismatch:
-      return "LUT file made for another camera";
+      return "CameraMismatch";
     case LutFileStatus::ImageSizeMismatch:
-      return "LUT file made for another image size";
+      return "ImageSizeMismatch";
   }
-  return "unknown";
+  return "Unknown";
 }
 
 /// What the camera that loads a LUT expects of the file: a LUT measured for the other camera of a
@@ -115,6 +115,32 @@ inline std::string format_double(double x) {
 inline std::string describe(const LutGrid& g) {
   return std::to_string(g.image_width) + "x" + std::to_string(g.image_height) + " px, step " +
          std::to_string(g.step_px) + " px";
+}
+
+/// A LUT error for a message to the file's user: its name and what it means.
+inline std::string describe(LutError e) {
+  const char* what = "";
+  switch (e) {
+    case LutError::Ok:
+      break;
+    case LutError::InvalidImageSize:
+      what = "image width and height must be in [2, 65536]";
+      break;
+    case LutError::InvalidGridStep:
+      what = "grid step must be >= 1 px and give at most 2^24 nodes";
+      break;
+    case LutError::SizeMismatch:
+      what = "node arrays do not match the grid's node count";
+      break;
+    case LutError::NonFiniteValue:
+      what = "a node value is not finite";
+      break;
+    case LutError::NoMeasuredNode:
+      what = "no node was measured";
+      break;
+  }
+  const std::string name = pfollow::to_string(e);
+  return *what ? name + " (" + what + ")" : name;
 }
 
 /// A mandatory integer field; `parent` prefixes the name in messages ("delta_pan_rad.rows").
@@ -251,16 +277,16 @@ LutFileResult<Scalar> decode(const std::string& yaml, const std::optional<LutGri
   const cv::FileNode format = root["format"];
   if (format.empty()) return fail(LutFileStatus::Malformed, "missing field 'format'");
   if (!format.isString()) return fail(LutFileStatus::Malformed, "field 'format' is not a string");
-  if (format.string() != lut_format_name)
+  if (format.string() != kLutFormatName)
     return fail(LutFileStatus::Malformed,
-                "field 'format' is '" + format.string() + "', expected '" + lut_format_name + "'");
+                "field 'format' is '" + format.string() + "', expected '" + kLutFormatName + "'");
   std::string error;
   int version = 0;
   if (!read_int(root, "version", version, error)) return fail(LutFileStatus::Malformed, error);
-  if (version != lut_format_version)
+  if (version != kLutFormatVersion)
     return fail(LutFileStatus::UnsupportedVersion, "field 'version' is " + std::to_string(version) +
                                                        ", this reader supports version " +
-                                                       std::to_string(lut_format_version));
+                                                       std::to_string(kLutFormatVersion));
   const cv::FileNode name = root["camera_name"];
   if (!name.empty()) {
     if (!name.isString())
@@ -280,7 +306,7 @@ LutFileResult<Scalar> decode(const std::string& yaml, const std::optional<LutGri
   if (const LutError e = g.validate(); e != LutError::Ok)
     return fail(LutFileStatus::InvalidData,
                 "fields 'image_width', 'image_height', 'grid_step_px' (" + describe(g) +
-                    "): " + pfollow::to_string(e));
+                    "): " + describe(e));
   if (expected_camera != nullptr &&
       (expected_camera->image_width_px != 0 || expected_camera->image_height_px != 0) &&
       (g.image_width != expected_camera->image_width_px ||
@@ -330,7 +356,7 @@ LutFileResult<Scalar> decode(const std::string& yaml, const std::optional<LutGri
   }
   if (const LutError e = data.validate(); e != LutError::Ok)
     return fail(LutFileStatus::InvalidData,
-                std::string("LUT data: ") + pfollow::to_string(e) +
+                std::string("LUT data: ") + describe(e) +
                     (e == LutError::NoMeasuredNode ? " (field 'measured' is all 0)" : ""));
   r.lut = PtuLut<Scalar>::create(std::move(data));
   if (!r.lut) return fail(LutFileStatus::InvalidData, "LUT data rejected by PtuLut::create");
@@ -362,8 +388,8 @@ template <typename Scalar>
   fs.writeComment(
       "pfollow PTU look-up table (paper 1, Sec. III): per grid node, the (pan, tilt) move in rad");
   fs.writeComment("that brings the node pixel to the image centre ((W-1)/2, (H-1)/2).");
-  fs << "format" << lut_format_name;
-  fs << "version" << lut_format_version;
+  fs << "format" << kLutFormatName;
+  fs << "version" << kLutFormatVersion;
   // cv::write, not operator<<: the latter reads a leading '{', '[', '}' or ']' as structure syntax.
   cv::write(fs, "camera_name", camera_name);
   fs << "image_width" << g.image_width;
