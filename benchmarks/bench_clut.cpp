@@ -1,14 +1,17 @@
 // CLUT segmentation + centre of mass (paper 1, Sec. V): pfollow::segment_clut beside the obvious
 // OpenCV pipelines, on a 160 x 240 search window inside a 640 x 480 frame and on the whole frame.
-//   A1: split -> convertTo 32F -> R + G + B -> divide -> convertTo 8U (x255) -> two cv::LUT ->
+//   OpenCV LUT: split -> convertTo 32F -> R + G + B -> divide -> convertTo 8U (x255) -> two cv::LUT
+//   ->
 //       bitwise_and (and the background test S >= min_intensity_sum) -> cv::moments(mask, true)
-//   B1: as A1 up to r8 / g8, then cv::calcBackProject on a 256 x 256 (r8, g8) table -> moments.
-//   ReadPass: the memory floor, a vectorised sum of every byte of the same pixels (psadbw).
+//   OpenCV back projection: as the LUT form up to r8 / g8, then cv::calcBackProject on a 256 x 256
+//   (r8, g8) table -> moments. ReadPass: the memory floor, a vectorised sum of every byte of the
+//   same pixels (psadbw).
 // Single-threaded OpenCV. Before timing, main() checks that all give the same pixel count and
-// coordinate sums. Counters: Mpx_per_s, and on ours speedup_vs_A1 / speedup_vs_B1 and x_read_pass
-// (ratio of the mean thread-CPU times per iteration measured in this run; the OpenCV and read-pass
-// benchmarks run first). Every kernel this build has and this CPU runs is timed too (scalar
-// reference, SSE2 divisions, AVX2 and AVX-512 thresholds); segment_clut runs simd_isa()'s.
+// coordinate sums. Counters: Mpx_per_s, and on ours speedup_vs_opencv_lut / speedup_vs_backproject
+// and x_read_pass (ratio of the mean thread-CPU times per iteration measured in this run; the
+// OpenCV and read-pass benchmarks run first). Every kernel this build has and this CPU runs is
+// timed too (scalar reference, SSE2 divisions, AVX2 and AVX-512 thresholds); segment_clut runs
+// simd_isa()'s.
 #include <benchmark/benchmark.h>
 
 #if defined(__AVX2__)
@@ -87,13 +90,13 @@ Sums moments_sums(const cv::Moments& m, const cv::Rect& roi) {
   return out;
 }
 
-Sums run_a1(const cv::Rect& roi, OpenCvScratch& s) {
+Sums run_opencv_lut(const cv::Rect& roi, OpenCvScratch& s) {
   Fixture& f = fixture();
   return moments_sums(
-      pfollow::bench::opencv_a1_moments(f.frame(roi), f.tables, f.clut.min_intensity_sum, s), roi);
+      pfollow::bench::opencv_lut_moments(f.frame(roi), f.tables, f.clut.min_intensity_sum, s), roi);
 }
 
-Sums run_b1(const cv::Rect& roi, OpenCvScratch& s) {
+Sums run_backproject(const cv::Rect& roi, OpenCvScratch& s) {
   Fixture& f = fixture();
   opencv_chroma(f.frame(roi), s, f.clut.min_intensity_sum);
   const cv::Mat images[] = {s.r8, s.g8};
@@ -173,26 +176,26 @@ std::string name_of(int which) {
   return which == 0 ? "window" : "full";
 }
 
-void BM_OpenCV_A1(benchmark::State& state) {
+void BM_OpenCV_Lut(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
   OpenCvScratch s;
-  timed_loop(state, "A1_" + name_of(which), roi_of(which),
-             [&] { return run_a1(roi_of(which), s); });
+  timed_loop(state, "opencv_lut_" + name_of(which), roi_of(which),
+             [&] { return run_opencv_lut(roi_of(which), s); });
 }
 
-void BM_OpenCV_B1_BackProject(benchmark::State& state) {
+void BM_OpenCV_BackProject(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
   OpenCvScratch s;
-  timed_loop(state, "B1_" + name_of(which), roi_of(which),
-             [&] { return run_b1(roi_of(which), s); });
+  timed_loop(state, "backproject_" + name_of(which), roi_of(which),
+             [&] { return run_backproject(roi_of(which), s); });
 }
 
 void BM_Pfollow_SegmentClut(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
   const std::string key = name_of(which);
   timed_loop(state, "ours_" + key, roi_of(which), [&] { return run_ours(roi_of(which)); });
-  ratio_counter(state, "speedup_vs_A1", "A1_" + key, "ours_" + key);
-  ratio_counter(state, "speedup_vs_B1", "B1_" + key, "ours_" + key);
+  ratio_counter(state, "speedup_vs_opencv_lut", "opencv_lut_" + key, "ours_" + key);
+  ratio_counter(state, "speedup_vs_backproject", "backproject_" + key, "ours_" + key);
   ratio_counter(state, "x_read_pass", "ours_" + key, "read_" + key);
   state.SetLabel(pfollow::to_string(pfollow::simd_isa()));
 }
@@ -219,13 +222,13 @@ void BM_Pfollow_Kernel(benchmark::State& state) {
   const std::string name = ks[ki].first + "_" + key;
   state.SetLabel(ks[ki].first);
   timed_loop(state, name, roi_of(which), [&] { return run_kernel(ks[ki].second, roi_of(which)); });
-  ratio_counter(state, "speedup_vs_A1", "A1_" + key, name);
+  ratio_counter(state, "speedup_vs_opencv_lut", "opencv_lut_" + key, name);
   ratio_counter(state, "x_read_pass", name, "read_" + key);
 }
 
 // range(0): 0 = 160 x 240 search window, 1 = whole 640 x 480 frame.
-BENCHMARK(BM_OpenCV_A1)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_OpenCV_B1_BackProject)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_OpenCV_Lut)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_OpenCV_BackProject)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ReadPass)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_SegmentClut)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 // range(1): 0 scalar, 1 SSE2, 2 AVX2, 3 AVX-512 (skipped where the CPU lacks it).
@@ -243,19 +246,20 @@ int main(int argc, char** argv) {
   for (int which = 0; which < 2; ++which) {
     OpenCvScratch s;
     const Sums ours = run_ours(roi_of(which));
-    const Sums a1 = run_a1(roi_of(which), s);
-    const Sums b1 = run_b1(roi_of(which), s);
+    const Sums lut = run_opencv_lut(roi_of(which), s);
+    const Sums backproject = run_backproject(roi_of(which), s);
     bool kernels_agree = true;
     for (const auto& k : kernels())
       kernels_agree = kernels_agree && same(run_kernel(k.second, roi_of(which)), ours);
     std::printf(
-        "%s: ours count %lld sum_u %lld sum_v %lld | A1 %lld %lld %lld | B1 %lld %lld %lld\n",
+        "%s: ours count %lld sum_u %lld sum_v %lld | OpenCV LUT %lld %lld %lld | back projection "
+        "%lld %lld %lld\n",
         name_of(which).c_str(), static_cast<long long>(ours.count),
         static_cast<long long>(ours.sum_u), static_cast<long long>(ours.sum_v),
-        static_cast<long long>(a1.count), static_cast<long long>(a1.sum_u),
-        static_cast<long long>(a1.sum_v), static_cast<long long>(b1.count),
-        static_cast<long long>(b1.sum_u), static_cast<long long>(b1.sum_v));
-    if (!same(ours, a1) || !same(ours, b1) || !kernels_agree || ours.count == 0) {
+        static_cast<long long>(lut.count), static_cast<long long>(lut.sum_u),
+        static_cast<long long>(lut.sum_v), static_cast<long long>(backproject.count),
+        static_cast<long long>(backproject.sum_u), static_cast<long long>(backproject.sum_v));
+    if (!same(ours, lut) || !same(ours, backproject) || !kernels_agree || ours.count == 0) {
       std::fprintf(stderr, "MISMATCH between pfollow and OpenCV on %s\n", name_of(which).c_str());
       return 1;
     }

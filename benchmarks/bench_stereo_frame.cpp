@@ -2,9 +2,9 @@
 // search-window updates, 160 x 240 windows in 640 x 480 frames, the search windows moved by the
 // units' motion, two LUT centring moves, the blobs' angular spread, the law-of-sines
 // triangulation), then FollowController, wheel_setpoints and WheelSpeedLoop. The baseline does the
-// same steps with the obvious OpenCV CLUT code ("A1": split, convertTo, divide, convertTo 8U, two
-// cv::LUT, bitwise_and, cv::moments) in place of the trackers. Target: ours <= 10 % of the
-// baseline. main() checks once, outside the timing, that both give the same centroids.
+// same steps with the obvious OpenCV CLUT code ("OpenCV LUT" form: split, convertTo, divide,
+// convertTo 8U, two cv::LUT, bitwise_and, cv::moments) in place of the trackers. Target: ours <= 10
+// % of the baseline. main() checks once, outside the timing, that both give the same centroids.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -124,9 +124,9 @@ struct Centroid {
 
 using OpenCvScratch = pfollow::bench::OpenCvClutScratch;
 
-Centroid a1_centroid(const Camera& c, const Fixture& f, OpenCvScratch& s) {
+Centroid opencv_lut_centroid(const Camera& c, const Fixture& f, OpenCvScratch& s) {
   const cv::Moments m =
-      pfollow::bench::opencv_a1_moments(c.frame(c.window), f.tables, f.clut.min_intensity_sum, s);
+      pfollow::bench::opencv_lut_moments(c.frame(c.window), f.tables, f.clut.min_intensity_sum, s);
   if (m.m00 < 1) return {};
   return {true, c.window.x + m.m10 / m.m00, c.window.y + m.m01 / m.m00};
 }
@@ -159,12 +159,12 @@ double ours_pair(Fixture& f) {
   return s.target.ok() ? drive(f, s.target.target) : -1.0;
 }
 
-void BM_OpenCV_A1_StereoFramePair(benchmark::State& state) {
+void BM_OpenCV_Lut_StereoFramePair(benchmark::State& state) {
   Fixture& f = fixture();
   OpenCvScratch sl, sr;
-  timed_loop(state, "a1", [&] {
-    const Centroid l = a1_centroid(f.left, f, sl);
-    const Centroid r = a1_centroid(f.right, f, sr);
+  timed_loop(state, "opencv_lut", [&] {
+    const Centroid l = opencv_lut_centroid(f.left, f, sl);
+    const Centroid r = opencv_lut_centroid(f.right, f, sr);
     return control_steps(f, l, r);
   });
 }
@@ -173,8 +173,8 @@ void BM_Pfollow_StereoFramePair(benchmark::State& state) {
   Fixture& f = fixture();
   const double ns = timed_loop(state, "ours", [&] { return ours_pair(f); });
   state.counters["us_per_pair"] = ns / 1e3;
-  pfollow::bench::ratio_counter(state, "share_of_A1", "ours", "a1");
-  pfollow::bench::ratio_counter(state, "speedup_vs_A1", "a1", "ours");
+  pfollow::bench::ratio_counter(state, "share_of_opencv_lut", "ours", "opencv_lut");
+  pfollow::bench::ratio_counter(state, "speedup_vs_opencv_lut", "opencv_lut", "ours");
 }
 
 void BM_Pfollow_StereoControlOnly(benchmark::State& state) {  // LUT x 2, triangulation, control
@@ -183,7 +183,7 @@ void BM_Pfollow_StereoControlOnly(benchmark::State& state) {  // LUT x 2, triang
   timed_loop(state, "control", [&] { return control_steps(f, l, r); });
 }
 
-BENCHMARK(BM_OpenCV_A1_StereoFramePair)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_OpenCV_Lut_StereoFramePair)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_StereoFramePair)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_StereoControlOnly)->Unit(benchmark::kNanosecond);
 
@@ -197,8 +197,9 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 2; ++i) {
     const Camera& c = i == 0 ? f.left : f.right;
     const pfollow::PtuTrackResultd& o = i == 0 ? step.left : step.right;
-    const Centroid a = a1_centroid(c, f, s);
-    std::printf("centroid ours (%.4f, %.4f) A1 (%.4f, %.4f)\n", o.blob.u, o.blob.v, a.u, a.v);
+    const Centroid a = opencv_lut_centroid(c, f, s);
+    std::printf("centroid ours (%.4f, %.4f) OpenCV LUT (%.4f, %.4f)\n", o.blob.u, o.blob.v, a.u,
+                a.v);
     if (!a.ok || !o.ok() || std::abs(a.u - o.blob.u) > 1e-9 || std::abs(a.v - o.blob.v) > 1e-9) {
       std::fprintf(stderr, "MISMATCH between pfollow and OpenCV centroids\n");
       return 1;

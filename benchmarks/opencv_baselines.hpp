@@ -1,8 +1,8 @@
 /// @file
 /// The OpenCV baselines that several benchmarks time against pfollow: the obvious OpenCV code for
-/// CLUT segmentation (paper 1, Sec. V), "A1": split -> convertTo 32F -> R + G + B -> divide ->
-/// convertTo 8U (x 255) -> two cv::LUT -> bitwise_and (and the background test
-/// S >= min_intensity_sum) -> cv::moments(mask, true).
+/// CLUT segmentation (paper 1, Sec. V), the "OpenCV LUT" form: split -> convertTo 32F -> R + G + B
+/// -> divide -> convertTo 8U (x 255) -> two cv::LUT -> bitwise_and (and the background test S >=
+/// min_intensity_sum) -> cv::moments(mask, true).
 #pragma once
 
 #include <algorithm>
@@ -56,10 +56,11 @@ inline void opencv_chroma(const cv::Mat& roi_bgr, OpenCvClutScratch& s, int min_
               cv::CMP_GE);  // not background
 }
 
-/// Baseline A1 on a BGR roi: the CLUT mask in s.mask and its binary moments (roi coordinates).
-[[nodiscard]] inline cv::Moments opencv_a1_moments(const cv::Mat& roi_bgr,
-                                                   const OpenCvClutTables& tables,
-                                                   int min_intensity_sum, OpenCvClutScratch& s) {
+/// The OpenCV LUT baseline on a BGR roi: the CLUT mask in s.mask and its binary moments (roi
+/// coordinates).
+[[nodiscard]] inline cv::Moments opencv_lut_moments(const cv::Mat& roi_bgr,
+                                                    const OpenCvClutTables& tables,
+                                                    int min_intensity_sum, OpenCvClutScratch& s) {
   opencv_chroma(roi_bgr, s, min_intensity_sum);
   cv::LUT(s.r8, tables.lut_r, s.mr);
   cv::LUT(s.g8, tables.lut_g, s.mg);
