@@ -607,7 +607,7 @@ TEMPLATE_TEST_CASE("LutCalibration: blob lost while probing or centering fails w
     CHECK(log.end == CalibrationCommandKind::Failed);
     CHECK(cal->phase() == CalibrationPhase::Failed);
     CHECK(cal->failure() == CalibrationFailure::BlobLostDuringCentering);
-    CHECK(std::string(to_string(cal->failure())) == "blob lost while centering");
+    CHECK(std::string(to_string(cal->failure())) == "BlobLostDuringCentering");
     CHECK_FALSE(cal->result());
     CHECK_FALSE(cal->reference());
     // Terminal: further frames change nothing.
