@@ -304,12 +304,24 @@ int run_follower(const Options& o, ex::OutputDir& out) {
   people_spec.width_px = d.source->width_px(), people_spec.height_px = d.source->height_px();
   if (d.rig)
     people_spec.mount_height_m = d.rig->mount_height_m, people_spec.tilt_rad = d.rig->pitch_rad;
-  auto people = d.cfg.depth_people ? pfollow::DepthPeopleTracker::create(
-                                         ex::depth_people_config(people_spec), people_spec.width_px,
-                                         people_spec.height_px)
-                                   : std::nullopt;
-  if (!follower || !wheels || (d.cfg.depth_people && !people))
-    return std::fprintf(stderr, "%s: invalid follower configuration\n", kProgram), 1;
+  std::optional<pfollow::DepthPeopleTracker> people;
+  if (d.cfg.depth_people) {
+    auto tracker = pfollow::DepthPeopleTracker::create(ex::depth_people_config(people_spec),
+                                                       people_spec.width_px, people_spec.height_px);
+    if (!tracker)
+      return std::fprintf(stderr, "%s: invalid people-from-depth configuration: %s\n", kProgram,
+                          pfollow::to_string(tracker.error())),
+             1;
+    people.emplace(std::move(*tracker));
+  }
+  if (!follower)
+    return std::fprintf(stderr, "%s: invalid follower configuration: %s\n", kProgram,
+                        pfollow::to_string(follower.error())),
+           1;
+  if (!wheels)
+    return std::fprintf(stderr, "%s: invalid wheel loop configuration: %s\n", kProgram,
+                        pfollow::to_string(wheels.error())),
+           1;
   ex::RgbdSession session(*d.source, *d.base, *d.clock, *follower, *wheels, d.cfg.wheel_dt_s,
                           1.0 / d.cfg.sensor.frame_rate_hz);
   session.drive_by_steering_commands(d.steering != nullptr);

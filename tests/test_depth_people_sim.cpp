@@ -143,9 +143,9 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
     allocations += count.allocations();
     REQUIRE(r.ok());
     // Truth pixels per player; overlaps with each detection.
-    std::array<std::array<std::int64_t, pfollow::kMaxDepthPeople + 1>, pfollow::max_players + 1>
+    std::array<std::array<std::int64_t, pfollow::kMaxDepthPeople + 1>, pfollow::kMaxPlayers + 1>
         inter{};
-    std::array<std::int64_t, pfollow::max_players + 1> truth_px{};
+    std::array<std::int64_t, pfollow::kMaxPlayers + 1> truth_px{};
     std::array<std::int64_t, pfollow::kMaxDepthPeople + 1> det_px{};
     for (int v = 0; v < kH; ++v) {
       const auto* d = depth.row(v);
@@ -157,12 +157,12 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
       }
     }
     const auto& truth = sensor.truth();
-    std::array<int, pfollow::max_players + 1> match_of_player{};
+    std::array<int, pfollow::kMaxPlayers + 1> match_of_player{};
     std::array<bool, pfollow::kMaxDepthPeople + 1> used{};
     for (;;) {  // greedy one-to-one by IoU
       double best = 0.5;
       int bp = 0, bl = 0;
-      for (int p = 1; p <= pfollow::max_players; ++p) {
+      for (int p = 1; p <= pfollow::kMaxPlayers; ++p) {
         if (truth.person_of_player[static_cast<std::size_t>(p)] == sim::RgbdTruth::kNone ||
             match_of_player[static_cast<std::size_t>(p)] != 0)
           continue;
@@ -202,7 +202,7 @@ TEST_CASE("depth people on the simulator's hallway frames: recall, precision, st
         }
       return found;
     };
-    for (int p = 1; p <= pfollow::max_players; ++p) {
+    for (int p = 1; p <= pfollow::kMaxPlayers; ++p) {
       const int person = truth.person_of_player[static_cast<std::size_t>(p)];
       if (person == sim::RgbdTruth::kNone) continue;
       ++f.persons;
@@ -309,7 +309,7 @@ TEST_CASE("depth people tracker on simulated frames: ids kept, labels as player 
   tc.detector.packed_depth = true;
   auto tracker = pfollow::DepthPeopleTracker::create(tc, kW, kH);
   REQUIRE(tracker);
-  std::array<std::uint64_t, pfollow::max_players + 1> id_of_person{};  // world person -> id
+  std::array<std::uint64_t, pfollow::kMaxPlayers + 1> id_of_person{};  // world person -> id
   std::int64_t allocations = 0;
   for (int k = 0; k < 10; ++k) {
     pfollow::drivers::RgbdFrame frame;

@@ -293,21 +293,21 @@ using RgbdProgressFn = std::function<void(const char*, std::size_t, std::size_t)
     person_of.fill(-1);
     int target_slot = sim::RgbdTruth::kNone;
     if (people) {
-      std::array<std::array<int, max_players + 1>, max_players + 1> votes{};  // [label][player]
+      std::array<std::array<int, kMaxPlayers + 1>, kMaxPlayers + 1> votes{};  // [label][player]
       const cv::Mat& packed = session.frame().depth_packed;
       const ImageView labels = people->labels();
       for (int v = 0; v < packed.rows; ++v) {
         const auto* d = packed.ptr<std::uint16_t>(v);
         const std::uint8_t* l = labels.row(v);
         for (int u = 0; u < packed.cols; ++u)
-          if (l[u] >= 1 && l[u] <= max_players) ++votes[l[u]][packed_player_index(d[u])];
+          if (l[u] >= 1 && l[u] <= kMaxPlayers) ++votes[l[u]][packed_player_index(d[u])];
       }
       for (int k = 0; k < r.candidates; ++k) {
         const int label = people->people().people[static_cast<std::size_t>(k)].label;
-        if (label < 1 || label > max_players) continue;
+        if (label < 1 || label > kMaxPlayers) continue;
         const auto& vl = votes[static_cast<std::size_t>(label)];
         int best = 0;
-        for (int p = 1; p <= max_players; ++p)
+        for (int p = 1; p <= kMaxPlayers; ++p)
           if (vl[static_cast<std::size_t>(p)] > vl[static_cast<std::size_t>(best)]) best = p;
         const int person = vl[static_cast<std::size_t>(best)] > 0
                                ? truth.person_of_player[static_cast<std::size_t>(best)]
@@ -316,7 +316,7 @@ using RgbdProgressFn = std::function<void(const char*, std::size_t, std::size_t)
         if (person == 0) target_slot = k;
       }
       fr.target_visible = false;
-      for (int p = 1; p <= max_players; ++p)
+      for (int p = 1; p <= kMaxPlayers; ++p)
         fr.target_visible =
             fr.target_visible || truth.person_of_player[static_cast<std::size_t>(p)] == 0;
     } else {

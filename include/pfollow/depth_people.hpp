@@ -35,6 +35,7 @@
 #include "pfollow/body_model.hpp"
 #include "pfollow/clothing_regions.hpp"
 #include "pfollow/depth_frame.hpp"
+#include "pfollow/expected.hpp"
 #include "pfollow/image_view.hpp"
 
 namespace pfollow {
@@ -48,6 +49,8 @@ enum class DepthPeopleConfigError : std::uint8_t {
   InvalidHeights,     ///< point or person height bounds not ordered, or negative
   InvalidWidths,      ///< person width bounds not ordered, or not > 0
   InvalidStep,        ///< pixel_step outside [1, 16]
+  InvalidImageSize,   ///< create(): width or height outside [1, 4096]
+  InvalidTracking,    ///< DepthPeopleTracker: gate_m not > 0 and finite, or lose_frames < 1
 };
 
 [[nodiscard]] constexpr const char* to_string(DepthPeopleConfigError e) noexcept {
@@ -66,6 +69,10 @@ enum class DepthPeopleConfigError : std::uint8_t {
       return "InvalidWidths";
     case DepthPeopleConfigError::InvalidStep:
       return "InvalidStep";
+    case DepthPeopleConfigError::InvalidImageSize:
+      return "InvalidImageSize";
+    case DepthPeopleConfigError::InvalidTracking:
+      return "InvalidTracking";
   }
   return "Unknown";
 }
@@ -135,7 +142,7 @@ struct DepthPeopleConfig {
 inline constexpr double kAssumedStatureM = 1.70;
 
 /// Most people reported per frame (the Kinect SDK's player count).
-inline constexpr int kMaxDepthPeople = max_players;
+inline constexpr int kMaxDepthPeople = kMaxPlayers;
 
 /// One person found in the depth image.
 struct DepthPerson {
@@ -198,12 +205,14 @@ class DepthPeopleDetector {
  public:
   using Config = DepthPeopleConfig;
 
-  /// A detector for depth images of width x height (1..4096), nullopt for an invalid config.
-  [[nodiscard]] static std::optional<DepthPeopleDetector> create(const Config& c, int width,
-                                                                 int height) {
-    if (c.validate() != DepthPeopleConfigError::Ok || width < 1 || height < 1 || width > 4096 ||
-        height > 4096)
-      return std::nullopt;
+  /// A detector for depth images of width x height (1..4096), or why not.
+  [[nodiscard]] static Expected<DepthPeopleDetector, DepthPeopleConfigError> create(const Config& c,
+                                                                                     int width,
+                                                                                     int height) {
+    if (const DepthPeopleConfigError e = c.validate(); e != DepthPeopleConfigError::Ok)
+      return unexpected(e);
+    if (width < 1 || height < 1 || width > 4096 || height > 4096)
+      return unexpected(DepthPeopleConfigError::InvalidImageSize);
     return DepthPeopleDetector(c, width, height);
   }
 
@@ -309,7 +318,7 @@ class DepthPeopleDetector {
 
   /// Depth in mm of a pixel's value.
   [[nodiscard]] std::uint16_t mm(std::uint16_t raw) const noexcept {
-    return c_.packed_depth ? static_cast<std::uint16_t>(raw >> kinect_player_index_shift) : raw;
+    return c_.packed_depth ? static_cast<std::uint16_t>(raw >> kKinectPlayerIndexShift) : raw;
   }
 
   /// The ground coordinates of pixel (u, v) at depth z (m), with the fitted floor correction.
@@ -901,11 +910,14 @@ class DepthPeopleTracker {
     int lose_frames = 10;  ///< frames a lost person's id is kept
   };
 
-  [[nodiscard]] static std::optional<DepthPeopleTracker> create(const Config& c, int width,
-                                                                int height) {
-    if (!(c.gate_m > 0 && std::isfinite(c.gate_m)) || c.lose_frames < 1) return std::nullopt;
+  /// A tracker for depth images of width x height, or why not.
+  [[nodiscard]] static Expected<DepthPeopleTracker, DepthPeopleConfigError> create(const Config& c,
+                                                                                    int width,
+                                                                                    int height) {
+    if (!(c.gate_m > 0 && std::isfinite(c.gate_m)) || c.lose_frames < 1)
+      return unexpected(DepthPeopleConfigError::InvalidTracking);
     auto d = DepthPeopleDetector::create(c.detector, width, height);
-    if (!d) return std::nullopt;
+    if (!d) return unexpected(d.error());
     return DepthPeopleTracker(c, std::move(*d), width, height);
   }
 
@@ -968,7 +980,7 @@ class DepthPeopleTracker {
       std::uint16_t* o = packed_.data() + static_cast<std::size_t>(v) * width_;
       for (int u = 0; u < width_; ++u) {
         const int mm =
-            packed_in ? packed_depth_mm(in[u]) : std::min<int>(in[u], max_packed_depth_mm);
+            packed_in ? packed_depth_mm(in[u]) : std::min<int>(in[u], kMaxPackedDepthMm);
         o[u] = pack_kinect_depth(mm, l[u]);
       }
     }
