@@ -1,4 +1,4 @@
-// CLUT segmentation + centre of mass (paper 1, Sec. V): pfollow::segment_clut beside the obvious
+// CLUT segmentation + centre of mass ([P1] Sec. V): pfollow::segment_clut beside the obvious
 // OpenCV pipelines, on a 160 x 240 search window inside a 640 x 480 frame and on the whole frame.
 //   OpenCV LUT: split -> convertTo 32F -> R + G + B -> divide -> convertTo 8U (x255) -> two cv::LUT
 //   ->

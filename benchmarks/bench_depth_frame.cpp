@@ -1,4 +1,4 @@
-// Kinect v1 packed depth decode (paper 2, Sec. 2 and Fig. 2): pfollow::segment_players_packed
+// Kinect v1 packed depth decode ([P2] Sec. 2 and Fig. 2): pfollow::segment_players_packed
 // beside the obvious OpenCV code, on a 640 x 480 frame with six players (about a quarter of the
 // pixels).
 //   OpenCV: labels = packed AND 7 (cv::bitwise_and), depth = (packed - labels) / 8 (cv::subtract,

@@ -1,4 +1,4 @@
-// HS histogram (Eq. (1) of paper 2) + histogram intersection (Eq. (2), one region) with a player
+// HS histogram ([P2] Eq. (1)) + histogram intersection (Eq. (2), one region) with a player
 // mask: pfollow::HsHistogrammer::compute_into + histogram_intersection beside the OpenCV pipeline
 //   cvtColor(BGR2HSV) -> calcHist(30 x 32, ranges {0,180},{0,256}, mask) -> normalize(L1) ->
 //   compareHist(HISTCMP_INTERSECT)

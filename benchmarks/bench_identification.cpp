@@ -1,4 +1,4 @@
-// Motor identification (Kinect paper, Sec. 4.2: 200 velocity samples): time per identification of a
+// Motor identification ([P2] Sec. 4.2: 200 velocity samples): time per identification of a
 // 200-sample step test (the simulated wheel motor of examples/tune_wheel_pid: K 0.85, T 0.6 s,
 // delay 0.2 s, Ts 0.05 s, noise sd 0.01 m/s), beside the obvious OpenCV way.
 //   ARX(2,2,1): pfollow::identify_arx (column-scaled pivoted QR, condition check, stability, the

@@ -1,4 +1,4 @@
-// One "Follow me" RGB-D frame end to end (paper 2; target: <= 1 ms per frame): a rendered
+// One "Follow me" RGB-D frame end to end ([P2]; target: <= 1 ms per frame): a rendered
 // 640 x 480 BGR frame with six players (rectangle heads, shirts with sleeves, two trouser legs
 // each, distinct colours) and the matching packed Kinect v1 depth frame (player index bits),
 // skeletons from sim/body_pose.hpp (standing persons, the Kinect 1 m above the floor). Per frame:

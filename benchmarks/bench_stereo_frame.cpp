@@ -1,4 +1,4 @@
-// One stereo frame pair of paper 1's follower, end to end: pfollow::StereoFollower (two CLUT
+// One stereo frame pair of [P1]'s follower, end to end: pfollow::StereoFollower (two CLUT
 // search-window updates, 160 x 240 windows in 640 x 480 frames, the search windows moved by the
 // units' motion, two LUT centring moves, the blobs' angular spread, the law-of-sines
 // triangulation), then FollowController, wheel_setpoints and WheelSpeedLoop. The baseline does the

@@ -1,4 +1,4 @@
-// Benchmark: pfollow::triangulate (law of sines, paper 1 Eq. (1)-(2)) against the obvious OpenCV
+// Benchmark: pfollow::triangulate (law of sines, [P1] Eq. (1)-(2)) against the obvious OpenCV
 // way, intersecting the two rays by solving the 2x2 linear system [u_l, -u_r] (t, s)^T = Rc - Lc
 // with cv::solve (cv::Matx22d, DECOMP_LU) and taking the norm of the intersection. Both start from
 // the two bearings (so both pay for the sines and cosines) and both reject rays that do not meet in

@@ -1,6 +1,6 @@
 /// @file
 /// The OpenCV baselines that several benchmarks time against pfollow: the obvious OpenCV code for
-/// CLUT segmentation (paper 1, Sec. V), the "OpenCV LUT" form: split -> convertTo 32F -> R + G + B
+/// CLUT segmentation ([P1] Sec. V), the "OpenCV LUT" form: split -> convertTo 32F -> R + G + B
 /// -> divide -> convertTo 8U (x 255) -> two cv::LUT -> bitwise_and (and the background test S >=
 /// min_intensity_sum) -> cv::moments(mask, true).
 #pragma once

@@ -11,7 +11,7 @@
 // Skeleton protocol (the set's README): one BodyModelLearner per person from its first session
 // (actions a01-a13, all frames), each probe = one sequence of the second session (a14-a20, 200
 // sequences), ranked against the 10 models; rank-1 and rank-5 (chance 0.10 / 0.50). Baselines:
-// nearest neighbour on the median (height, arm, shoulder width), and paper 2's model as printed
+// nearest neighbour on the median (height, arm, shoulder width), and [P2]'s model as printed
 // (the first 100 frames, within-session sigma, mean per-frame P_B).
 // Exit codes: 0 done, 2 bad options or data not found.
 

@@ -1,5 +1,5 @@
 /// @file
-/// rgbd_follower: paper 2's person follower on an RGB-D sensor. "Get Sample" learns the person in
+/// rgbd_follower: [P2]'s person follower on an RGB-D sensor. "Get Sample" learns the person in
 /// front (clothing HS histograms and skeleton lengths), "Follow me" identifies and re-identifies
 /// that person among others and drives the base (thirds / distance-band / obstacle rule, H<pos>#,
 /// wheel speed PID).

@@ -1,5 +1,5 @@
 /// @file
-/// stereo_follower: paper 1's person follower (two uncalibrated pan/tilt cameras).
+/// stereo_follower: [P1]'s person follower (two uncalibrated pan/tilt cameras).
 ///
 ///   stereo_follower calibrate            build both cameras' PTU look-up tables, save them as YAML
 ///   stereo_follower follow               load the LUTs, learn the shirt colour, follow at 1.5 m

@@ -1,4 +1,4 @@
-// track_video: pfollow's colour tracker (paper 1's CLUT segmenter, pfollow/clut_tracker.hpp) on a
+// track_video: pfollow's colour tracker ([P1]'s CLUT segmenter, pfollow/clut_tracker.hpp) on a
 // video file or an image folder, beside the obvious OpenCV trackers (hue-saturation ratio
 // back-projection + cv::meanShift, and cv::CamShift) and the first box held still.
 //

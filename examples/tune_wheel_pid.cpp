@@ -1,4 +1,4 @@
-// tune_wheel_pid: wheel-speed PID gains from a logged motor test, without MATLAB (Kinect paper,
+// tune_wheel_pid: wheel-speed PID gains from a logged motor test, without MATLAB ([P2],
 // Sec. 4.2: the motor identified from 200 velocity samples, PID gains from a simulated loop).
 // Reads a CSV motor log (common/csv_log.hpp), identifies FOPDT and ARX models, prints each tuning
 // rule's gains and predicted step metrics (common/motor_tuning.hpp: the loop as predicted) and

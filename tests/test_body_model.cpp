@@ -1,5 +1,5 @@
 // Tests for pfollow/body_model.hpp: skeleton lengths, robust learning and the Gaussian length score
-// of paper 2, Sec. 3.2 (Eq. (3)-(4)).
+// of [P2] Sec. 3.2 (Eq. (3)-(4)).
 #include <catch2/catch.hpp>
 
 #include <array>

@@ -1,4 +1,4 @@
-// Tests of pfollow/clothing_regions.hpp: shirt and trousers regions from skeleton joints (paper 2,
+// Tests of pfollow/clothing_regions.hpp: shirt and trousers regions from skeleton joints ([P2],
 // Sec. 3.1, Fig. 5) and the player-mask intersection, against closed-form boxes, a brute-force loop and
 // an end-to-end rendered person whose region histograms (HsHistogrammer) must be its clothing colours.
 #include <catch2/catch.hpp>

@@ -1,4 +1,4 @@
-// Tests for pfollow/clut_tracker.hpp: the CLUT colour-blob segmenter and tracker of paper 1, Sec.
+// Tests for pfollow/clut_tracker.hpp: the CLUT colour-blob segmenter and tracker of [P1] Sec.
 // V.
 #include <catch2/catch.hpp>
 

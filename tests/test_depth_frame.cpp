@@ -1,4 +1,4 @@
-// Tests for pfollow/depth_frame.hpp: Kinect v1 packed depth (paper 2, Sec. 2 and Fig. 2), separate
+// Tests for pfollow/depth_frame.hpp: Kinect v1 packed depth ([P2] Sec. 2 and Fig. 2), separate
 // depth + body-index frames, per-player masks and statistics, and closest_depth().
 #include <catch2/catch.hpp>
 

@@ -1,4 +1,4 @@
-// Tests of pfollow/hs_histogram.hpp: HS histograms (Eq. (1) of paper 2) and their weighted
+// Tests of pfollow/hs_histogram.hpp: HS histograms ([P2] Eq. (1)) and their weighted
 // intersection (Eq. (2)), with OpenCV (cvtColor + calcHist / calcBackProject / compareHist) as
 // oracle.
 #include <catch2/catch.hpp>

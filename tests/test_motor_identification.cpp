@@ -1,5 +1,5 @@
 // Tests for pfollow/motor_identification.hpp: FOPDT and ARX identification from a logged step or
-// PRBS test (Kinect paper, Sec. 4.2), the fit measure and every rejected-data outcome. The data
+// PRBS test ([P2] Sec. 4.2), the fit measure and every rejected-data outcome. The data
 // come from the closed-form continuous FOPDT response to a ZOH input (a sum of delayed step
 // responses), or from a discrete plant's own difference equation: never from the code under test.
 #include <catch2/catch.hpp>

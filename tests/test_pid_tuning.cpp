@@ -29,7 +29,7 @@ constexpr double tol() {
   return std::is_same_v<T, float> ? 1e-5 : 1e-12;
 }
 
-// The wheel motor used throughout (decided; paper 2 does not print its transfer function): a
+// The wheel motor used throughout (decided; [P2] does not print its transfer function): a
 // speed loop with K = 1 (normalised), T = 0.5 s and an effective delay of 0.1 s (actuation and
 // encoder filtering), sampled at 1 kHz.
 template <typename T>

@@ -1,4 +1,4 @@
-// Tests for pfollow/ptu_calibration.hpp: the LUT calibration state machine (paper 1, Sec. III, Fig. 3),
+// Tests for pfollow/ptu_calibration.hpp: the LUT calibration state machine ([P1] Sec. III, Fig. 3),
 // closed loop against the simulated PTU camera of examples/sim/ptu_camera_model.hpp.
 #include <catch2/catch.hpp>
 

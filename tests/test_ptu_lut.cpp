@@ -1,4 +1,4 @@
-// Tests for pfollow/ptu_lut.hpp (paper 1, Sec. III): grid geometry, bilinear interpolation against
+// Tests for pfollow/ptu_lut.hpp ([P1] Sec. III): grid geometry, bilinear interpolation against
 // a brute-force oracle, the LUT of the simulation camera (examples/sim/ptu_camera_model.hpp)
 // against the camera itself, filling of unmeasured nodes, predict_pixel and every documented bad
 // input.
@@ -96,7 +96,7 @@ PanTiltd oracle_bilinear(const PtuLutData<Scalar>& d, double u, double v) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The simulated calibration of paper 1, Sec. III: the target sits still at `target`; for each grid
+// The simulated calibration of [P1] Sec. III: the target sits still at `target`; for each grid
 // node the head is turned until the target appears at that node pixel (angles_for_pixel, exact, no
 // tracking noise); LUT(node) = theta_ref - theta_node, theta_ref = the angles that centre the
 // target.

@@ -1,4 +1,4 @@
-// Tests for paper 2's scenario follow-rgbd
+// Tests for [P2]'s scenario follow-rgbd
 // (examples/scenarios/rgbd_scenarios.hpp) in its short form, the per-frame pipeline and wheel loop
 // (common/rgbd_loop.hpp), the simulated Kinect (examples/sim/sim_rgbd.hpp) and recorded sessions
 // (examples/drivers/recorded_rgbd.hpp).

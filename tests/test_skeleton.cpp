@@ -1,4 +1,4 @@
-// Tests for pfollow/skeleton.hpp: the Kinect v1 joint set (paper 2, Fig. 6) and the Kinect v2 and
+// Tests for pfollow/skeleton.hpp: the Kinect v1 joint set ([P2], Fig. 6) and the Kinect v2 and
 // NiTE2 adapters.
 #include <catch2/catch.hpp>
 

@@ -1,4 +1,4 @@
-// Tests for pfollow/steering.hpp: the steering rule of paper 2 (Sec. 4.1, Fig. 9-10, command table),
+// Tests for pfollow/steering.hpp: the steering rule of [P2] (Sec. 4.1, Fig. 9-10, command table),
 // its hysteresis, and the serial form H<letter># (encode, decode, streaming parser).
 #include <catch2/catch.hpp>
 

@@ -1,5 +1,5 @@
 // Tests for examples/sim/sim_stereo.hpp and examples/scenarios/stereo_scenarios.hpp: the simulated
-// EVI-D100 cameras, and paper 1's scenarios in a short form (coarse calibration grid, fewer frames,
+// EVI-D100 cameras, and [P1]'s scenarios in a short form (coarse calibration grid, fewer frames,
 // a short walk) against the target figures: the LUT beats a single gain, Table I at 1-2.5 m no
 // worse than the paper's, the following distance within 10 cm of 1.5 m with a standard deviation
 // under 13 cm.
@@ -188,7 +188,7 @@ TEST_CASE("paper 1 scenarios, short form", "[stereo_scenarios]") {
   }
 
   SECTION("distance-table: Table I at 1-2.5 m no worse than the paper's") {
-    // Both trackers: paper 1's as printed and the library's default.
+    // Both trackers: [P1]'s as printed and the library's default.
     const auto model = GENERATE(pfollow::ClutModel::Paper, pfollow::ClutModel::Discriminative);
     INFO("tracker model " << pfollow::to_string(model));
     sim::ManualClock clock;

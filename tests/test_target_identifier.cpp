@@ -1,4 +1,4 @@
-// Tests for pfollow/target_identifier.hpp: Eq. (5) of paper 2, "Get Sample" learning and the
+// Tests for pfollow/target_identifier.hpp: [P2] Eq. (5), "Get Sample" learning and the
 // "Follow me" identity logic (threshold 0.75, hysteresis, re-identification).
 #include <catch2/catch.hpp>
 

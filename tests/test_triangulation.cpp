@@ -1,4 +1,4 @@
-// Tests for pfollow/triangulation.hpp: law-of-sines triangulation (paper 1, Eq. (1)-(2)), its
+// Tests for pfollow/triangulation.hpp: law-of-sines triangulation ([P1], Eq. (1)-(2)), its
 // first-order uncertainty, the inverse bearing prediction and the flat-target correction.
 #include <catch2/catch.hpp>
 
@@ -731,7 +731,7 @@ TEMPLATE_TEST_CASE("triangulate_planar_target: square straight ahead, raw bias s
       CHECK(std::abs(o.corr_bearing_err_rad) <= (std::is_same_v<S, float> ? 1e-6 : 1e-12));
     }
   }
-  // Paper 1 Table I's sheet (0.30 m): the raw bias is 3.0 cm at 1 m and 0.75 cm at 4 m.
+  // [P1] Table I's sheet (0.30 m): the raw bias is 3.0 cm at 1 m and 0.75 cm at 4 m.
   const PlanarOutcome at1 = run_planar<S>(w, {1.0, 0.0, 0.0, rectangle(0.3, 0.3)});
   CHECK(at1.raw_err_m == Approx(0.0302).margin(0.0005));
   CHECK(std::abs(at1.corr_err_m) < 1e-4);

@@ -1,5 +1,5 @@
 /// @file
-/// Paper 2's loop on drivers: per RGB-D frame pfollow::RgbdFollower (segmentation, clothing,
+/// [P2]'s loop on drivers: per RGB-D frame pfollow::RgbdFollower (segmentation, clothing,
 /// identity, steering, H<pos>#, wheel set points), between frames pfollow::WheelSpeedLoop on the
 /// measured wheel speeds. Works on any drivers::RgbdSource / RobotBase / Clock (simulator,
 /// recording, real). Only the binding lives here: every decision is the library's.

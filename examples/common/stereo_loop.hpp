@@ -1,5 +1,5 @@
 /// @file
-/// Paper 1's follower on the driver interfaces (examples/drivers/interfaces.hpp): the calibration
+/// [P1]'s follower on the driver interfaces (examples/drivers/interfaces.hpp): the calibration
 /// loop of one camera (pfollow::LutCalibration), the stereo head (pfollow::StereoFollower: grab and
 /// read back both cameras, the library's step, both commands sent) and the follow loop
 /// (pfollow::FollowController, the diff-drive kinematics and pfollow::WheelSpeedLoop between
@@ -66,7 +66,7 @@ struct StereoCamera {
 }
 
 // ------------------------------------------------------------------------------------------------
-// LUT calibration on one camera (paper 1, Sec. III, Fig. 3)
+// LUT calibration on one camera ([P1] Sec. III, Fig. 3)
 // ------------------------------------------------------------------------------------------------
 
 struct CameraCalibrationConfig {
@@ -83,7 +83,7 @@ struct CameraCalibrationConfig {
   ClutModel clut_model = ClutModel::Discriminative;  ///< Paper: ClutTrackerd::Config::paper()
 };
 
-/// The tracker config of a CLUT model: the library's default, or paper 1's tracker as printed.
+/// The tracker config of a CLUT model: the library's default, or [P1]'s tracker as printed.
 [[nodiscard]] inline ClutTrackerd::Config tracker_config_for(ClutModel model) {
   return model == ClutModel::Paper ? ClutTrackerd::Config::paper() : ClutTrackerd::Config{};
 }
@@ -248,7 +248,7 @@ struct StereoObservation {
   }
 };
 
-/// Paper 1's head on drivers: per frame both grabs and read-backs, pfollow::StereoFollower, both
+/// [P1]'s head on drivers: per frame both grabs and read-backs, pfollow::StereoFollower, both
 /// commands sent. Only the binding lives here; every decision is the library's.
 class StereoTrack {
  public:
@@ -266,7 +266,7 @@ class StereoTrack {
   PtuSearchConfig<double> search{};
 
   /// Learns the colour in `window[i]` of a fresh frame of each camera (the operator's window,
-  /// paper 1, Sec. V) with the cameras' LUTs. Returns an error text, empty on success.
+  /// [P1] Sec. V) with the cameras' LUTs. Returns an error text, empty on success.
   [[nodiscard]] std::string learn(const StereoLuts& luts, const std::array<Rect, 2>& window,
                                   double search_scale, std::optional<DeviceFailure>& device) {
     std::array<PtuTrackerConfigd, 2> tc;
@@ -352,7 +352,7 @@ class StereoTrack {
 
 /// The follower's settings: the library's controller and wheel loop, and the binding's own.
 struct FollowConfig {
-  /// Paper 1 follows at 1.5 m (Sec. VI-B); PI on distance, P on bearing (see
+  /// [P1] follows at 1.5 m (Sec. VI-B); PI on distance, P on bearing (see
   /// follow_controller.hpp).
   FollowControllerConfigd controller{};
   /// Wheel PIs on the measured wheel speeds, duty out, feed-forward set point / motor gain.

@@ -1,5 +1,5 @@
 /// @file
-/// Paper 1's rig on real devices: the rig file (cv::FileStorage YAML: baseline, mounting, both
+/// [P1]'s rig on real devices: the rig file (cv::FileStorage YAML: baseline, mounting, both
 /// cameras, both pan/tilt units and the base), the devices it names opened as the driver
 /// interfaces (OpenCvCamera, ViscaPtu, DutyBase), and the `check` a robot team runs first: every
 /// device opened, what it gave printed, each pan/tilt unit moved a little and back.
@@ -382,7 +382,7 @@ class HardwareRig {
 }
 
 /// Calibration on the rig: each unit homed (0, 0), the calibration blob straight ahead of its pan
-/// axis, learned in a centred square window (paper 1, Sec. III).
+/// axis, learned in a centred square window ([P1] Sec. III).
 struct RigCalibrationConfig {
   int grid_step_px = 10;
   int learning_window_px = 40;

@@ -1,5 +1,5 @@
 /// @file
-/// SteeringBase: the Kinect paper's Arduino base as a drivers::RobotBase over a serial port
+/// SteeringBase: [P2]'s Arduino base as a drivers::RobotBase over a serial port
 /// (SerialPort, raw 8N1). The host sends one command `H<letter>#` (pfollow::encode_serial: T
 /// forward, R right, L left, B backward, S stop) per steering decision; the Arduino holds a
 /// constant pair of wheel speeds per command (pfollow::steering_wheel_speeds) with its own speed
@@ -62,7 +62,7 @@ struct SteeringBaseConfig {
   return {};
 }
 
-/// The Arduino base of the Kinect paper (see the file comment).
+/// The Arduino base of [P2] (see the file comment).
 class SteeringBase final : public RobotBase {
  public:
   explicit SteeringBase(SteeringBaseConfig config) : config_(std::move(config)) {}

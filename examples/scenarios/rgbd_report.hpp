@@ -1,5 +1,5 @@
 /// @file
-/// Paper 2's figures from the follow-rgbd scenario: the table printed by rgbd_follower, its CSV
+/// [P2]'s figures from the follow-rgbd scenario: the table printed by rgbd_follower, its CSV
 /// trace and the distance and confidence plots; the follower binary's own log. Every write is
 /// checked through OutputDir.
 #pragma once

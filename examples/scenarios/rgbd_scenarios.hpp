@@ -1,5 +1,5 @@
 /// @file
-/// Scenario `follow-rgbd` (paper 2 end to end): a simulated Kinect on the simulated robot;
+/// Scenario `follow-rgbd` ([P2] end to end): a simulated Kinect on the simulated robot;
 /// the target stands in front for "Get Sample", then walks down the hallway ("Follow me"), leaves
 /// through a side door and comes back; two distractors cross the hallway beyond it (the target's
 /// clothes and 10 cm shorter; the target's body in other clothes). Per frame the loop of

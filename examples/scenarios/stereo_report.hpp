@@ -1,5 +1,5 @@
 /// @file
-/// Paper 1's figures from the scenario results: the tables printed by stereo_follower, their CSV
+/// [P1]'s figures from the scenario results: the tables printed by stereo_follower, their CSV
 /// files and plots (pointing residual maps, Table I, Fig. 9 and Fig. 10). Every write is checked
 /// through OutputDir.
 #pragma once

@@ -1,5 +1,5 @@
 /// @file
-/// Paper 1's scenarios on the simulated PTU cameras `lut` (both cameras calibrate their
+/// [P1]'s scenarios on the simulated PTU cameras `lut` (both cameras calibrate their
 /// look-up tables on rendered images with pfollow::LutCalibration; pointing residual of the LUT
 /// beside a single proportional gain), `distance-table` (Table I: a 30 x 30 cm blue sheet at 1.0
 /// ... 4.0 m) and `follow-stereo` (the robot follows a person down the simulated hallway at 1.5 m).
@@ -138,7 +138,7 @@ struct MeanSd {
 
 /// The LUT a perfect calibration would measure on `model` (simulation oracle, for tests): the blob
 /// straight ahead of the pan axis at `distance_m`, theta_ref the pose that puts it at the image
-/// centre, LUT(node) = theta_ref - the pose that puts it at the node (paper 1, Sec. III); nodes the
+/// centre, LUT(node) = theta_ref - the pose that puts it at the node ([P1] Sec. III); nodes the
 /// model cannot reach are left to PtuLutBuilder's fill.
 [[nodiscard]] inline std::optional<PtuLutd> model_lut(const sim::PtuCameraModel& model,
                                                       int grid_step_px, double distance_m = 2.5) {
@@ -347,10 +347,10 @@ inline void pointing_residuals(const sim::PtuCameraModel& model, const PtuLutd& 
 }
 
 // ------------------------------------------------------------------------------------------------
-// Scenario 2: distance-table (paper 1, Table I)
+// Scenario 2: distance-table ([P1], Table I)
 // ------------------------------------------------------------------------------------------------
 
-/// Paper 1, Table I: ground truth, mean and standard deviation of the estimated distance (m).
+/// [P1], Table I: ground truth, mean and standard deviation of the estimated distance (m).
 struct PaperTableRow {
   double true_m, mean_m, sd_m;
 };
@@ -369,7 +369,7 @@ struct DistanceTableConfig {
   double sheet_size_m = 0.30;
   sim::Bgr colour{200, 60, 20};  ///< blue paper
   /// Flat: the sheet's centroid eccentricity is corrected (triangulate_planar_target), Round: plain
-  /// triangulate() as in paper 1. Both are reported (DistanceTableRow::estimate / uncorrected).
+  /// triangulate() as in [P1]. Both are reported (DistanceTableRow::estimate / uncorrected).
   TargetShape shape = TargetShape::Flat;
   std::uint64_t seed = 1;
   ClutModel clut_model = ClutModel::Discriminative;
@@ -485,7 +485,7 @@ struct DistanceTableResult {
 
 struct FollowStereoConfig {
   /// The target weaves down the hallway (+-0.7 m, 8 m wavelength) at 0.6 m/s after standing 4 s:
-  /// both the distance and the bearing loop work (paper 1, Fig. 9: the person's and the robot's
+  /// both the distance and the bearing loop work ([P1], Fig. 9: the person's and the robot's
   /// paths).
   sim::FollowSceneOptions scene = [] {
     sim::FollowSceneOptions o;
@@ -538,7 +538,7 @@ struct FollowStereoResult {
 };
 
 /// Scenario `follow-stereo`: the simulated robot with the two PTU cameras follows the target of
-/// sim::follow_walk_scene down the hallway with paper 1's pipeline, LUTs from `luts`. The cameras
+/// sim::follow_walk_scene down the hallway with [P1]'s pipeline, LUTs from `luts`. The cameras
 /// are first pointed at the standing target and the operator's learning window (the central part of
 /// the projected shirt) learns its colour.
 [[nodiscard]] inline FollowStereoResult run_follow_stereo(const StereoLuts& luts,

@@ -8,7 +8,7 @@
 /// person's left, z up (REP-103). "Left" joints (ShoulderLeft, ...) are on the person's left (+y).
 ///
 /// Decisions (anthropometry, not in the papers; fractions of stature H after Drillis & Contini):
-/// - height_m is the stature (floor to the top of the head). The Kinect paper's "height" (Sec. 3.2,
+/// - height_m is the stature (floor to the top of the head). [P2]'s "height" (Sec. 3.2,
 ///   pfollow::measure_body_lengths: Head->ShoulderCenter->HipCenter + Hip->Knee->Ankle) is a proxy
 ///   that omits the top of the head (head radius) and the ankle height: kinect_height_m() gives it
 ///   in closed form (1.573 m for the default 1.75 m person).

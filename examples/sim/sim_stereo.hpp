@@ -1,5 +1,5 @@
 /// @file
-/// Paper 1's two simulated pan/tilt cameras (Sony EVI-D100 model): each SimPtuCamera is a
+/// [P1]'s two simulated pan/tilt cameras (Sony EVI-D100 model): each SimPtuCamera is a
 /// drivers::FrameSource (640 x 480 colour frames on the run's Clock) and a drivers::PanTiltUnit
 /// (absolute and relative moves at limited speed, read-back in whole counts of 0.0694 deg, pan
 /// +-100 deg, tilt
@@ -65,7 +65,7 @@ struct SimPtuCameraSpec {
   int roi_margin_px = 8;     ///< rendered around the render hint
 };
 
-/// The rig of paper 1, Sec. VI: two different cameras (the LUT needs no identical cameras).
+/// The rig of [P1] Sec. VI: two different cameras (the LUT needs no identical cameras).
 struct StereoRigSpec {
   double baseline_m = 0.30;  ///< distance between the pan axes (paper 1: 30 cm)
   double height_m = 1.2;     ///< pan/tilt axes above the floor

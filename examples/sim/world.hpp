@@ -12,7 +12,7 @@
 /// hold) every physics_dt_s, theta rounded to whole physics steps (a delay line). Unicycle
 /// kinematics v = (vl + vr) / 2, omega = (vr - vl) / track_width_m, integrated along the exact arc
 /// of each step. The simulated base has no speed loop: the host closes it (pfollow::Pid on
-/// wheel_speeds(), the Kinect paper's Sec. 4.2 loop; see drivers::RobotBase::drive_duty).
+/// wheel_speeds(), [P2]'s Sec. 4.2 loop; see drivers::RobotBase::drive_duty).
 ///
 /// Persons: timed waypoints, linear interpolation; heading = direction of the current segment
 /// (while standing: of the last segment walked); gait phase = 2 pi * distance walked / stride
@@ -621,7 +621,7 @@ struct FollowSceneOptions {
   return w;
 }
 
-/// Paper 1's Table I: an upright `size_m` square sheet facing the robot (at the origin, at rest) at
+/// [P1]'s Table I: an upright `size_m` square sheet facing the robot (at the origin, at rest) at
 /// (distance_m, 0, centre_height_m), label 1. Default: a 30 x 30 cm blue sheet at the cameras'
 /// height.
 [[nodiscard]] inline WorldSpec distance_sheet_scene(double distance_m, double centre_height_m = 1.2,

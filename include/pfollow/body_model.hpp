@@ -1,10 +1,10 @@
 /// @file
-/// Skeleton length model of paper 2, Sec. 3.2: body height, arm length and shoulder width measured
+/// Skeleton length model of [P2] Sec. 3.2: body height, arm length and shoulder width measured
 /// on a Skeleton, learned over N sample frames (paper: 100) as mu_i, sigma_i, and scored per frame
 /// with a Gaussian per length (Eq. (3)) combined by weights (Eq. (4)).
 ///
 /// Decisions where the paper is vague or wrong:
-/// - Arm length: paper 2 prints D(ShoulderR, ElbowR) + D(ElbowR, HipR) + D(HipR, WristR), which
+/// - Arm length: [P2] prints D(ShoulderR, ElbowR) + D(ElbowR, HipR) + D(HipR, WristR), which
 ///   passes through the hip and is not an arm (and depends on the pose). Here it is the chain
 ///   Shoulder -> Elbow -> Wrist (optionally -> Hand, or Shoulder -> Elbow -> Hand for NiTE2, which
 ///   has no wrists): a sum of rigid segments, hence the same whether the arm is straight or bent.
@@ -54,7 +54,7 @@
 
 namespace pfollow {
 
-/// The three lengths of paper 2, Sec. 3.2, in the order of Eq. (4).
+/// The three lengths of [P2] Sec. 3.2, in the order of Eq. (4).
 enum class BodyLength : std::uint8_t { Height = 0, Arm = 1, ShoulderWidth = 2 };
 inline constexpr std::size_t kBodyLengthCount = 3;
 
@@ -260,7 +260,7 @@ template <typename Scalar>
 
 }  // namespace detail
 
-/// The lengths of paper 2, Sec. 3.2, on one skeleton (metres):
+/// The lengths of [P2] Sec. 3.2, on one skeleton (metres):
 /// - Height = D(Head, ShoulderCenter) + D(ShoulderCenter, HipCenter) + D(Hip, Knee) + D(Knee,
 /// Ankle)
 ///   (or Foot, LegEnd), the leg from the side(s) chosen by SidePolicy. A proxy of stature: it omits
@@ -723,7 +723,7 @@ template <typename Scalar>
 
 }  // namespace detail
 
-/// Learns a BodyModel from sample frames of the target (paper 2: 100 frames at "Get Sample").
+/// Learns a BodyModel from sample frames of the target ([P2]: 100 frames at "Get Sample").
 /// Storage for capacity frames is allocated once in create(); add() and fit() are noexcept and
 /// allocation-free. Beyond capacity frames see BufferPolicy.
 template <typename Scalar = double>

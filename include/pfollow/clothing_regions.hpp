@@ -1,6 +1,6 @@
 /// @file
-/// Clothing regions from a skeleton's 2-D joints (paper 2, Sec. 3.1, Fig. 5): the shirt (T-shirt) and
-/// trousers rectangles whose hue-saturation histograms Eq. (1) of paper 2 compares, and the intersection
+/// Clothing regions from a skeleton's 2-D joints ([P2] Sec. 3.1, Fig. 5): the shirt (T-shirt) and
+/// trousers rectangles whose hue-saturation histograms [P2] Eq. (1) compares, and the intersection
 /// of a region with one player's label (the Kinect player mask).
 ///
 /// The paper only says the two areas are "defined based on skeleton coordinates" (Fig. 5). Decided:
@@ -132,7 +132,7 @@ struct ClothingRegion {
   [[nodiscard]] constexpr bool failed(Joint j) const noexcept { return ((failed_joints >> joint_index(j)) & 1u) != 0u; }
 };
 
-/// The two regions of Eq. (2) of paper 2.
+/// The two regions of [P2] Eq. (2).
 struct ClothingRegions {
   ClothingRegion shirt;
   ClothingRegion trousers;
@@ -225,7 +225,7 @@ template <typename Scalar, std::size_t N>
 
 }  // namespace detail
 
-/// Computes the shirt and trousers regions for one configuration (Sec. 3.1 and Fig. 5 of paper 2).
+/// Computes the shirt and trousers regions for one configuration (Sec. 3.1 and Fig. 5 of [P2]).
 class ClothingRegionExtractor {
  public:
   using Config = ClothingRegionConfig;

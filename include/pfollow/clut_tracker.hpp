@@ -1,5 +1,5 @@
 /// @file
-/// Colour-look-up-table (CLUT) blob segmenter and tracker of paper 1, Sec. V and Fig. 6: histograms
+/// Colour-look-up-table (CLUT) blob segmenter and tracker of [P1] Sec. V and Fig. 6: histograms
 /// of normalised r and g learned in a learning window on the torso, two 0/1 tables (the CLUTs),
 /// per-pixel classification in a search window twice the learning window in each direction, and the
 /// centre of mass of the target pixels as the person's image position.
@@ -123,7 +123,7 @@ enum class ClutConfigError : std::uint8_t {
   return "Unknown";
 }
 
-/// The learned colour model: the two CLUTs of paper 1, Sec. V, indexed by r8 and g8 (chroma8()),
+/// The learned colour model: the two CLUTs of [P1] Sec. V, indexed by r8 and g8 (chroma8()),
 /// and the background threshold. Plain data, meant to be inspected and serialised.
 /// A pixel is a target pixel when S = R + G + B >= max(1, min_intensity_sum) and r[r8] != 0 and
 /// g[g8] != 0. learn_clut() writes 0/1 entries.
@@ -142,7 +142,7 @@ struct Clut {
 
 /// How learn_clut() builds the tables.
 enum class ClutModel : std::uint8_t {
-  /// Paper 1, Sec. V: every r (g) bin holding more than threshold_fraction of the learning
+  /// [P1] Sec. V: every r (g) bin holding more than threshold_fraction of the learning
   /// window's pixels. Looks at the target only.
   Paper,
   /// The paper's table cut down to the colours that tell the target from its surroundings: the
@@ -171,7 +171,7 @@ enum class ClutModel : std::uint8_t {
 /// Largest bin count of the discriminative model (its (r, g) cell histograms are bins^2 entries).
 inline constexpr int kMaxDiscriminativeBins = 64;
 
-/// Learning parameters (paper 1, Sec. V: histograms of normalised r and g, "bins in the histogram
+/// Learning parameters ([P1] Sec. V: histograms of normalised r and g, "bins in the histogram
 /// that have more than 1 % of the learning window size" are selected) and of the discriminative
 /// model (ClutModel::Discriminative, the default).
 struct ClutLearnConfig {
@@ -261,7 +261,7 @@ enum class ClutSegmentStatus : std::uint8_t {
 }
 
 /// Target pixels of a window: count and the sums of their full-image pixel coordinates and of
-/// their squares, from which the centre of mass (paper 1, Sec. V) and the blob's spread follow. All
+/// their squares, from which the centre of mass ([P1] Sec. V) and the blob's spread follow. All
 /// exact integers; all 0 unless ok().
 struct ClutSegmentation {
   ClutSegmentStatus status = ClutSegmentStatus::InvalidImage;
@@ -302,7 +302,7 @@ struct ClutSegmentation {
   }
 };
 
-/// Classifies every pixel of `window` clipped to the image (paper 1, Sec. V, tracking phase) and
+/// Classifies every pixel of `window` clipped to the image ([P1] Sec. V, tracking phase) and
 /// returns the target pixel count, coordinate sums and sums of squared coordinates. `image` must be
 /// Rgb8 or Bgr8 (any stride,
 /// e.g. a ROI). When `mask` is a non-null view it must be a Gray8 view of exactly the clipped
@@ -388,7 +388,7 @@ enum class ClutLearnStatus : std::uint8_t {
   return "Unknown";
 }
 
-/// Result of learning (paper 1, Sec. V and Fig. 6). The histograms are filled whenever the window
+/// Result of learning ([P1] Sec. V and Fig. 6). The histograms are filled whenever the window
 /// could be scanned (also for NoBinSelected / NoTargetPixels / NotDiscriminative); clut is
 /// meaningful only when ok().
 struct ClutLearnResult {
@@ -878,7 +878,7 @@ struct ClutTrackerConfig {
   /// Ambiguous when the excess fill e = (f - f0) / (1 - f0) exceeds this, in (0, 1] (1: never):
   /// f the share of the search window labelled target, f0 that share on the learning frame. e is
   /// the share of what was not target around the blob that now is: the colour has spread over
-  /// the background. Relative to f0 because a learning window well inside the target (paper 1:
+  /// the background. Relative to f0 because a learning window well inside the target ([P1]:
   /// the operator's window on the torso) fills much of its search window by design.
   Scalar max_excess_fill = Scalar(0.5);
   /// Ambiguous above this many times the expected pixel count, >= 1 (infinity: never).
@@ -916,7 +916,7 @@ struct ClutTrackerConfig {
   /// false: the pixel share min(1, n / learned count).
   bool blob_confidence = true;
 
-  /// Paper 1 as printed: the paper's table, fixed size, one centre of mass per frame, no
+  /// [P1] as printed: the paper's table, fixed size, one centre of mass per frame, no
   /// ambiguity, confidence = pixel share.
   [[nodiscard]] static ClutTrackerConfig paper() noexcept {
     ClutTrackerConfig c;
@@ -967,7 +967,7 @@ struct ClutTrackerConfig {
 using ClutTrackerConfigd = ClutTrackerConfig<double>;
 using ClutTrackerConfigf = ClutTrackerConfig<float>;
 
-/// The CLUT tracker of paper 1, Sec. V: learn() on a learning window on the torso, then update()
+/// The CLUT tracker of [P1] Sec. V: learn() on a learning window on the torso, then update()
 /// once per frame. The search window is search_scale (paper: 2) times the learning window (times
 /// the current scale) in each direction and is centred (Rect::centered) on the last centre of
 /// mass; it is clipped at the image borders. When a frame has fewer than min_pixels() target
@@ -1196,7 +1196,7 @@ class ClutTracker {
   }
 
   /// Moves the search window centre, e.g. after the pan/tilt unit has turned to bring the person to
-  /// the image centre (paper 1, Sec. III-IV). Returns false (and changes nothing) for a non-finite
+  /// the image centre ([P1] Sec. III-IV). Returns false (and changes nothing) for a non-finite
   /// centre or before learning. Does not change the lost state or growth; the centre's predicted
   /// velocity is reset (the caller's centre already holds the motion).
   [[nodiscard]] bool set_search_centre(Scalar u, Scalar v) noexcept {

@@ -1,11 +1,11 @@
 /// @file
 /// 16-bit depth frames: a non-owning view, Kinect v1 packed depth decoding (player index bits),
-/// per-player masks and statistics (paper 2, Sec. 2 and Fig. 2), and the closest valid depth in a
+/// per-player masks and statistics ([P2] Sec. 2 and Fig. 2), and the closest valid depth in a
 /// window for the obstacle rule.
 ///
 /// Two input forms give identical results for the same scene:
 /// - packed (Kinect for Windows SDK 1.x): one uint16 per pixel, bits 0-2 the player index
-///   (0 = no player, 1-6 = player), bits 3-15 the depth in mm (see Fig. 2 of paper 2);
+///   (0 = no player, 1-6 = player), bits 3-15 the depth in mm (see Fig. 2 of [P2]);
 /// - separate (OpenNI2 / Kinect v2): a uint16 depth image in mm plus an 8-bit body-index image
 /// whose
 ///   numbering is chosen by BodyIndexConvention.
@@ -46,7 +46,7 @@
 
 namespace pfollow {
 
-/// Kinect SDK 1.x `NUI_IMAGE_PLAYER_INDEX_SHIFT`: the depth in mm starts at bit 3 (paper 2, Fig.
+/// Kinect SDK 1.x `NUI_IMAGE_PLAYER_INDEX_SHIFT`: the depth in mm starts at bit 3 ([P2], Fig.
 /// 2).
 inline constexpr int kKinectPlayerIndexShift = 3;
 /// Kinect SDK 1.x `NUI_IMAGE_PLAYER_INDEX_MASK`: bits 0-2 hold the player index.
@@ -290,7 +290,7 @@ enum class PlayerSegmentStatus : std::uint8_t {
   return "Unknown";
 }
 
-/// Per-player statistics of one frame (paper 2, Sec. 2: "collecting all pixels belonging to the
+/// Per-player statistics of one frame ([P2] Sec. 2: "collecting all pixels belonging to the
 /// person region"). All counts are 0 and no output is written unless ok().
 struct PlayerSegmentation {
   PlayerSegmentStatus status = PlayerSegmentStatus::InvalidDepth;
@@ -787,9 +787,9 @@ PFOLLOW_AVX512_WARNINGS_END
 
 }  // namespace detail
 
-/// Segments the players of a packed Kinect v1 depth frame (paper 2, Sec. 2 and Fig. 2: player index
+/// Segments the players of a packed Kinect v1 depth frame ([P2] Sec. 2 and Fig. 2: player index
 /// = pixel AND 0b111, depth = pixel >> 3) and computes their statistics; optionally writes masks
-/// (paper 2, Fig. 3) and a label image. noexcept, no allocation; `histograms` is scratch space.
+/// ([P2], Fig. 3) and a label image. noexcept, no allocation; `histograms` is scratch space.
 /// Runs detail::segment_packed(): AVX-512 or AVX2 compares of 32 / 16 pixels at a time when the
 /// build targets them (pfollow/detail/simd.hpp), else the one-pixel-at-a-time loop; identical
 /// results.

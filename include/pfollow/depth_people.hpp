@@ -827,7 +827,7 @@ class DepthPeopleDetector {
 
 /// The body lengths of a depth-found person for TargetIdentifier (TargetCandidate::lengths): Height
 /// the stature (when the head is in view), ShoulderWidth the breadth at the shoulders (when
-/// known), Arm not measured (JointNotTracked). Eq. (4) of [P2] is renormalised over the available
+/// known), Arm not measured (JointNotTracked). [P2] Eq. (4) is renormalised over the available
 /// lengths. These are not a skeleton's lengths (the stature, not Head->Ankle; the breadth across
 /// the upper arms, not the shoulder joints): a body model learned from skeletons does not score
 /// them, one learned from depth-found people does.

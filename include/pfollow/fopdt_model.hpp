@@ -1,6 +1,6 @@
 /// @file
 /// First-order-plus-dead-time (FOPDT) plant model G(s) = K e^(-θ s) / (T s + 1): the model that
-/// motor identification fits and PID tuning rules take (Kinect paper, Sec. 4.2: the wheel motor's
+/// motor identification fits and PID tuning rules take ([P2] Sec. 4.2: the wheel motor's
 /// transfer function, identified from 200 velocity samples).
 ///
 /// simulate_zoh() is the exact sampled response of G(s) to a piecewise-constant (zero-order hold)

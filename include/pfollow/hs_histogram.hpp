@@ -1,6 +1,6 @@
 /// @file
-/// Hue-saturation histograms of clothing regions (Eq. (1) of paper 2, Sec. 3.1) and their weighted
-/// histogram intersection (Eq. (2) of paper 2).
+/// Hue-saturation histograms of clothing regions ([P2] Eq. (1), Sec. 3.1) and their weighted
+/// histogram intersection ([P2] Eq. (2)).
 ///
 /// Eq. (1): R^k_{h,s} = sum_{i,j} delta^{h,s}_{i,j} * eta * Q_{i,j} over the pixels (i, j) of
 /// region k (shirt or trousers), delta = 1 when the pixel is in the region and falls in bin (h, s).
@@ -147,7 +147,7 @@ enum class HsConfigError : std::uint8_t {
   return "Unknown";
 }
 
-/// Parameters of the HS histogram (Eq. (1) of paper 2; the paper gives no values, 30 x 32 is the
+/// Parameters of the HS histogram ([P2] Eq. (1); the paper gives no values, 30 x 32 is the
 /// common OpenCV choice).
 struct HsHistogramConfig {
   static constexpr int kRecommendedSMin = 30;  ///< recommended s_min when gating (0..255)
@@ -656,7 +656,7 @@ inline const detail::HsKernelTables& detail::HsHistogrammerAccess::kernel_tables
 }
 
 // ---------------------------------------------------------------------------------------------
-// Histogram intersection, Eq. (2) of paper 2.
+// Histogram intersection, [P2] Eq. (2).
 
 /// Outcome of histogram_intersection().
 enum class HsIntersectionStatus : std::uint8_t {
@@ -688,7 +688,7 @@ struct HsIntersection {
   [[nodiscard]] constexpr bool ok() const noexcept { return status == HsIntersectionStatus::Ok; }
 };
 
-/// sum_{h,s} min(a, b) / max(sum a, sum b) (Eq. (2) of paper 2 for one region, with the symmetric
+/// sum_{h,s} min(a, b) / max(sum a, sum b) ([P2] Eq. (2) for one region, with the symmetric
 /// denominator described in the file comment), summed in double. Symmetric; exactly 1 for identical
 /// histograms, 0 for disjoint supports; equal to cv::compareHist(a, b, HISTCMP_INTERSECT) up to
 /// float rounding of the normalisation (~1e-6).

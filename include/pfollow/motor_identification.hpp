@@ -1,5 +1,5 @@
 /// @file
-/// Motor identification from a logged test (Kinect paper, Sec. 4.2: the wheel motor's transfer
+/// Motor identification from a logged test ([P2] Sec. 4.2: the wheel motor's transfer
 /// function was identified from 200 velocity samples in MATLAB's System Identification Toolbox).
 /// From N samples (t_k, u_k, y_k) of a step or PRBS test, identify_fopdt() fits a
 /// first-order-plus-dead-time model y = K e^(-θ s) / (T s + 1) u + offset and identify_arx() a

@@ -1,5 +1,5 @@
 /// @file
-/// Discrete PID controller for wheel speed (Kinect paper, Sec. 4.2: the wheel-speed PID), with a
+/// Discrete PID controller for wheel speed ([P2] Sec. 4.2: the wheel-speed PID), with a
 /// derivative filter, separate integral limits, anti-windup, bumpless transfer and honest errors.
 /// The equations are in the class comment of Pid.
 #pragma once

@@ -1,6 +1,6 @@
 /// @file
 /// PI / PID gains from a first-order-plus-dead-time model G(s) = K e^(-θ s) / (T s + 1) (the wheel
-/// motor of the Kinect paper, Sec. 4.2), and a closed-loop simulator of that plant under pfollow's
+/// motor of [P2] Sec. 4.2), and a closed-loop simulator of that plant under pfollow's
 /// Pid that reports the step metrics the paper quotes (settling time) before the robot drives.
 ///
 /// Rules (τc = closed_loop_time_constant_s, the tuning knob; smaller is faster and less robust):

@@ -1,11 +1,11 @@
 /// @file
-/// Image-based calibration of a PTU camera's look-up table (paper 1, Sec. III and Fig. 3), as an
+/// Image-based calibration of a PTU camera's look-up table ([P1] Sec. III and Fig. 3), as an
 /// I/O-free state machine: a driver feeds every frame (blob centroid + PTU read-back) to
 /// LutCalibration::step() and executes the returned command (wait, move to an absolute pan/tilt,
 /// finished, failed). Nothing is known about the camera (no focal length): the image Jacobian is
 /// measured by probe moves and kept up to date by Broyden updates.
 ///
-/// Procedure (Fig. 3 of paper 1):
+/// Procedure (Fig. 3 of [P1]):
 ///  1. Probing: the mean centroid over `frames_to_average` frames is measured before and after a pan
 ///     step and a tilt step; the step grows while the blob moves less than `min_probe_displacement_px`
 ///     and shrinks (after trying the other direction) when the blob is lost. J (px per rad) follows

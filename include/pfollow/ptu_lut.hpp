@@ -1,5 +1,5 @@
 /// @file
-/// PTU look-up table of paper 1 (Sec. III, Fig. 1-2): per camera, over the whole image, the
+/// PTU look-up table of [P1] (Sec. III, Fig. 1-2): per camera, over the whole image, the
 /// (delta pan, delta tilt) that brings a pixel to the image centre. Measured at the nodes of a
 /// data-collection grid (default every 10 px, the paper's footnote 1) and interpolated bilinearly
 /// in between, so a query is continuous and sub-pixel.
@@ -76,7 +76,7 @@ enum class LutError : std::uint8_t {
 struct LutGrid {
   int image_width = 640;
   int image_height = 480;
-  int step_px = 10;  ///< paper 1, footnote 1
+  int step_px = 10;  ///< [P1], footnote 1
 
   /// Upper bound on node_count() (keeps int indices from overflowing; 4096 x 4096 at step 1).
   static constexpr long long kMaxNodeCount = 1LL << 24;

@@ -192,7 +192,7 @@ struct PtuTrackResult {
 using PtuTrackResultd = PtuTrackResult<double>;
 using PtuTrackResultf = PtuTrackResult<float>;
 
-/// Paper 1's per-camera tracker on a calibrated pan/tilt unit. update() is noexcept and does not
+/// [P1]'s per-camera tracker on a calibrated pan/tilt unit. update() is noexcept and does not
 /// allocate; create() copies the LUT.
 template <typename Scalar = double>
 class PtuTracker {

@@ -1,5 +1,5 @@
 /// @file
-/// Paper 2's per-frame step on an RGB-D frame: player segmentation of the packed depth ([P2]
+/// [P2]'s per-frame step on an RGB-D frame: player segmentation of the packed depth ([P2]
 /// Sec. 2), each skeleton's player mask and clothing regions, HS histograms ([P2] Eq. (1)), the
 /// identifier's "Get Sample" / "Follow me" ([P2] Sec. 3, P = beta Pc + (1 - beta) PB), the thirds
 /// steering rule and its serial form H<pos># ([P2] Sec. 4.1), the obstacle window, the target's
@@ -249,7 +249,7 @@ struct RgbdStepResult {
 using RgbdStepResultd = RgbdStepResult<double>;
 using RgbdStepResultf = RgbdStepResult<float>;
 
-/// Paper 2's follower (see the file comment). create() allocates the masks and histograms once;
+/// [P2]'s follower (see the file comment). create() allocates the masks and histograms once;
 /// update() is noexcept and does not allocate. Movable, not copyable.
 template <typename Scalar = double>
 class RgbdFollower {

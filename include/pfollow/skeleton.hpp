@@ -1,5 +1,5 @@
 /// @file
-/// Tracked skeletons (paper 2, Sec. 3.2, Fig. 6): the Kinect v1 joint set as the common
+/// Tracked skeletons ([P2] Sec. 3.2, Fig. 6): the Kinect v1 joint set as the common
 /// representation, plus adapters from Kinect v2 (25 joints) and NiTE2 (15 joints).
 ///
 /// Frame of Skeleton positions: the Kinect skeleton (v1) / camera (v2) space, in metres, origin at

@@ -1,5 +1,5 @@
 /// @file
-/// The steering rule of paper 2 (Sec. 4.1, Fig. 9-10 and its command table): the image width is split
+/// The steering rule of [P2] (Sec. 4.1, Fig. 9-10 and its command table): the image width is split
 /// in three parts, and the target's part, its distance and the closest obstacle in its part give one
 /// of the commands Forward (T), Right (R), Left (L), Backward (B) or Stop, sent to the motor
 /// controller as the three bytes `H<letter>#`.
@@ -46,7 +46,7 @@
 
 namespace pfollow {
 
-/// Motion command of paper 2's table (T, R, L, B) plus Stop (letter 'S', decided: the paper's
+/// Motion command of [P2]'s table (T, R, L, B) plus Stop (letter 'S', decided: the paper's
 /// table has no stop letter although its rules stop the robot).
 enum class SteeringCommand : std::uint8_t { Forward, Right, Left, Backward, Stop };
 
@@ -152,7 +152,7 @@ enum class SteeringError : std::uint8_t {
   return "Unknown";
 }
 
-/// Parameters of the steering rule. Defaults: paper 2, Sec. 4.1.
+/// Parameters of the steering rule. Defaults: [P2] Sec. 4.1.
 template <typename Scalar = double>
 struct SteeringConfig {
   static_assert(std::is_floating_point_v<Scalar>, "Scalar must be a floating-point type");
@@ -454,7 +454,7 @@ class Steering {
 };
 
 // ---------------------------------------------------------------------------------------------
-// Serial form `H<letter>#` (paper 2's table: T forward, R right, L left, B backward; S stop, decided).
+// Serial form `H<letter>#` ([P2]'s table: T forward, R right, L left, B backward; S stop, decided).
 
 inline constexpr char kSerialPrefix = 'H';
 inline constexpr char kSerialTerminator = '#';

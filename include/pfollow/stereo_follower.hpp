@@ -1,5 +1,5 @@
 /// @file
-/// Paper 1's stereo step: two pan/tilt cameras' tracking results (PtuTracker) into the target's
+/// [P1]'s stereo step: two pan/tilt cameras' tracking results (PtuTracker) into the target's
 /// distance and bearing by the law of sines ([P1] Eq. (1)-(2), triangulation.hpp), with the flat or
 /// round centroid model chosen by the target's shape, and a check that the two frames were taken at
 /// nearly the same time (a walking person moves 2 cm in 33 ms; a pair further apart than max_skew_s
@@ -161,7 +161,7 @@ struct StereoStep {
 using StereoStepd = StereoStep<double>;
 using StereoStepf = StereoStep<float>;
 
-/// Both cameras' trackers and the triangulation: paper 1's robot head. update() is noexcept and
+/// Both cameras' trackers and the triangulation: [P1]'s robot head. update() is noexcept and
 /// does not allocate.
 template <typename Scalar = double>
 class StereoFollower {

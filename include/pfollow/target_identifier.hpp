@@ -1,6 +1,6 @@
 /// @file
-/// Combined confidence (Eq. (5) of paper 2) and target identity over time: the "Get Sample" phase
-/// (paper 2, Sec. 4.1: 100 frames of the single person in front of the robot) learns the target's
+/// Combined confidence ([P2] Eq. (5)) and target identity over time: the "Get Sample" phase
+/// ([P2] Sec. 4.1: 100 frames of the single person in front of the robot) learns the target's
 /// clothing histograms (Sec. 3.1) and body model (Sec. 3.2); the "Follow me" phase scores up to six
 /// candidates per frame, keeps the target while its confidence is high (Sec. 5: P > 0.75) and
 /// re-identifies it after it left the field of view and came back.
@@ -110,7 +110,7 @@ template <typename Scalar>
 }
 }  // namespace detail
 
-/// Eq. (5) of paper 2: P = beta * pc + (1 - beta) * pb. A score is used only when it is present
+/// [P2] Eq. (5): P = beta * pc + (1 - beta) * pb. A score is used only when it is present
 /// and finite and in [0, 1] (NaN, inf, -0.1, 1.5 count as unavailable). With one usable score, P is
 /// that score alone (cues ClothingOnly / BodyOnly); with none, P = 0 (None).
 /// Precondition: beta in [0, 1] (asserted).
@@ -395,7 +395,7 @@ struct IdentifyResult {
 
 // --- The identifier --------------------------------------------------------------------------
 
-/// "Get Sample" + "Follow me" of paper 2 (see the file comment). Usage:
+/// "Get Sample" + "Follow me" of [P2] (see the file comment). Usage:
 ///   auto id = TargetIdentifierd::create(config);            // allocates
 ///   id->begin_sampling();
 ///   for (100 frames) id->add_sample(candidate_of_the_person_in_front);

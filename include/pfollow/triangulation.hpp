@@ -1,12 +1,12 @@
 /// @file
 /// Distance to a target from the two pan bearings of independently moving cameras: the law-of-sines
-/// triangulation of paper 1 (Sec. IV, Eq. (1) and (2)), its first-order uncertainty, and the
+/// triangulation of [P1] (Sec. IV, Eq. (1) and (2)), its first-order uncertainty, and the
 /// inverse (the bearings at which both cameras see a given point).
 ///
 /// Frame (REP-103, floor plane): x forward, y left, angles CCW positive, origin O at the midpoint
 /// of the baseline. The left camera's pan axis is at Lc = (0, +w/2), the right camera's at Rc = (0,
 /// -w/2). A camera's bearing beta is the direction, from its pan axis, in which it sees the
-/// target's centre (CCW from +x): with paper 1's LUT, beta = current pan + the LUT's delta pan to
+/// target's centre (CCW from +x): with [P1]'s LUT, beta = current pan + the LUT's delta pan to
 /// centre the target. This assumes pan 0 looks along +x (add the mounting yaw otherwise) and pan is
 /// positive to the left.
 ///
@@ -18,7 +18,7 @@
 ///    y (left) <----Lc----O----Rc           x (forward) points up the page, from O
 ///               (0, +w/2)  (0, -w/2)
 ///
-/// Mapping to the paper's interior angles (decided here; paper 1 only says "pan + delta pan"):
+/// Mapping to the paper's interior angles (decided here; [P1] only says "pan + delta pan"):
 ///   L = pi/2 + beta_left,   R = pi/2 - beta_right,   apex angle at T: pi - L - R = beta_right -
 ///   beta_left.
 /// Eq. (1): l = w sin R / sin(pi - L - R),  r = w sin L / sin(pi - L - R),  h = l sin L = r sin R.
@@ -59,7 +59,7 @@ enum class TriangulationStatus {
 template <typename Scalar = double>
 struct TriangulationConfig {
   static_assert(std::is_floating_point_v<Scalar>, "Scalar must be a floating-point type");
-  /// Distance between the two pan axes (m). Must be set: the default 0 is invalid. Paper 1: 0.30 m.
+  /// Distance between the two pan axes (m). Must be set: the default 0 is invalid. [P1]: 0.30 m.
   Scalar baseline_m = 0;
   /// Targets farther than this from O (m) are rejected with BeyondMaxRange, so that near-parallel
   /// rays give a status instead of an absurd distance. +inf disables the limit.
@@ -243,7 +243,7 @@ template <typename Scalar>
 }  // namespace detail
 
 /// Triangulates the target from the two cameras' bearings (rad, CCW from +x; any value, wrapped to
-/// [-pi, pi]). See Eq. (1)-(2) of paper 1 and the file comment for the frame and the angle mapping.
+/// [-pi, pi]). See [P1] Eq. (1)-(2) and the file comment for the frame and the angle mapping.
 /// Statuses, checked in this order: InvalidBaseline, InvalidMaxRange, NonFiniteInput,
 /// BehindBaseline, RaysDoNotMeet, BeyondMaxRange, Underflow. noexcept, no allocation.
 template <typename Scalar>
@@ -266,7 +266,7 @@ template <typename Scalar>
 ///   others.
 /// (Geometrically: turning the left ray by dL slides T along the right ray by l dL / sin(pi - L -
 /// R).) For a target straight ahead sigma_d = (d^2/w + w/4) sqrt(sigma_l^2 + sigma_r^2): it grows ~
-/// d^2. Paper 1's Table I (w = 0.30 m) shows this growth: sigma 6.7 mm at 1 m, 105 mm at 4 m
+/// d^2. [P1]'s Table I (w = 0.30 m) shows this growth: sigma 6.7 mm at 1 m, 105 mm at 4 m
 /// (ratio 15.7); one per-camera bearing sigma of about 0.065 deg explains each row within a factor
 /// of 1.5. Status: triangulate()'s when that fails, else InvalidSigma for a negative or non-finite
 /// sigma, else BeyondMaxRange if a variance is not representable (only possible with a huge
@@ -332,7 +332,7 @@ template <typename Scalar>
 }
 
 /// Triangulation of a flat target's centre, corrected for the perspective shift of each camera's
-/// blob centroid. Paper 1 does not mention this bias, but its Table I target (a 30 x 30 cm sheet
+/// blob centroid. [P1] does not mention this bias, but its Table I target (a 30 x 30 cm sheet
 /// facing the robot) has it: a camera that sees the sheet at an angle alpha between its ray and the
 /// sheet's normal sees the nearer half bigger, so the blob's centroid is not the image of the
 /// sheet's centre but is shifted toward the nearer edge, by 4 |tan(alpha)| sigma^2 in normalised
@@ -370,9 +370,9 @@ template <typename Scalar>
 /// distance error is < 3 % of the raw bias (measured: 1.1 %).
 ///
 /// sigma (rad): the formula wants tangent units of the normalised image plane of a camera aimed at
-/// the target (paper 1's tracker keeps the blob at the image centre). From a tracker's pixel
+/// the target ([P1]'s tracker keeps the blob at the image centre). From a tracker's pixel
 /// standard deviation sigma_u_px: sigma_rad = sigma_u_px * k, with k the pan angle per pixel at the
-/// image centre (cu, cv), e.g. from paper 1's LUT
+/// image centre (cu, cv), e.g. from [P1]'s LUT
 ///   k = std::abs(lut.lookup(cu + 1, cv).delta.pan_rad - lut.lookup(cu - 1, cv).delta.pan_rad) / 2,
 /// or k = 1 / f_px for a pinhole camera: pixels are linear in tangent units, so this is exact. (The
 /// standard deviation of the pixels' pan angles instead differs by about sigma^2 relative, 3 % for

@@ -1,5 +1,5 @@
 /// @file
-/// Inner loops of the colour-look-up-table (CLUT) segmenter of paper 1, Sec. V: 8-bit normalised
+/// Inner loops of the colour-look-up-table (CLUT) segmenter of [P1] Sec. V: 8-bit normalised
 /// chromaticity, per-pixel classification, pixel count and coordinate sums, chromaticity
 /// histograms. Internal; the public API is pfollow/clut_tracker.hpp.
 ///

@@ -1,5 +1,5 @@
 /// @file
-/// Inner loops of the hue-saturation histogram of paper 2 (Eq. (1), Sec. 3.1): one image row of
+/// Inner loops of the hue-saturation histogram of [P2] (Eq. (1), Sec. 3.1): one image row of
 /// 8-bit RGB / BGR pixels -> one flat bin index per pixel, OpenCV's 8-bit HSV (detail/hsv.hpp) and
 /// cv::calcHist's bins. Internal; the public API is pfollow/hs_histogram.hpp.
 ///

@@ -1,5 +1,5 @@
 /// @file
-/// YAML persistence of a PtuLut (paper 1, Sec. III) with cv::FileStorage, in a file or in a string.
+/// YAML persistence of a PtuLut ([P1] Sec. III) with cv::FileStorage, in a file or in a string.
 ///
 /// Layout (format "pfollow.ptu_lut", version 1):
 ///
@@ -386,7 +386,7 @@ template <typename Scalar>
   cv::FileStorage fs(
       ".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   fs.writeComment(
-      "pfollow PTU look-up table (paper 1, Sec. III): per grid node, the (pan, tilt) move in rad");
+      "pfollow PTU look-up table ([P1] Sec. III): per grid node, the (pan, tilt) move in rad");
   fs.writeComment("that brings the node pixel to the image centre ((W-1)/2, (H-1)/2).");
   fs << "format" << kLutFormatName;
   fs << "version" << kLutFormatVersion;
