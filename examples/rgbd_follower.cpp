@@ -262,6 +262,19 @@ bool make_drivers(const Options& o, Drivers& d, std::string& error) {
   return true;
 }
 
+/// The drivers of --source (the real devices, or the simulator / a recording), with a message on
+/// failure. 0, or the exit code: 2 (options, rig file, recording) or 3 (a device).
+int open_drivers(const Options& o, Drivers& d) {
+  std::string error;
+  if (o.freenect_index >= 0 || !o.rig_file.empty()) {
+    if (const int rc = make_real_drivers(o, d, error); rc != 0)
+      return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), rc;
+  }
+  if (o.freenect_index < 0 && !make_drivers(o, d, error))
+    return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), 2;
+  return 0;
+}
+
 /// Executes one command; false for quit.
 bool execute(const std::string& c, pfollow::RgbdFollowerd& follower, drv::RobotBase& base) {
   if (c == "quit") return false;
@@ -278,13 +291,8 @@ bool execute(const std::string& c, pfollow::RgbdFollowerd& follower, drv::RobotB
 
 int run_follower(const Options& o, ex::OutputDir& out) {
   Drivers d;
+  if (const int rc = open_drivers(o, d); rc != 0) return rc;
   std::string error;
-  if (o.freenect_index >= 0 || !o.rig_file.empty()) {
-    if (const int rc = make_real_drivers(o, d, error); rc != 0)
-      return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), rc;
-  }
-  if (o.freenect_index < 0 && !make_drivers(o, d, error))
-    return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), 2;
   drv::RecordingError rerr{};
   std::unique_ptr<drv::RgbdRecorder> recorder;
   if (!o.record_dir.empty() &&
@@ -387,13 +395,7 @@ int run_follower(const Options& o, ex::OutputDir& out) {
 /// device (named).
 int run_check(const Options& o) {
   Drivers d;
-  std::string error;
-  if (o.freenect_index >= 0 || !o.rig_file.empty()) {
-    if (const int rc = make_real_drivers(o, d, error); rc != 0)
-      return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), rc;
-  }
-  if (o.freenect_index < 0 && !make_drivers(o, d, error))
-    return std::fprintf(stderr, "%s: %s\n", kProgram, error.c_str()), 2;
+  if (const int rc = open_drivers(o, d); rc != 0) return rc;
   constexpr double kDeg = 180.0 / M_PI;
   if (d.rig)
     std::printf(

@@ -404,19 +404,11 @@ class RgbdFollower {
     else
       p = player_vote(sk);
     r.player_of_skeleton[si] = p;
-    const ImageView mask =
-        p > 0 ? ImageView(masks_.player[static_cast<std::size_t>(p - 1)]) : ImageView{};
-    const ClothingRegions reg = regions_.regions(sk, width_, height_);
     TargetCandidate<Scalar>& c = candidates_[si];
     c = {};
     c.tracking_id = sk.tracking_id;
     c.skeleton = &sk;
-    if (reg.shirt.ok() &&
-        hs_.compute_into(f.colour, reg.shirt.rect, *shirts_[si], mask) == HsHistogramStatus::Ok)
-      c.shirt = shirts_[si].get();
-    if (reg.trousers.ok() && hs_.compute_into(f.colour, reg.trousers.rect, *trousers_[si], mask) ==
-                                 HsHistogramStatus::Ok)
-      c.trousers = trousers_[si].get();
+    clothing_histograms(f, si, regions_.regions(sk, width_, height_), p);
   }
 
   /// Player (its label), regions and histograms of depth-found person s into candidates_[s].
@@ -425,14 +417,21 @@ class RgbdFollower {
     const DepthPerson& dp = f.people[si];
     const int p = dp.label >= 1 && dp.label <= kMaxPlayers ? dp.label : 0;
     r.player_of_skeleton[si] = p;
-    const ImageView mask =
-        p > 0 ? ImageView(masks_.player[static_cast<std::size_t>(p - 1)]) : ImageView{};
-    const ClothingRegions reg = depth_person_regions(dp, width_, height_);
     TargetCandidate<Scalar>& c = candidates_[si];
     c = {};
     c.tracking_id = dp.tracking_id;
     lengths_[si] = depth_person_lengths<Scalar>(dp);
     c.lengths = &lengths_[si];
+    clothing_histograms(f, si, depth_person_regions(dp, width_, height_), p);
+  }
+
+  /// The shirt and trousers histograms of candidate si in its regions, masked by player p's pixels
+  /// (no mask for p = 0); a region that cannot be measured leaves its histogram pointer null.
+  void clothing_histograms(const RgbdFrameView<Scalar>& f, std::size_t si,
+                           const ClothingRegions& reg, int p) noexcept {
+    const ImageView mask =
+        p > 0 ? ImageView(masks_.player[static_cast<std::size_t>(p - 1)]) : ImageView{};
+    TargetCandidate<Scalar>& c = candidates_[si];
     if (reg.shirt.ok() &&
         hs_.compute_into(f.colour, reg.shirt.rect, *shirts_[si], mask) == HsHistogramStatus::Ok)
       c.shirt = shirts_[si].get();

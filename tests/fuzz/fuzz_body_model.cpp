@@ -125,10 +125,6 @@ void run(pfollow::fuzz::FuzzInput& in) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  pfollow::fuzz::FuzzInput in(data, size);
-  if (in.byte() % 2)
-    run<float>(in);
-  else
-    run<double>(in);
-  return 0;
+  return pfollow::fuzz::float_or_double(
+      data, size, [](auto scalar, pfollow::fuzz::FuzzInput& in) { run<decltype(scalar)>(in); });
 }

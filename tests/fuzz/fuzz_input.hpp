@@ -119,4 +119,16 @@ inline void require(bool ok, const char* what) {
   }
 }
 
+/// The entry of the targets that test both Scalars: the first byte picks float (odd) or double,
+/// the rest goes to `run(scalar_tag, in)` (call `run<decltype(scalar_tag)>(in)` in it).
+template <typename Run>
+int float_or_double(const std::uint8_t* data, std::size_t size, Run&& run) {
+  FuzzInput in(data, size);
+  if (in.byte() % 2)
+    run(float{}, in);
+  else
+    run(double{}, in);
+  return 0;
+}
+
 }  // namespace pfollow::fuzz
