@@ -595,6 +595,9 @@ TEST_CASE("segment_clut and learn_clut: windows at the int range's ends clip wit
   const auto learned = pfollow::learn_clut(view, Rect{-100, kMin + 5, kMax, kMax});
   CHECK(learned.window == Rect{0, 0, 12, 4});  // bottom = INT_MIN + 5 + INT_MAX = 4
   CHECK(learned.ok());
+  // An inner box at the int range's end: its ring was grown with an int x + width.
+  const auto ring = pfollow::learn_clut(view, Rect{0, 0, 12, 10}, Rect{kMax - 19, 0, 19, 4});
+  CHECK(ring.ring_outer.empty());  // the ring lies outside the image
 }
 
 // ---- learning

@@ -232,6 +232,23 @@ TEST_CASE("stereo_follower --source hw end to end against the emulators") {
     CHECK(bench.base.lines().back() == "S");
   }
 
+  SECTION("a camera that fails mid-run (an unreadable frame): exit 3 naming it, base stopped") {
+    const auto specs = pfollow::sim::stereo_camera_specs();
+    const std::string lut_dir = (bench.dir / "luts").string();
+    fs::create_directories(lut_dir);
+    for (std::size_t i = 0; i < 2; ++i)
+      REQUIRE(pfollow::opencv::save_lut_yaml(lut_dir + "/" + ex::kStereoLutFile[i],
+                                             *ex::model_lut(specs[i].model, 20),
+                                             specs[i].name) == pfollow::opencv::LutFileStatus::Ok);
+    write(bench.dir / "right" / "frame_004.png", "not a PNG");  // as a camera unplugged mid-run
+    const int rc = run_binary("follow" + devices + " --lut-dir " + lut_dir, out);
+    INFO(out);
+    CHECK(rc == 3);
+    CHECK(out.find("right camera") != std::string::npos);
+    CHECK(out.find("frame_004.png") != std::string::npos);
+    CHECK(bench.base.lines().back() == "S");
+  }
+
   SECTION("a unit that does not answer: exit 3 naming it and the call, base stopped") {
     bench.right.set_silent(true);
     const int rc = run_binary("check" + devices, out);

@@ -480,10 +480,10 @@ inline std::int64_t chroma_cell_histogram(const std::uint8_t* data, std::ptrdiff
   const double dx = std::ceil(fraction * r.width);
   const double dy = std::ceil(fraction * r.height);
   const double lim = 1e9;
-  const double x0 = std::max(-lim, r.x - dx);
-  const double y0 = std::max(-lim, r.y - dy);
-  const double x1 = std::min(lim, r.x + r.width + dx);
-  const double y1 = std::min(lim, r.y + r.height + dy);
+  const double x0 = std::clamp(r.x - dx, -lim, lim);
+  const double y0 = std::clamp(r.y - dy, -lim, lim);
+  const double x1 = std::clamp(static_cast<double>(r.x) + r.width + dx, x0, lim);  // no int sum
+  const double y1 = std::clamp(static_cast<double>(r.y) + r.height + dy, y0, lim);
   return {static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1 - x0),
           static_cast<int>(y1 - y0)};
 }
