@@ -93,6 +93,17 @@ struct Bench {
 };
 
 #ifdef PFOLLOW_STEREO_FOLLOWER
+/// Both cameras' model LUTs (20 px grid) in `dir`, under the names stereo_follower loads.
+std::string write_luts(const fs::path& dir) {
+  const auto specs = pfollow::sim::stereo_camera_specs();
+  fs::create_directories(dir);
+  for (std::size_t i = 0; i < 2; ++i)
+    REQUIRE(pfollow::opencv::save_lut_yaml((dir / ex::kStereoLutFile[i]).string(),
+                                           *ex::model_lut(specs[i].model, 20),
+                                           specs[i].name) == pfollow::opencv::LutFileStatus::Ok);
+  return dir.string();
+}
+
 /// Runs the binary; returns its exit code, `out` its stdout + stderr.
 int run_binary(const std::string& args, std::string& out) {
   const std::string cmd = std::string(PFOLLOW_STEREO_FOLLOWER) + " " + args + " 2>&1";
@@ -214,13 +225,7 @@ TEST_CASE("stereo_follower --source hw end to end against the emulators") {
   }
 
   SECTION("follow: LUTs loaded, colour learned, followed until the frames end, base stopped") {
-    const auto specs = pfollow::sim::stereo_camera_specs();
-    const std::string lut_dir = (bench.dir / "luts").string();
-    fs::create_directories(lut_dir);
-    for (std::size_t i = 0; i < 2; ++i)
-      REQUIRE(pfollow::opencv::save_lut_yaml(lut_dir + "/" + ex::kStereoLutFile[i],
-                                             *ex::model_lut(specs[i].model, 20),
-                                             specs[i].name) == pfollow::opencv::LutFileStatus::Ok);
+    const std::string lut_dir = write_luts(bench.dir / "luts");
     const int rc = run_binary("follow" + devices + " --lut-dir " + lut_dir, out);
     INFO(out);
     CHECK(rc == 0);
@@ -233,13 +238,7 @@ TEST_CASE("stereo_follower --source hw end to end against the emulators") {
   }
 
   SECTION("a camera that fails mid-run (an unreadable frame): exit 3 naming it, base stopped") {
-    const auto specs = pfollow::sim::stereo_camera_specs();
-    const std::string lut_dir = (bench.dir / "luts").string();
-    fs::create_directories(lut_dir);
-    for (std::size_t i = 0; i < 2; ++i)
-      REQUIRE(pfollow::opencv::save_lut_yaml(lut_dir + "/" + ex::kStereoLutFile[i],
-                                             *ex::model_lut(specs[i].model, 20),
-                                             specs[i].name) == pfollow::opencv::LutFileStatus::Ok);
+    const std::string lut_dir = write_luts(bench.dir / "luts");
     write(bench.dir / "right" / "frame_004.png", "not a PNG");  // as a camera unplugged mid-run
     const int rc = run_binary("follow" + devices + " --lut-dir " + lut_dir, out);
     INFO(out);
