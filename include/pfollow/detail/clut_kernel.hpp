@@ -363,22 +363,6 @@ struct ClutRuns {
   return out;
 }
 
-/// Sum of the set bit positions of each byte value raised to `Power` (Power 1: index sums of
-/// 8-pixel target masks, at most 28; Power 2: their squares, at most 0 + 1 + 4 + ... + 49 = 140).
-template <int Power>
-[[nodiscard]] constexpr std::array<std::uint8_t, 256> make_bit_power_sums() noexcept {
-  static_assert(Power == 1 || Power == 2, "index sums or squared index sums");
-  std::array<std::uint8_t, 256> t{};
-  for (int m = 0; m < 256; ++m) {
-    int s = 0;
-    for (int k = 0; k < 8; ++k) s += ((m >> k) & 1) * (Power == 1 ? k : k * k);
-    t[static_cast<std::size_t>(m)] = static_cast<std::uint8_t>(s);
-  }
-  return t;
-}
-inline constexpr std::array<std::uint8_t, 256> kBitIndexSums = make_bit_power_sums<1>();
-inline constexpr std::array<std::uint8_t, 256> kBitSquareSums = make_bit_power_sums<2>();
-
 /// Byte k of kMaskBytes[m] is 255 when bit k of m is set, else 0 (8-pixel mask rows).
 [[nodiscard]] constexpr std::array<std::uint64_t, 256> make_mask_bytes() noexcept {
   std::array<std::uint64_t, 256> t{};
@@ -402,28 +386,61 @@ inline constexpr std::array<std::uint64_t, 256> kMaskBytes = make_mask_bytes();
                        c(o2 + 6), c(o0 + 6), -1, c(o1 + 9), c(o2 + 9), c(o0 + 9), -1);
 }
 
-/// Constants of the AVX2 threshold kernel.
+/// Where one step of the AVX2 threshold kernel finds its 8 pixels in the 32 bytes it loads:
+/// vpermd puts the 16 bytes holding pixels 4h .. 4h + 3 into 128-bit lane h, then pshufb builds
+/// dword k from the bytes (B, G, R, B) of pixel k (zeros for a pixel that is not there: black,
+/// hence background).
+struct ClutAvx2Step {
+  __m256i perm, shuf;
+};
+
+/// The step whose pixel k starts at byte offset[k] of the loaded 32 bytes (offset[k] < 0: no
+/// pixel k; the others ascending by 3, within 0 .. 29). RO, GO, BO: the channel offsets.
+PFOLLOW_TARGET_AVX2 inline ClutAvx2Step clut_avx2_step(const std::array<int, 8>& offset, int ro,
+                                                       int go, int bo) noexcept {
+  alignas(32) std::int32_t perm[8];
+  alignas(32) std::int8_t shuf[32];
+  for (int h = 0; h < 2; ++h) {
+    int first = -1;
+    for (int k = 4 * h; k < 4 * h + 4 && first < 0; ++k)
+      if (offset[static_cast<std::size_t>(k)] >= 0) first = offset[static_cast<std::size_t>(k)];
+    const int q = first < 0 ? 0 : first / 4;  // the lane's first dword
+    for (int d = 0; d < 4; ++d) perm[4 * h + d] = std::min(q + d, 7);
+    for (int k = 4 * h; k < 4 * h + 4; ++k) {
+      const int o = offset[static_cast<std::size_t>(k)];
+      const int channel[4] = {bo, go, ro, bo};
+      for (int c = 0; c < 4; ++c)
+        shuf[4 * k + c] = static_cast<std::int8_t>(o < 0 ? -1 : o + channel[c] - 4 * q);
+    }
+  }
+  return {_mm256_load_si256(reinterpret_cast<const __m256i*>(perm)),
+          _mm256_load_si256(reinterpret_cast<const __m256i*>(shuf))};
+}
+
+/// Constants of the AVX2 threshold kernel: pmaddubsw weights turning the bytes (B, G, R, B) into
+/// the 16-bit pairs (G + B, R) and (G, R + B), and per run boundary the pmaddwd weights (the g
+/// ones with their words swapped) and e - 1.
 struct ClutAvx2Consts {
-  __m256i perm, sh_r, sh_g, ones8, ones16, min_minus_1;
+  __m256i pick_r, pick_g, ones16, min_minus_1;
   __m256i r_lo[kMaxClutRuns], r_hi[kMaxClutRuns], g_lo[kMaxClutRuns], g_hi[kMaxClutRuns];
   __m256i r_lo_e[kMaxClutRuns], r_hi_e[kMaxClutRuns], g_lo_e[kMaxClutRuns],
       g_hi_e[kMaxClutRuns];  // e - 1
 };
 
-/// r8 (or g8) >= a, all ones per lane, from the pair w = (G + B, R) and boundary a's constants.
+/// r8 (or g8) >= a, all ones per lane, from the pixel pair and boundary a's constants.
 PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut_ge_avx2(
     __m256i w, __m256i weights, __m256i e_minus_1) noexcept {
   return _mm256_cmpgt_epi32(_mm256_madd_epi16(w, weights), e_minus_1);
 }
 
-/// Classifies 8 pixels at p (24 bytes used, 32 bytes readable): the target bit mask.
+/// Classifies the 8 pixels of one step from its 32 loaded bytes: all ones in the dword of a target
+/// pixel, else 0.
 template <int NR, int NG>
-PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline int clut8_avx2(
-    const std::uint8_t* p, const ClutAvx2Consts& k) noexcept {
-  __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
-  v = _mm256_permutevar8x32_epi32(v, k.perm);  // lane 0: pixels 0-3, lane 1: pixels 4-7
-  const __m256i wr = _mm256_maddubs_epi16(_mm256_shuffle_epi8(v, k.sh_r), k.ones8);  // (G + B, R)
-  const __m256i wg = _mm256_maddubs_epi16(_mm256_shuffle_epi8(v, k.sh_g), k.ones8);  // (R + B, G)
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut8_avx2(
+    __m256i v, const ClutAvx2Step& s, const ClutAvx2Consts& k) noexcept {
+  const __m256i x = _mm256_shuffle_epi8(_mm256_permutevar8x32_epi32(v, s.perm), s.shuf);
+  const __m256i wr = _mm256_maddubs_epi16(x, k.pick_r);  // (G + B, R)
+  const __m256i wg = _mm256_maddubs_epi16(x, k.pick_g);  // (G, R + B)
   const __m256i fg =
       _mm256_cmpgt_epi32(_mm256_madd_epi16(wr, k.ones16), k.min_minus_1);  // S >= min_sum
   __m256i in_r = _mm256_andnot_si256(clut_ge_avx2(wr, k.r_hi[0], k.r_hi_e[0]),
@@ -436,81 +453,226 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline int clut8_avx2(
   if constexpr (NG == 2)
     in_g = _mm256_or_si256(in_g, _mm256_andnot_si256(clut_ge_avx2(wg, k.g_hi[1], k.g_hi_e[1]),
                                                      clut_ge_avx2(wg, k.g_lo[1], k.g_lo_e[1])));
-  return _mm256_movemask_ps(
-      _mm256_castsi256_ps(_mm256_and_si256(fg, _mm256_and_si256(in_r, in_g))));
+  return _mm256_and_si256(fg, _mm256_and_si256(in_r, in_g));
 }
 
-template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
+/// Rows of n steps (n <= 256) per group of clut_scan_avx2_runs: the largest G >= 1 with
+/// G S(n) < 2^31, S(n) = sum_{t < n} (8 t + 7)^2 (a lane's sum of squared columns, all hits).
+[[nodiscard]] constexpr int clut_avx2_group_rows(int n) noexcept {
+  const std::int64_t m = n;
+  const std::int64_t s = 64 * (m - 1) * m * (2 * m - 1) / 6 + 56 * m * (m - 1) + 49 * m;
+  return static_cast<int>(std::max<std::int64_t>(1, ((std::int64_t{1} << 31) - 1) / s));
+}
+static_assert(clut_avx2_group_rows(256) == 5 && clut_avx2_group_rows(80) == 193 &&
+              clut_avx2_group_rows(20) == 11907);
+
+/// Per-lane sums of the AVX2 threshold kernel (see clut_scan_avx2_runs).
+struct ClutAvx2Sums {
+  __m256i count, d1, d2;  // of the current group
+};
+
+/// Sum of the 8 int32 lanes of x, each read as unsigned, in int64.
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::int64_t clut_hsum_u32_avx2(
+    __m256i x) noexcept {
+  const __m256i s = _mm256_add_epi64(_mm256_cvtepu32_epi64(_mm256_castsi256_si128(x)),
+                                     _mm256_cvtepu32_epi64(_mm256_extracti128_si256(x, 1)));
+  const __m128i t = _mm_add_epi64(_mm256_castsi256_si128(s), _mm256_extracti128_si256(s, 1));
+  return _mm_cvtsi128_si64(_mm_add_epi64(t, _mm_unpackhi_epi64(t, t)));
+}
+
+/// Sum of the 8 int32 lanes of x (small non-negative counts).
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline int clut_hsum_small_avx2(
+    __m256i x) noexcept {
+  __m128i t = _mm_add_epi32(_mm256_castsi256_si128(x), _mm256_extracti128_si256(x, 1));
+  t = _mm_add_epi32(t, _mm_unpackhi_epi64(t, t));
+  t = _mm_add_epi32(t, _mm_srli_epi64(t, 32));
+  return _mm_cvtsi128_si32(t);
+}
+
+/// Adds a group's lane sums to the window-local column sums and clears them: a group of segments of
+/// n steps each, starting at segment column c0 (a single segment; 0 for a group of rows) with
+/// `count` target pixels (used only when c0 != 0). Per lane k, over the hits with segment-local
+/// step t and d = n - t: sum t = n C - D1, sum t^2 = n^2 C - 2 n D1 + 2 D2 - D1, then x = 8 t + k.
+/// SecondMoments false: D2 and sum_ii are not used.
+template <bool SecondMoments>
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void clut_flush_avx2(
+    ClutAvx2Sums& g, __m256i lane_index, int n, std::int64_t c0, std::int64_t count,
+    std::int64_t& sum_i, std::int64_t& sum_ii) noexcept {
+  const __m256i vn = _mm256_set1_epi32(n);
+  const __m256i nc = _mm256_mullo_epi32(vn, g.count);
+  const __m256i st = _mm256_sub_epi32(nc, g.d1);  // sum t
+  const __m256i sx =
+      _mm256_add_epi32(_mm256_slli_epi32(st, 3), _mm256_mullo_epi32(lane_index, g.count));  // sum x
+  const std::int64_t s1 = clut_hsum_u32_avx2(sx);
+  sum_i += s1 + c0 * count;
+  if constexpr (SecondMoments) {
+    const __m256i st2 =
+        _mm256_add_epi32(_mm256_mullo_epi32(vn, _mm256_sub_epi32(nc, _mm256_slli_epi32(g.d1, 1))),
+                         _mm256_sub_epi32(_mm256_slli_epi32(g.d2, 1), g.d1));  // sum t^2
+    const __m256i sx2 = _mm256_add_epi32(  // 64 sum t^2 + 16 k sum t + k^2 C
+        _mm256_slli_epi32(st2, 6),
+        _mm256_mullo_epi32(lane_index, _mm256_add_epi32(_mm256_slli_epi32(st, 4),
+                                                        _mm256_mullo_epi32(lane_index, g.count))));
+    const std::int64_t s2 = clut_hsum_u32_avx2(sx2);
+    sum_ii += s2 + 2 * c0 * s1 + c0 * c0 * count;
+  }
+  g.count = _mm256_setzero_si256();
+  g.d1 = _mm256_setzero_si256();
+  g.d2 = _mm256_setzero_si256();
+}
+
+/// One step's hits (all ones per lane) into the running sums: c += 1, r1 += c, r2 += r1.
+template <bool SecondMoments>
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void clut_step_sums_avx2(
+    __m256i hit, __m256i& c, __m256i& r1, __m256i& r2) noexcept {
+  c = _mm256_sub_epi32(c, hit);
+  r1 = _mm256_add_epi32(r1, c);
+  if constexpr (SecondMoments) r2 = _mm256_add_epi32(r2, r1);
+}
+
+/// Threshold kernel, 8 pixels a step (AVX2 only: no AVX-512 instruction). One 32-byte load, vpermd
+/// and one pshufb give per pixel the bytes (B, G, R, B); two pmaddubsw make the pairs (G + B, R)
+/// and (G, R + B), one pmaddwd + pcmpgtd per run boundary and one for S >= min_sum. Column sums
+/// without a horizontal reduction per step: lane k of step t holds the segment-local column
+/// x = 8 t + k; per lane and segment c counts the hits, r1 += c and r2 += r1 after every step
+/// (r1 = sum d, r2 = sum d (d + 1) / 2 over the hits, d = n - t), reduced once per group of rows
+/// (clut_flush_avx2) and the row count once per row. Rows are cut into segments of at most kChunk
+/// pixels; a group is G rows of one segment each (G S(n) < 2^31, clut_avx2_group_rows) or one
+/// segment of a wider row, so that every lane's sums of x and x^2 lie in [0, 2^31) and the int32
+/// lane arithmetic, exact modulo 2^32, gives them exactly. Row ends: the steps whose 32-byte load
+/// would pass the row's end (the last 1..10 pixels) load the row's last 32 bytes instead, with a
+/// vpermd / pshufb pair per step computed once per call that keeps lane k on column 8 t + k and
+/// zeroes the missing pixels; rows under 11 pixels go through a zero-padded copy. No per-row
+/// copy, branch on the data or table lookup. SecondMoments false: sum_uu and sum_vv are left 0
+/// (r2 is not kept).
+template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMoments = true>
 [[nodiscard]] PFOLLOW_TARGET_AVX2 inline ClutSums clut_scan_avx2_runs(
     const std::uint8_t* data, std::ptrdiff_t stride, const Rect& w, int min_sum,
     const ClutRuns& runs_r, const ClutRuns& runs_g, std::uint8_t* mask,
     std::ptrdiff_t mask_stride) noexcept {
+  const auto swap_words = [](std::int32_t x) {
+    const std::uint32_t u = static_cast<std::uint32_t>(x);
+    return static_cast<std::int32_t>((u >> 16) | (u << 16));
+  };
   ClutAvx2Consts k;
-  k.perm = _mm256_setr_epi32(0, 1, 2, 3, 3, 4, 5, 6);
-  k.sh_r = _mm256_broadcastsi128_si256(clut_pair_shuffle(RO, GO, BO));
-  k.sh_g = _mm256_broadcastsi128_si256(clut_pair_shuffle(GO, RO, BO));
-  k.ones8 = _mm256_set1_epi8(1);
+  k.pick_r = _mm256_set1_epi32(0x00010101);  // bytes (1, 1, 1, 0)
+  k.pick_g = _mm256_set1_epi32(0x01010100);  // bytes (0, 1, 1, 1)
   k.ones16 = _mm256_set1_epi16(1);
   k.min_minus_1 = _mm256_set1_epi32(min_sum - 1);
   for (int q = 0; q < kMaxClutRuns; ++q) {
     const std::size_t u = static_cast<std::size_t>(q);
     k.r_lo[q] = _mm256_set1_epi32(runs_r.lower[u]);
     k.r_hi[q] = _mm256_set1_epi32(runs_r.upper[u]);
-    k.g_lo[q] = _mm256_set1_epi32(runs_g.lower[u]);
-    k.g_hi[q] = _mm256_set1_epi32(runs_g.upper[u]);
+    k.g_lo[q] = _mm256_set1_epi32(swap_words(runs_g.lower[u]));
+    k.g_hi[q] = _mm256_set1_epi32(swap_words(runs_g.upper[u]));
     k.r_lo_e[q] = _mm256_set1_epi32(runs_r.lower_e[u] - 1);
     k.r_hi_e[q] = _mm256_set1_epi32(runs_r.upper_e[u] - 1);
     k.g_lo_e[q] = _mm256_set1_epi32(runs_g.lower_e[u] - 1);
     k.g_hi_e[q] = _mm256_set1_epi32(runs_g.upper_e[u] - 1);
   }
+  const int width = w.width;
+  const int n = (width + 7) / 8;   // steps per row
+  const bool narrow = width < 11;  // the row's last 32 bytes would start before it
+  // Steps t with 24 t + 32 <= 3 width load at the row (the main steps); the others (1 or 2) load
+  // the row's last 32 bytes (or the padded copy of a narrow row at 24 t).
+  const int main_steps = narrow ? 0 : (3 * width - 32) / 24 + 1;
+  const std::ptrdiff_t last32 = narrow ? 0 : 3 * static_cast<std::ptrdiff_t>(width) - 32;
+  std::array<int, 8> offset{};
+  for (int p = 0; p < 8; ++p) offset[static_cast<std::size_t>(p)] = 3 * p;
+  const ClutAvx2Step main_step = clut_avx2_step(offset, RO, GO, BO);
+  ClutAvx2Step tail_step[2] = {main_step, main_step};
+  if (!narrow) {
+    for (int q = 0; q < n - main_steps; ++q) {
+      for (int p = 0; p < 8; ++p) {
+        const int col = 8 * (main_steps + q) + p;
+        offset[static_cast<std::size_t>(p)] = col < width ? 3 * col - static_cast<int>(last32) : -1;
+      }
+      tail_step[q] = clut_avx2_step(offset, RO, GO, BO);
+    }
+  }
+  alignas(32) std::uint8_t padded[64] = {};  // a narrow row, then zeros (black = background)
+  constexpr int kChunk = 2048;
+  constexpr int kChunkSteps = kChunk / 8;
+  const bool one_segment = n <= kChunkSteps;
+  const int rows_per_group = one_segment ? clut_avx2_group_rows(n) : 1;
+  const __m256i lane_index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   ClutSums acc;
-  // Up to 10 pixels, read 8 at a time (32 bytes from byte 24).
-  alignas(32) std::uint8_t tail[64] = {};
+  std::int64_t sum_i = 0;   // window-local columns
+  std::int64_t sum_ii = 0;  // and their squares
+  ClutAvx2Sums g{_mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256()};
+  int group_rows = 0;
   for (int j = 0; j < w.height; ++j) {
     const int v = w.y + j;
     const std::uint8_t* row =
         data + static_cast<std::ptrdiff_t>(v) * stride + static_cast<std::ptrdiff_t>(w.x) * 3;
     std::uint8_t* m = nullptr;
     if constexpr (WriteMask) m = mask + static_cast<std::ptrdiff_t>(j) * mask_stride;
-    // 8 pixels at i with bit mask b: sum (i + k)^2 = c i^2 + 2 i S1 + S2 over the set bits k.
-    std::int64_t row_count = 0;
-    std::int64_t row_sum_i = 0;
-    std::int64_t row_sum_ii = 0;
-    int i = 0;
-    for (; 3 * i + 32 <= 3 * w.width; i += 8) {  // 32 readable bytes inside the row
-      const int bits = clut8_avx2<NR, NG>(row + 3 * i, k);
-      const int c = __builtin_popcount(static_cast<unsigned>(bits));
-      const std::int64_t s1 = kBitIndexSums[static_cast<std::size_t>(bits)];
-      const std::int64_t ii = i;
-      row_count += c;
-      row_sum_i += c * ii + s1;
-      row_sum_ii += ii * (c * ii + 2 * s1) + kBitSquareSums[static_cast<std::size_t>(bits)];
-      if constexpr (WriteMask) {
-        const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(bits)];
-        __builtin_memcpy(m + i, &bytes, 8);
-      }
+    const std::uint8_t* tail = row + last32;
+    if (narrow) {
+      __builtin_memcpy(padded, row, static_cast<std::size_t>(3 * width));
+      tail = padded;
     }
-    if (i < w.width) {  // 1..10 pixels: through a zero-padded copy (black = background)
-      const int n = w.width - i;
-      __builtin_memcpy(tail, row + 3 * i, static_cast<std::size_t>(3 * n));
-      for (int t = 0; t < n; t += 8) {
-        const int valid = std::min(8, n - t);
-        const int bits = clut8_avx2<NR, NG>(tail + 3 * t, k) & ((1 << valid) - 1);
-        const int c = __builtin_popcount(static_cast<unsigned>(bits));
-        const std::int64_t s1 = kBitIndexSums[static_cast<std::size_t>(bits)];
-        const std::int64_t ii = i + t;
-        row_count += c;
-        row_sum_i += c * ii + s1;
-        row_sum_ii += ii * (c * ii + 2 * s1) + kBitSquareSums[static_cast<std::size_t>(bits)];
+    std::int64_t row_count = 0;
+    int prev_bits = 0;  // mask bits of the previous step (WriteMask)
+    for (int s0 = 0; s0 < n; s0 += kChunkSteps) {
+      const int s1 = std::min(n, s0 + kChunkSteps);
+      __m256i c = _mm256_setzero_si256();
+      __m256i r1 = _mm256_setzero_si256();
+      __m256i r2 = _mm256_setzero_si256();
+      int t = s0;
+      for (const int t_end = std::min(s1, main_steps); t < t_end; ++t) {
+        const __m256i hit = clut8_avx2<NR, NG>(
+            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + 24 * t)), main_step, k);
+        clut_step_sums_avx2<SecondMoments>(hit, c, r1, r2);
         if constexpr (WriteMask) {
-          const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(bits)];
-          __builtin_memcpy(m + i + t, &bytes, static_cast<std::size_t>(valid));
+          prev_bits = _mm256_movemask_ps(_mm256_castsi256_ps(hit));
+          const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(prev_bits)];
+          __builtin_memcpy(m + 8 * t, &bytes, 8);
         }
       }
-      for (int t = 0; t < 3 * n; ++t) tail[t] = 0;
+      for (; t < s1; ++t) {  // the last 1 or 2 steps of the row
+        const int q = t - main_steps;
+        const __m256i hit = clut8_avx2<NR, NG>(
+            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(tail + (narrow ? 24 * q : 0))),
+            tail_step[q], k);
+        clut_step_sums_avx2<SecondMoments>(hit, c, r1, r2);
+        if constexpr (WriteMask) {
+          const int bits = _mm256_movemask_ps(_mm256_castsi256_ps(hit));
+          if (8 * t + 8 <= width) {
+            const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(bits)];
+            __builtin_memcpy(m + 8 * t, &bytes, 8);
+          } else if (!narrow) {  // the row's last 8 pixels, from this step and the one before
+            const int last8 = ((prev_bits | (bits << 8)) >> (width - 8 * t)) & 0xFF;
+            const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(last8)];
+            __builtin_memcpy(m + width - 8, &bytes, 8);
+          } else {
+            const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(bits)];
+            __builtin_memcpy(m + 8 * t, &bytes, static_cast<std::size_t>(width - 8 * t));
+          }
+          prev_bits = bits;
+        }
+      }
+      g.count = _mm256_add_epi32(g.count, c);
+      g.d1 = _mm256_add_epi32(g.d1, r1);
+      if constexpr (SecondMoments) g.d2 = _mm256_add_epi32(g.d2, r2);
+      const std::int64_t seg_count = clut_hsum_small_avx2(c);
+      row_count += seg_count;
+      if (!one_segment)
+        clut_flush_avx2<SecondMoments>(g, lane_index, s1 - s0, 8 * std::int64_t{s0}, seg_count,
+                                       sum_i, sum_ii);
     }
-    clut_add_row(acc, w, v, row_count, row_sum_i, row_sum_ii);
+    if (one_segment && (++group_rows == rows_per_group || j + 1 == w.height)) {
+      clut_flush_avx2<SecondMoments>(g, lane_index, n, 0, 0, sum_i, sum_ii);
+      group_rows = 0;
+    }
+    const std::int64_t y = v;
+    acc.count += row_count;
+    acc.sum_v += y * row_count;
+    if constexpr (SecondMoments) acc.sum_vv += y * y * row_count;
   }
+  const std::int64_t x = w.x;
+  acc.sum_u = sum_i + x * acc.count;
+  if constexpr (SecondMoments) acc.sum_uu = sum_ii + 2 * x * sum_i + x * x * acc.count;
   return acc;
 }
 
