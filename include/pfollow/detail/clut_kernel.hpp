@@ -387,24 +387,26 @@ inline constexpr std::array<std::uint64_t, 256> kMaskBytes = make_mask_bytes();
 }
 
 /// Where one step of the AVX2 threshold kernel finds its 8 pixels in the 32 bytes it loads:
-/// vpermd puts the 16 bytes holding pixels 4h .. 4h + 3 into 128-bit lane h, then pshufb builds
-/// dword k from the bytes (B, G, R, B) of pixel k (zeros for a pixel that is not there: black,
-/// hence background).
+/// vpermd puts the 16 bytes holding pixels 4h .. 4h + 3 into 128-bit lane h (steps whose pixels
+/// already sit in their lanes skip it), then pshufb builds dword k from the bytes (B, G, R, B) of
+/// pixel k (zeros for a pixel that is not there: black, hence background).
 struct ClutAvx2Step {
   __m256i perm, shuf;
 };
 
 /// The step whose pixel k starts at byte offset[k] of the loaded 32 bytes (offset[k] < 0: no
-/// pixel k; the others ascending by 3, within 0 .. 29). RO, GO, BO: the channel offsets.
+/// pixel k; the others ascending by 3, within 0 .. 29). RO, GO, BO: the channel offsets. in_lane:
+/// pixels 4h .. 4h + 3 lie in bytes 16h .. 16h + 15 (perm is then the identity).
 PFOLLOW_TARGET_AVX2 inline ClutAvx2Step clut_avx2_step(const std::array<int, 8>& offset, int ro,
-                                                       int go, int bo) noexcept {
+                                                       int go, int bo,
+                                                       bool in_lane = false) noexcept {
   alignas(32) std::int32_t perm[8];
   alignas(32) std::int8_t shuf[32];
   for (int h = 0; h < 2; ++h) {
     int first = -1;
     for (int k = 4 * h; k < 4 * h + 4 && first < 0; ++k)
       if (offset[static_cast<std::size_t>(k)] >= 0) first = offset[static_cast<std::size_t>(k)];
-    const int q = first < 0 ? 0 : first / 4;  // the lane's first dword
+    const int q = in_lane ? 4 * h : first < 0 ? 0 : first / 4;  // the lane's first dword
     for (int d = 0; d < 4; ++d) perm[4 * h + d] = std::min(q + d, 7);
     for (int k = 4 * h; k < 4 * h + 4; ++k) {
       const int o = offset[static_cast<std::size_t>(k)];
@@ -434,11 +436,12 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut_ge_avx2(
 }
 
 /// Classifies the 8 pixels of one step from its 32 loaded bytes: all ones in the dword of a target
-/// pixel, else 0.
-template <int NR, int NG>
+/// pixel, else 0. Permute false: s.perm is the identity.
+template <int NR, int NG, bool Permute>
 PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut8_avx2(
     __m256i v, const ClutAvx2Step& s, const ClutAvx2Consts& k) noexcept {
-  const __m256i x = _mm256_shuffle_epi8(_mm256_permutevar8x32_epi32(v, s.perm), s.shuf);
+  if constexpr (Permute) v = _mm256_permutevar8x32_epi32(v, s.perm);
+  const __m256i x = _mm256_shuffle_epi8(v, s.shuf);
   const __m256i wr = _mm256_maddubs_epi16(x, k.pick_r);  // (G + B, R)
   const __m256i wg = _mm256_maddubs_epi16(x, k.pick_g);  // (G, R + B)
   const __m256i fg =
@@ -573,14 +576,18 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMom
   const int width = w.width;
   const int n = (width + 7) / 8;   // steps per row
   const bool narrow = width < 11;  // the row's last 32 bytes would start before it
-  // Steps t with 24 t + 32 <= 3 width load at the row (the main steps); the others (1 or 2) load
-  // the row's last 32 bytes (or the padded copy of a narrow row at 24 t).
-  const int main_steps = narrow ? 0 : (3 * width - 32) / 24 + 1;
+  // Step 0 loads 32 bytes at the row; steps 1 .. main_steps - 1 (24 t + 28 <= 3 width) load at
+  // byte 24 t - 4, so that pixels 0-3 and 4-7 already sit in the low and high 128-bit lanes (no
+  // vpermd); the others (1 or 2) load the row's last 32 bytes (a narrow row: its padded copy at
+  // byte 24 t).
+  const int main_steps = narrow ? 0 : (3 * width - 28) / 24 + 1;
   const std::ptrdiff_t last32 = narrow ? 0 : 3 * static_cast<std::ptrdiff_t>(width) - 32;
   std::array<int, 8> offset{};
   for (int p = 0; p < 8; ++p) offset[static_cast<std::size_t>(p)] = 3 * p;
-  const ClutAvx2Step main_step = clut_avx2_step(offset, RO, GO, BO);
-  ClutAvx2Step tail_step[2] = {main_step, main_step};
+  const ClutAvx2Step head_step = clut_avx2_step(offset, RO, GO, BO);
+  for (int p = 0; p < 8; ++p) offset[static_cast<std::size_t>(p)] = 4 + 3 * p;
+  const ClutAvx2Step main_step = clut_avx2_step(offset, RO, GO, BO, true);
+  ClutAvx2Step tail_step[2] = {head_step, head_step};
   if (!narrow) {
     for (int q = 0; q < n - main_steps; ++q) {
       for (int p = 0; p < 8; ++p) {
@@ -620,9 +627,20 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMom
       __m256i r1 = _mm256_setzero_si256();
       __m256i r2 = _mm256_setzero_si256();
       int t = s0;
+      if (t == 0 && !narrow) {  // main_steps >= 1
+        const __m256i hit = clut8_avx2<NR, NG, true>(
+            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row)), head_step, k);
+        clut_step_sums_avx2<SecondMoments>(hit, c, r1, r2);
+        if constexpr (WriteMask) {
+          prev_bits = _mm256_movemask_ps(_mm256_castsi256_ps(hit));
+          const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(prev_bits)];
+          __builtin_memcpy(m, &bytes, 8);
+        }
+        ++t;
+      }
       for (const int t_end = std::min(s1, main_steps); t < t_end; ++t) {
-        const __m256i hit = clut8_avx2<NR, NG>(
-            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + 24 * t)), main_step, k);
+        const __m256i hit = clut8_avx2<NR, NG, false>(
+            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + 24 * t - 4)), main_step, k);
         clut_step_sums_avx2<SecondMoments>(hit, c, r1, r2);
         if constexpr (WriteMask) {
           prev_bits = _mm256_movemask_ps(_mm256_castsi256_ps(hit));
@@ -632,7 +650,7 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMom
       }
       for (; t < s1; ++t) {  // the last 1 or 2 steps of the row
         const int q = t - main_steps;
-        const __m256i hit = clut8_avx2<NR, NG>(
+        const __m256i hit = clut8_avx2<NR, NG, true>(
             _mm256_loadu_si256(reinterpret_cast<const __m256i*>(tail + (narrow ? 24 * q : 0))),
             tail_step[q], k);
         clut_step_sums_avx2<SecondMoments>(hit, c, r1, r2);
