@@ -433,6 +433,36 @@ TEST_CASE("every kernel on wide rows (several AVX-512 chunks), tall windows, all
 }
 
 TEST_CASE(
+    "every kernel on tall all-target windows: partial sums at their bounds across groups of rows",
+    "[clut_kernel]") {
+  // One all-target row seen as every row of a tall view (stride 0). 912 px: the AVX2 kernel's
+  // longest int16 segment (57 steps of 16 px), 913 px: two segments; 70000 rows: its int32 row
+  // groups (33029 rows at 912 px) end twice inside the window. Closed forms.
+  std::array<std::uint8_t, 256> c_r{};
+  std::array<std::uint8_t, 256> c_g{};
+  c_r[static_cast<std::size_t>(reference_chroma8(190, 280))] = 1;
+  c_g[static_cast<std::size_t>(reference_chroma8(50, 280))] = 1;
+  for (const int width : {912, 913}) {
+    Image row(width, 1);
+    for (int u = 0; u < width; ++u) row.set(u, 0, 40, 50, 190);  // BGR: the shirt colour
+    const int height = 70000;
+    const ImageView tall{row.bytes.data(), width, height, 0, PixelFormat::Bgr8};
+    const std::int64_t n = width;
+    const std::int64_t h = height;
+    for (const auto& p : kernel_paths()) {
+      INFO("width " << width << " kernel " << p.name);
+      const auto got =
+          p.fn(tall, Rect{0, 0, width, height}, c_r.data(), c_g.data(), 30, nullptr, 0);
+      CHECK(got.count == n * h);
+      CHECK(got.sum_u == h * (n * (n - 1) / 2));
+      CHECK(got.sum_uu == h * ((n - 1) * n * (2 * n - 1) / 6));
+      CHECK(got.sum_v == n * (h * (h - 1) / 2));
+      CHECK(got.sum_vv == n * ((h - 1) * h * (2 * h - 1) / 6));
+    }
+  }
+}
+
+TEST_CASE(
     "chroma8 rounds every exact half-integer 255 R / S half to even (the threshold kernels rely on "
     "it)",
     "[clut_kernel]") {

@@ -420,8 +420,8 @@ PFOLLOW_TARGET_AVX2 inline ClutAvx2Step clut_avx2_step(const std::array<int, 8>&
 }
 
 /// Constants of the AVX2 threshold kernel: pmaddubsw weights turning the bytes (B, G, R, B) into
-/// the 16-bit pairs (G + B, R) and (G, R + B), and per run boundary the pmaddwd weights (the g
-/// ones with their words swapped) and e - 1.
+/// the 16-bit pairs (G + B, R) and (G, R + B); per run boundary the pmaddwd weights (the g ones
+/// with their words swapped); the 16-bit thresholds e - 1 and min_sum - 1.
 struct ClutAvx2Consts {
   __m256i pick_r, pick_g, ones16, min_minus_1;
   __m256i r_lo[kMaxClutRuns], r_hi[kMaxClutRuns], g_lo[kMaxClutRuns], g_hi[kMaxClutRuns];
@@ -429,50 +429,55 @@ struct ClutAvx2Consts {
       g_hi_e[kMaxClutRuns];  // e - 1
 };
 
-/// r8 (or g8) >= a, all ones per lane, from the pixel pair and boundary a's constants.
-PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut_ge_avx2(
-    __m256i w, __m256i weights, __m256i e_minus_1) noexcept {
-  return _mm256_cmpgt_epi32(_mm256_madd_epi16(w, weights), e_minus_1);
-}
+/// The 16-bit pairs of one step of 8 pixels: (G + B, R) and (G, R + B) in dword k = pixel k.
+struct ClutAvx2Pairs {
+  __m256i wr, wg;
+};
 
-/// Classifies the 8 pixels of one step from its 32 loaded bytes: all ones in the dword of a target
-/// pixel, else 0. Permute false: s.perm is the identity.
-template <int NR, int NG, bool Permute>
-PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut8_avx2(
+/// The pairs of the 8 pixels of one step from its 32 loaded bytes. Permute false: s.perm is the
+/// identity.
+template <bool Permute>
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline ClutAvx2Pairs clut8_pairs_avx2(
     __m256i v, const ClutAvx2Step& s, const ClutAvx2Consts& k) noexcept {
   if constexpr (Permute) v = _mm256_permutevar8x32_epi32(v, s.perm);
   const __m256i x = _mm256_shuffle_epi8(v, s.shuf);
-  const __m256i wr = _mm256_maddubs_epi16(x, k.pick_r);  // (G + B, R)
-  const __m256i wg = _mm256_maddubs_epi16(x, k.pick_g);  // (G, R + B)
-  const __m256i fg =
-      _mm256_cmpgt_epi32(_mm256_madd_epi16(wr, k.ones16), k.min_minus_1);  // S >= min_sum
-  __m256i in_r = _mm256_andnot_si256(clut_ge_avx2(wr, k.r_hi[0], k.r_hi_e[0]),
-                                     clut_ge_avx2(wr, k.r_lo[0], k.r_lo_e[0]));
+  return {_mm256_maddubs_epi16(x, k.pick_r), _mm256_maddubs_epi16(x, k.pick_g)};
+}
+
+/// x >= e for the pmaddwd values of steps a and b with weights w, packed to int16 (packssdw
+/// saturates: the sign and the values 0 and 1 are kept, so the test is that of the int32 values):
+/// all ones per 16-bit lane.
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut_ge16_avx2(
+    __m256i a, __m256i b, __m256i weights, __m256i e_minus_1) noexcept {
+  return _mm256_cmpgt_epi16(
+      _mm256_packs_epi32(_mm256_madd_epi16(a, weights), _mm256_madd_epi16(b, weights)), e_minus_1);
+}
+
+/// Target mask of the 16 pixels of two steps a and b: all ones per 16-bit lane. Lane 8 h + m
+/// holds pixel 4 h + m of a (m < 4) or pixel 4 h + m - 4 of b (m >= 4), i.e. column 16 T + k with
+/// k = 4 h + m (+ 4 when m >= 4) for the steps 2 T and 2 T + 1.
+template <int NR, int NG>
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut16_hits_avx2(
+    const ClutAvx2Pairs& a, const ClutAvx2Pairs& b, const ClutAvx2Consts& k) noexcept {
+  const __m256i fg = clut_ge16_avx2(a.wr, b.wr, k.ones16, k.min_minus_1);  // S >= min_sum
+  __m256i in_r = _mm256_andnot_si256(clut_ge16_avx2(a.wr, b.wr, k.r_hi[0], k.r_hi_e[0]),
+                                     clut_ge16_avx2(a.wr, b.wr, k.r_lo[0], k.r_lo_e[0]));
   if constexpr (NR == 2)
-    in_r = _mm256_or_si256(in_r, _mm256_andnot_si256(clut_ge_avx2(wr, k.r_hi[1], k.r_hi_e[1]),
-                                                     clut_ge_avx2(wr, k.r_lo[1], k.r_lo_e[1])));
-  __m256i in_g = _mm256_andnot_si256(clut_ge_avx2(wg, k.g_hi[0], k.g_hi_e[0]),
-                                     clut_ge_avx2(wg, k.g_lo[0], k.g_lo_e[0]));
+    in_r = _mm256_or_si256(in_r,
+                           _mm256_andnot_si256(clut_ge16_avx2(a.wr, b.wr, k.r_hi[1], k.r_hi_e[1]),
+                                               clut_ge16_avx2(a.wr, b.wr, k.r_lo[1], k.r_lo_e[1])));
+  __m256i in_g = _mm256_andnot_si256(clut_ge16_avx2(a.wg, b.wg, k.g_hi[0], k.g_hi_e[0]),
+                                     clut_ge16_avx2(a.wg, b.wg, k.g_lo[0], k.g_lo_e[0]));
   if constexpr (NG == 2)
-    in_g = _mm256_or_si256(in_g, _mm256_andnot_si256(clut_ge_avx2(wg, k.g_hi[1], k.g_hi_e[1]),
-                                                     clut_ge_avx2(wg, k.g_lo[1], k.g_lo_e[1])));
+    in_g = _mm256_or_si256(in_g,
+                           _mm256_andnot_si256(clut_ge16_avx2(a.wg, b.wg, k.g_hi[1], k.g_hi_e[1]),
+                                               clut_ge16_avx2(a.wg, b.wg, k.g_lo[1], k.g_lo_e[1])));
   return _mm256_and_si256(fg, _mm256_and_si256(in_r, in_g));
 }
 
-/// Rows of n steps (n <= 256) per group of clut_scan_avx2_runs: the largest G >= 1 with
-/// G S(n) < 2^31, S(n) = sum_{t < n} (8 t + 7)^2 (a lane's sum of squared columns, all hits).
-[[nodiscard]] constexpr int clut_avx2_group_rows(int n) noexcept {
-  const std::int64_t m = n;
-  const std::int64_t s = 64 * (m - 1) * m * (2 * m - 1) / 6 + 56 * m * (m - 1) + 49 * m;
-  return static_cast<int>(std::max<std::int64_t>(1, ((std::int64_t{1} << 31) - 1) / s));
-}
-static_assert(clut_avx2_group_rows(256) == 5 && clut_avx2_group_rows(80) == 193 &&
-              clut_avx2_group_rows(20) == 11907);
-
-/// Per-lane sums of the AVX2 threshold kernel (see clut_scan_avx2_runs).
-struct ClutAvx2Sums {
-  __m256i count, d1, d2;  // of the current group
-};
+/// Double steps (16 pixels) per segment of clut_scan_avx2_runs: the running sums of a segment of
+/// n double steps reach n (n + 1) (n + 2) / 6 per lane, below 2^15 for n <= 57.
+inline constexpr int kClutAvx2SegmentSteps = 57;
 
 /// Sum of the 8 int32 lanes of x, each read as unsigned, in int64.
 PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::int64_t clut_hsum_u32_avx2(
@@ -483,7 +488,7 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::int64_t clut_hsum
   return _mm_cvtsi128_si64(_mm_add_epi64(t, _mm_unpackhi_epi64(t, t)));
 }
 
-/// Sum of the 8 int32 lanes of x (small non-negative counts).
+/// Sum of the 8 int32 lanes of x (non-negative, total below 2^31).
 PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline int clut_hsum_small_avx2(
     __m256i x) noexcept {
   __m128i t = _mm_add_epi32(_mm256_castsi256_si128(x), _mm256_extracti128_si256(x, 1));
@@ -492,62 +497,115 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline int clut_hsum_small_av
   return _mm_cvtsi128_si32(t);
 }
 
-/// Adds a group's lane sums to the window-local column sums and clears them: a group of segments of
-/// n steps each, starting at segment column c0 (a single segment; 0 for a group of rows) with
-/// `count` target pixels (used only when c0 != 0). Per lane k, over the hits with segment-local
-/// step t and d = n - t: sum t = n C - D1, sum t^2 = n^2 C - 2 n D1 + 2 D2 - D1, then x = 8 t + k.
-/// SecondMoments false: D2 and sum_ii are not used.
+/// Lane sums of segments of clut_scan_avx2_runs, reduced by pmaddwd with the lane weights 1, k and
+/// k^2 (k the lane's column in its double step): C = sum of the hit counts, kc = sum of k C, kkc =
+/// sum of k^2 C, d1 = sum of D1, kd1 = sum of k D1, d2 = sum of D2 (int32 lanes).
+struct ClutAvx2Sums {
+  __m256i c, kc, kkc, d1, kd1, d2;
+};
+
+/// Adds a segment's 16-bit running sums (count c, r1, r2) to s; returns the segment's hits.
+template <bool SecondMoments>
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut_add_segment_avx2(
+    ClutAvx2Sums& s, __m256i c, __m256i r1, __m256i r2, __m256i ones16, __m256i lane_k,
+    __m256i lane_kk) noexcept {
+  const __m256i count = _mm256_madd_epi16(c, ones16);
+  s.c = _mm256_add_epi32(s.c, count);
+  s.kc = _mm256_add_epi32(s.kc, _mm256_madd_epi16(c, lane_k));
+  s.d1 = _mm256_add_epi32(s.d1, _mm256_madd_epi16(r1, ones16));
+  if constexpr (SecondMoments) {
+    s.kkc = _mm256_add_epi32(s.kkc, _mm256_madd_epi16(c, lane_kk));
+    s.kd1 = _mm256_add_epi32(s.kd1, _mm256_madd_epi16(r1, lane_k));
+    s.d2 = _mm256_add_epi32(s.d2, _mm256_madd_epi16(r2, ones16));
+  }
+  return count;
+}
+
+/// Adds segments of n double steps each, starting at column c0 (0 for a group of rows), to the
+/// window-local column sums and clears s. Per lane k, over the hits with double step t and
+/// d = n - t, column x = 16 t + k: sum x = (16 n + k) C - 16 D1 and
+/// sum x^2 = (16 n + k)^2 C - (512 n + 256 + 32 k) D1 + 512 D2 (D2 = sum d (d + 1) / 2).
 template <bool SecondMoments>
 PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void clut_flush_avx2(
-    ClutAvx2Sums& g, __m256i lane_index, int n, std::int64_t c0, std::int64_t count,
-    std::int64_t& sum_i, std::int64_t& sum_ii) noexcept {
-  const __m256i vn = _mm256_set1_epi32(n);
-  const __m256i nc = _mm256_mullo_epi32(vn, g.count);
-  const __m256i st = _mm256_sub_epi32(nc, g.d1);  // sum t
-  const __m256i sx =
-      _mm256_add_epi32(_mm256_slli_epi32(st, 3), _mm256_mullo_epi32(lane_index, g.count));  // sum x
-  const std::int64_t s1 = clut_hsum_u32_avx2(sx);
-  sum_i += s1 + c0 * count;
+    ClutAvx2Sums& s, int n, std::int64_t c0, std::int64_t& sum_i, std::int64_t& sum_ii) noexcept {
+  const std::int64_t m = n;
+  const std::int64_t c = clut_hsum_u32_avx2(s.c);
+  const std::int64_t kc = clut_hsum_u32_avx2(s.kc);
+  const std::int64_t d1 = clut_hsum_u32_avx2(s.d1);
+  const std::int64_t s1 = 16 * m * c + kc - 16 * d1;
+  sum_i += s1 + c0 * c;
   if constexpr (SecondMoments) {
-    const __m256i st2 =
-        _mm256_add_epi32(_mm256_mullo_epi32(vn, _mm256_sub_epi32(nc, _mm256_slli_epi32(g.d1, 1))),
-                         _mm256_sub_epi32(_mm256_slli_epi32(g.d2, 1), g.d1));  // sum t^2
-    const __m256i sx2 = _mm256_add_epi32(  // 64 sum t^2 + 16 k sum t + k^2 C
-        _mm256_slli_epi32(st2, 6),
-        _mm256_mullo_epi32(lane_index, _mm256_add_epi32(_mm256_slli_epi32(st, 4),
-                                                        _mm256_mullo_epi32(lane_index, g.count))));
-    const std::int64_t s2 = clut_hsum_u32_avx2(sx2);
-    sum_ii += s2 + 2 * c0 * s1 + c0 * c0 * count;
+    const std::int64_t kkc = clut_hsum_u32_avx2(s.kkc);
+    const std::int64_t kd1 = clut_hsum_u32_avx2(s.kd1);
+    const std::int64_t d2 = clut_hsum_u32_avx2(s.d2);
+    const std::int64_t s2 =
+        256 * m * m * c + 32 * m * kc + kkc - (512 * m + 256) * d1 - 32 * kd1 + 512 * d2;
+    sum_ii += s2 + 2 * c0 * s1 + c0 * c0 * c;
   }
-  g.count = _mm256_setzero_si256();
-  g.d1 = _mm256_setzero_si256();
-  g.d2 = _mm256_setzero_si256();
+  s = ClutAvx2Sums{_mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256(),
+                   _mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256()};
 }
 
-/// One step's hits (all ones per lane) into the running sums: c += 1, r1 += c, r2 += r1.
-template <bool SecondMoments>
-PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void clut_step_sums_avx2(
-    __m256i hit, __m256i& c, __m256i& r1, __m256i& r2) noexcept {
-  c = _mm256_sub_epi32(c, hit);
-  r1 = _mm256_add_epi32(r1, c);
-  if constexpr (SecondMoments) r2 = _mm256_add_epi32(r2, r1);
+/// Where clut_scan_avx2_runs finds the steps of a row (see there).
+struct ClutAvx2Row {
+  ClutAvx2Step head, main, tail[2];
+  int n = 0;           ///< steps per row
+  int main_steps = 0;  ///< steps 1 .. main_steps - 1 load at byte 24 t - 4
+  bool narrow = false;
+};
+
+/// The pairs of step t of a row (row: its first byte; tail: its last 32 bytes, or the padded copy
+/// of a narrow row): zero, hence background, for t >= n.
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline ClutAvx2Pairs clut_pairs_at_avx2(
+    int t, const std::uint8_t* row, const std::uint8_t* tail, const ClutAvx2Row& r,
+    const ClutAvx2Consts& k) noexcept {
+  if (t == 0 && !r.narrow)
+    return clut8_pairs_avx2<true>(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(row)), r.head,
+                                  k);
+  if (t < r.main_steps)
+    return clut8_pairs_avx2<false>(
+        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + 24 * t - 4)), r.main, k);
+  if (t < r.n) {
+    const int q = t - r.main_steps;
+    return clut8_pairs_avx2<true>(
+        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(tail + (r.narrow ? 24 * q : 0))),
+        r.tail[q], k);
+  }
+  return {_mm256_setzero_si256(), _mm256_setzero_si256()};
 }
 
-/// Threshold kernel, 8 pixels a step (AVX2 only: no AVX-512 instruction). One 32-byte load, vpermd
-/// and one pshufb give per pixel the bytes (B, G, R, B); two pmaddubsw make the pairs (G + B, R)
-/// and (G, R + B), one pmaddwd + pcmpgtd per run boundary and one for S >= min_sum. Column sums
-/// without a horizontal reduction per step: lane k of step t holds the segment-local column
-/// x = 8 t + k; per lane and segment c counts the hits, r1 += c and r2 += r1 after every step
-/// (r1 = sum d, r2 = sum d (d + 1) / 2 over the hits, d = n - t), reduced once per group of rows
-/// (clut_flush_avx2) and the row count once per row. Rows are cut into segments of at most kChunk
-/// pixels; a group is G rows of one segment each (G S(n) < 2^31, clut_avx2_group_rows) or one
-/// segment of a wider row, so that every lane's sums of x and x^2 lie in [0, 2^31) and the int32
-/// lane arithmetic, exact modulo 2^32, gives them exactly. Row ends: the steps whose 32-byte load
-/// would pass the row's end (the last 1..10 pixels) load the row's last 32 bytes instead, with a
-/// vpermd / pshufb pair per step computed once per call that keeps lane k on column 8 t + k and
-/// zeroes the missing pixels; rows under 11 pixels go through a zero-padded copy. No per-row
-/// copy, branch on the data or table lookup. SecondMoments false: sum_uu and sum_vv are left 0
-/// (r2 is not kept).
+/// Writes the mask bytes of a double step (16 pixels at m, `valid` of them: 1..16).
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void clut_store_mask_avx2(
+    std::uint8_t* m, __m256i hit, int valid) noexcept {
+  // Bytes of lane h: columns 4 h .. 4 h + 3, then 8 + 4 h .. 8 + 4 h + 3.
+  const __m256i b = _mm256_packs_epi16(hit, hit);
+  const __m128i cols = _mm256_castsi256_si128(
+      _mm256_permutevar8x32_epi32(b, _mm256_setr_epi32(0, 4, 1, 5, 0, 0, 0, 0)));
+  if (valid == 16) {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(m), cols);
+  } else {
+    alignas(16) std::uint8_t t[16];
+    _mm_store_si128(reinterpret_cast<__m128i*>(t), cols);
+    for (int i = 0; i < valid; ++i) m[i] = t[i];
+  }
+}
+
+/// Threshold kernel, 16 pixels a double step (AVX2 only: no AVX-512 instruction). Per step of 8
+/// pixels: one 32-byte load and pshufb give per pixel the bytes (B, G, R, B); two pmaddubsw make
+/// the pairs (G + B, R) and (G, R + B); one pmaddwd per run boundary gives D_a and one S. Two
+/// steps' int32 values are packed to int16 (packssdw saturates: the sign and 0, 1 are kept) and
+/// compared 16 lanes at a time. Loads: step 0 at the row's first byte with vpermd, steps 1 ..
+/// main_steps - 1 at byte 24 t - 4 (pixels 0-3 and 4-7 already in the low and high 128-bit lanes),
+/// the last 1 or 2 steps from the row's last 32 bytes with a vpermd / pshufb pair per step computed
+/// once per call that keeps each pixel in its lane and zeroes missing pixels (black = background):
+/// no per-row copy, no load past the row (rows under 11 pixels go through a zero-padded copy).
+/// Column sums without a horizontal reduction per step: lane k of double step t holds column
+/// x = 16 t + k of its segment (at most kClutAvx2SegmentSteps double steps); per lane c counts the
+/// hits, r1 += c and r2 += r1 after every double step (r1 = sum d, r2 = sum d (d + 1) / 2 over the
+/// hits, d = n - t), int16 exactly. At a segment's end pmaddwd with the lane weights 1, k, k^2
+/// adds them to int32 sums (clut_add_segment_avx2), reduced to int64 once per group of rows
+/// (clut_flush_avx2; a group keeps every int32 lane below 2^31) or once per segment of a wider
+/// row; the row count is one reduction per row. SecondMoments false: sum_uu and sum_vv are 0.
 template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMoments = true>
 [[nodiscard]] PFOLLOW_TARGET_AVX2 inline ClutSums clut_scan_avx2_runs(
     const std::uint8_t* data, std::ptrdiff_t stride, const Rect& w, int min_sum,
@@ -557,57 +615,67 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMom
     const std::uint32_t u = static_cast<std::uint32_t>(x);
     return static_cast<std::int32_t>((u >> 16) | (u << 16));
   };
+  const auto e16 = [](int e) { return static_cast<std::int16_t>(e - 1); };
   ClutAvx2Consts k;
   k.pick_r = _mm256_set1_epi32(0x00010101);  // bytes (1, 1, 1, 0)
   k.pick_g = _mm256_set1_epi32(0x01010100);  // bytes (0, 1, 1, 1)
   k.ones16 = _mm256_set1_epi16(1);
-  k.min_minus_1 = _mm256_set1_epi32(min_sum - 1);
+  // S <= 765: a larger threshold selects nothing, as 766 does.
+  k.min_minus_1 = _mm256_set1_epi16(e16(std::min(min_sum, 766)));
   for (int q = 0; q < kMaxClutRuns; ++q) {
     const std::size_t u = static_cast<std::size_t>(q);
     k.r_lo[q] = _mm256_set1_epi32(runs_r.lower[u]);
     k.r_hi[q] = _mm256_set1_epi32(runs_r.upper[u]);
     k.g_lo[q] = _mm256_set1_epi32(swap_words(runs_g.lower[u]));
     k.g_hi[q] = _mm256_set1_epi32(swap_words(runs_g.upper[u]));
-    k.r_lo_e[q] = _mm256_set1_epi32(runs_r.lower_e[u] - 1);
-    k.r_hi_e[q] = _mm256_set1_epi32(runs_r.upper_e[u] - 1);
-    k.g_lo_e[q] = _mm256_set1_epi32(runs_g.lower_e[u] - 1);
-    k.g_hi_e[q] = _mm256_set1_epi32(runs_g.upper_e[u] - 1);
+    k.r_lo_e[q] = _mm256_set1_epi16(e16(runs_r.lower_e[u]));
+    k.r_hi_e[q] = _mm256_set1_epi16(e16(runs_r.upper_e[u]));
+    k.g_lo_e[q] = _mm256_set1_epi16(e16(runs_g.lower_e[u]));
+    k.g_hi_e[q] = _mm256_set1_epi16(e16(runs_g.upper_e[u]));
   }
   const int width = w.width;
-  const int n = (width + 7) / 8;   // steps per row
-  const bool narrow = width < 11;  // the row's last 32 bytes would start before it
-  // Step 0 loads 32 bytes at the row; steps 1 .. main_steps - 1 (24 t + 28 <= 3 width) load at
-  // byte 24 t - 4, so that pixels 0-3 and 4-7 already sit in the low and high 128-bit lanes (no
-  // vpermd); the others (1 or 2) load the row's last 32 bytes (a narrow row: its padded copy at
-  // byte 24 t).
-  const int main_steps = narrow ? 0 : (3 * width - 28) / 24 + 1;
-  const std::ptrdiff_t last32 = narrow ? 0 : 3 * static_cast<std::ptrdiff_t>(width) - 32;
+  ClutAvx2Row r;
+  r.n = (width + 7) / 8;
+  r.narrow = width < 11;  // the row's last 32 bytes would start before it
+  r.main_steps = r.narrow ? 0 : (3 * width - 28) / 24 + 1;
+  const std::ptrdiff_t last32 = r.narrow ? 0 : 3 * static_cast<std::ptrdiff_t>(width) - 32;
   std::array<int, 8> offset{};
   for (int p = 0; p < 8; ++p) offset[static_cast<std::size_t>(p)] = 3 * p;
-  const ClutAvx2Step head_step = clut_avx2_step(offset, RO, GO, BO);
+  r.head = clut_avx2_step(offset, RO, GO, BO);
   for (int p = 0; p < 8; ++p) offset[static_cast<std::size_t>(p)] = 4 + 3 * p;
-  const ClutAvx2Step main_step = clut_avx2_step(offset, RO, GO, BO, true);
-  ClutAvx2Step tail_step[2] = {head_step, head_step};
-  if (!narrow) {
-    for (int q = 0; q < n - main_steps; ++q) {
+  r.main = clut_avx2_step(offset, RO, GO, BO, true);
+  r.tail[0] = r.tail[1] = r.head;
+  if (!r.narrow) {
+    for (int q = 0; q < r.n - r.main_steps; ++q) {
       for (int p = 0; p < 8; ++p) {
-        const int col = 8 * (main_steps + q) + p;
+        const int col = 8 * (r.main_steps + q) + p;
         offset[static_cast<std::size_t>(p)] = col < width ? 3 * col - static_cast<int>(last32) : -1;
       }
-      tail_step[q] = clut_avx2_step(offset, RO, GO, BO);
+      r.tail[q] = clut_avx2_step(offset, RO, GO, BO);
     }
   }
   alignas(32) std::uint8_t padded[64] = {};  // a narrow row, then zeros (black = background)
-  constexpr int kChunk = 2048;
-  constexpr int kChunkSteps = kChunk / 8;
-  const bool one_segment = n <= kChunkSteps;
-  const int rows_per_group = one_segment ? clut_avx2_group_rows(n) : 1;
-  const __m256i lane_index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const int n2 = (r.n + 1) / 2;              // double steps per row
+  const bool one_segment = n2 <= kClutAvx2SegmentSteps;
+  // A row adds to an int32 lane (two 16-bit lanes, k + k' <= 29, k^2 + k'^2 <= 421) at most
+  // 421 n2 (k^2 C), 29 n2 (n2 + 1) / 2 (k D1) or n2 (n2 + 1) (n2 + 2) / 3 (D2): a group of rows
+  // keeps every lane below 2^31.
+  const std::int64_t m2 = n2;
+  const std::int64_t per_row =
+      std::max({450 * m2, 15 * m2 * (m2 + 1), m2 * (m2 + 1) * (m2 + 2) / 3});
+  const int rows_per_group =
+      one_segment ? static_cast<int>(((std::int64_t{1} << 31) - 1) / per_row) : 1;
+  // Lane 8 h + m: k = 4 h + m, + 4 for m >= 4.
+  const __m256i lane_k = _mm256_setr_epi16(0, 1, 2, 3, 8, 9, 10, 11, 4, 5, 6, 7, 12, 13, 14, 15);
+  const __m256i lane_kk = _mm256_mullo_epi16(lane_k, lane_k);
   ClutSums acc;
   std::int64_t sum_i = 0;   // window-local columns
   std::int64_t sum_ii = 0;  // and their squares
-  ClutAvx2Sums g{_mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256()};
+  const __m256i zero = _mm256_setzero_si256();
+  ClutAvx2Sums g{zero, zero, zero, zero, zero, zero};
   int group_rows = 0;
+  // Double steps 1 .. main_end - 1 have two main steps.
+  const int main_end = std::max(1, r.main_steps / 2);
   for (int j = 0; j < w.height; ++j) {
     const int v = w.y + j;
     const std::uint8_t* row =
@@ -615,72 +683,46 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMom
     std::uint8_t* m = nullptr;
     if constexpr (WriteMask) m = mask + static_cast<std::ptrdiff_t>(j) * mask_stride;
     const std::uint8_t* tail = row + last32;
-    if (narrow) {
+    if (r.narrow) {
       __builtin_memcpy(padded, row, static_cast<std::size_t>(3 * width));
       tail = padded;
     }
     std::int64_t row_count = 0;
-    int prev_bits = 0;  // mask bits of the previous step (WriteMask)
-    for (int s0 = 0; s0 < n; s0 += kChunkSteps) {
-      const int s1 = std::min(n, s0 + kChunkSteps);
-      __m256i c = _mm256_setzero_si256();
-      __m256i r1 = _mm256_setzero_si256();
-      __m256i r2 = _mm256_setzero_si256();
+    for (int s0 = 0; s0 < n2; s0 += kClutAvx2SegmentSteps) {
+      const int s1 = std::min(n2, s0 + kClutAvx2SegmentSteps);
+      __m256i c = zero;
+      __m256i r1 = zero;
+      __m256i r2 = zero;
       int t = s0;
-      if (t == 0 && !narrow) {  // main_steps >= 1
-        const __m256i hit = clut8_avx2<NR, NG, true>(
-            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row)), head_step, k);
-        clut_step_sums_avx2<SecondMoments>(hit, c, r1, r2);
-        if constexpr (WriteMask) {
-          prev_bits = _mm256_movemask_ps(_mm256_castsi256_ps(hit));
-          const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(prev_bits)];
-          __builtin_memcpy(m, &bytes, 8);
+      for (; t < s1; ++t) {
+        __m256i hit;
+        if (t >= 1 && t < main_end) {
+          const std::uint8_t* p = row + 48 * t - 4;
+          hit = clut16_hits_avx2<NR, NG>(
+              clut8_pairs_avx2<false>(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)),
+                                      r.main, k),
+              clut8_pairs_avx2<false>(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 24)),
+                                      r.main, k),
+              k);
+        } else {
+          hit = clut16_hits_avx2<NR, NG>(clut_pairs_at_avx2(2 * t, row, tail, r, k),
+                                         clut_pairs_at_avx2(2 * t + 1, row, tail, r, k), k);
         }
-        ++t;
+        c = _mm256_sub_epi16(c, hit);
+        r1 = _mm256_add_epi16(r1, c);
+        if constexpr (SecondMoments) r2 = _mm256_add_epi16(r2, r1);
+        if constexpr (WriteMask)
+          clut_store_mask_avx2(m + 16 * t, hit, std::min(16, width - 16 * t));
       }
-      for (const int t_end = std::min(s1, main_steps); t < t_end; ++t) {
-        const __m256i hit = clut8_avx2<NR, NG, false>(
-            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + 24 * t - 4)), main_step, k);
-        clut_step_sums_avx2<SecondMoments>(hit, c, r1, r2);
-        if constexpr (WriteMask) {
-          prev_bits = _mm256_movemask_ps(_mm256_castsi256_ps(hit));
-          const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(prev_bits)];
-          __builtin_memcpy(m + 8 * t, &bytes, 8);
-        }
-      }
-      for (; t < s1; ++t) {  // the last 1 or 2 steps of the row
-        const int q = t - main_steps;
-        const __m256i hit = clut8_avx2<NR, NG, true>(
-            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(tail + (narrow ? 24 * q : 0))),
-            tail_step[q], k);
-        clut_step_sums_avx2<SecondMoments>(hit, c, r1, r2);
-        if constexpr (WriteMask) {
-          const int bits = _mm256_movemask_ps(_mm256_castsi256_ps(hit));
-          if (8 * t + 8 <= width) {
-            const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(bits)];
-            __builtin_memcpy(m + 8 * t, &bytes, 8);
-          } else if (!narrow) {  // the row's last 8 pixels, from this step and the one before
-            const int last8 = ((prev_bits | (bits << 8)) >> (width - 8 * t)) & 0xFF;
-            const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(last8)];
-            __builtin_memcpy(m + width - 8, &bytes, 8);
-          } else {
-            const std::uint64_t bytes = kMaskBytes[static_cast<std::size_t>(bits)];
-            __builtin_memcpy(m + 8 * t, &bytes, static_cast<std::size_t>(width - 8 * t));
-          }
-          prev_bits = bits;
-        }
-      }
-      g.count = _mm256_add_epi32(g.count, c);
-      g.d1 = _mm256_add_epi32(g.d1, r1);
-      if constexpr (SecondMoments) g.d2 = _mm256_add_epi32(g.d2, r2);
-      const std::int64_t seg_count = clut_hsum_small_avx2(c);
+      const __m256i count =
+          clut_add_segment_avx2<SecondMoments>(g, c, r1, r2, k.ones16, lane_k, lane_kk);
+      const std::int64_t seg_count = clut_hsum_small_avx2(count);
       row_count += seg_count;
       if (!one_segment)
-        clut_flush_avx2<SecondMoments>(g, lane_index, s1 - s0, 8 * std::int64_t{s0}, seg_count,
-                                       sum_i, sum_ii);
+        clut_flush_avx2<SecondMoments>(g, s1 - s0, 16 * std::int64_t{s0}, sum_i, sum_ii);
     }
     if (one_segment && (++group_rows == rows_per_group || j + 1 == w.height)) {
-      clut_flush_avx2<SecondMoments>(g, lane_index, n, 0, 0, sum_i, sum_ii);
+      clut_flush_avx2<SecondMoments>(g, n2, 0, sum_i, sum_ii);
       group_rows = 0;
     }
     const std::int64_t y = v;
