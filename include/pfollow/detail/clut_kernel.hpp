@@ -7,7 +7,7 @@
 /// coordinates (ClutSums), exactly in int64. Range: the largest per-pixel term is (image width -
 /// 1)^2 < 2^62, and the totals fit int64 whenever area * max(u)^2 and area * max(v)^2 do, e.g. for
 /// every window of an image up to 50000 x 50000 px (segment_clut() asserts it). Row and chunk
-/// partials that are int32 are bounded below, each independent of the image size.
+/// partials that are int32 (or int16) are bounded below, each independent of the image size.
 #pragma once
 
 #include <algorithm>
@@ -1187,7 +1187,8 @@ struct ClutNeonKernel {
 }
 
 #if defined(PFOLLOW_HAVE_AVX2_KERNELS)
-/// Threshold kernel, 8 pixels per AVX2 instruction. Precondition: cpu_supports(SimdKernel::Avx2).
+/// Threshold kernel, AVX2 only (no AVX-512 instruction): 8 pixels per pmaddwd, 16 per comparison.
+/// Precondition: cpu_supports(SimdKernel::Avx2).
 [[nodiscard]] inline ClutSums clut_segment_avx2(const ImageView& image, const Rect& w,
                                                 const std::uint8_t* lut_r,
                                                 const std::uint8_t* lut_g, int min_sum,
