@@ -433,6 +433,63 @@ TEST_CASE("every kernel on wide rows (several AVX-512 chunks), tall windows, all
 }
 
 TEST_CASE(
+    "every kernel without second moments: the same count, coordinate sums and mask, sum_uu = "
+    "sum_vv = 0",
+    "[clut_kernel]") {
+  const std::uint32_t seed = 20261225u;
+  UNSCOPED_INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> byte(0, 255);
+  using pfollow::SimdKernel;
+  std::vector<SimdKernel> kernels;
+  for (const SimdKernel k : {SimdKernel::Scalar, SimdKernel::Sse2, SimdKernel::Avx2,
+                             SimdKernel::Avx512Vnni, SimdKernel::Neon})
+    if (pfollow::kernel_available(pfollow::KernelFamily::Clut, k)) kernels.push_back(k);
+  // 0 runs, 1 and 2 runs (threshold kernels), many runs (their division fallback).
+  std::array<std::uint8_t, 256> many{};
+  for (std::size_t i = 0; i < 256; i += 3) many[i] = 1;
+  const std::array<std::uint8_t, 256> tables_r[] = {table_of({}), table_of({{60, 120}}),
+                                                    table_of({{60, 120}, {150, 170}}), many};
+  const std::array<std::uint8_t, 256> tables_g[] = {table_of({{30, 90}}), table_of({{30, 90}}),
+                                                    table_of({{30, 90}, {150, 160}}), many};
+  std::int64_t targets = 0;
+  for (const auto& size :
+       {std::pair<int, int>{1, 3}, {9, 4}, {17, 5}, {37, 3}, {160, 24}, {913, 2}, {2100, 2}}) {
+    Image img(size.first, size.second, 5);
+    for (auto& b : img.bytes) b = static_cast<std::uint8_t>(byte(rng));
+    const Rect all{0, 0, size.first, size.second};
+    for (std::size_t t = 0; t < 4; ++t) {
+      for (const PixelFormat f : {PixelFormat::Rgb8, PixelFormat::Bgr8}) {
+        const ImageView view = img.view(f);
+        for (const SimdKernel k : kernels) {
+          INFO("image " << size.first << "x" << size.second << " tables " << t << " kernel "
+                        << pfollow::to_string(k));
+          std::vector<std::uint8_t> ref_mask(static_cast<std::size_t>(all.area()), 77);
+          std::vector<std::uint8_t> mask(static_cast<std::size_t>(all.area()), 77);
+          const ClutSums ref = pfollow::detail::clut_segment_with(
+              k, view, all, tables_r[t].data(), tables_g[t].data(), 30, ref_mask.data(), all.width);
+          const ClutSums got = pfollow::detail::clut_segment_with(k, view, all, tables_r[t].data(),
+                                                                  tables_g[t].data(), 30,
+                                                                  mask.data(), all.width, false);
+          const ClutSums no_mask = pfollow::detail::clut_segment_with(
+              k, view, all, tables_r[t].data(), tables_g[t].data(), 30, nullptr, 0, false);
+          for (const ClutSums& s : {got, no_mask}) {
+            CHECK(s.count == ref.count);
+            CHECK(s.sum_u == ref.sum_u);
+            CHECK(s.sum_v == ref.sum_v);
+            CHECK(s.sum_uu == 0);
+            CHECK(s.sum_vv == 0);
+          }
+          CHECK(mask == ref_mask);
+          targets += ref.count;
+        }
+      }
+    }
+  }
+  CHECK(targets > 1000);
+}
+
+TEST_CASE(
     "every kernel on tall all-target windows: partial sums at their bounds across groups of rows",
     "[clut_kernel]") {
   // One all-target row seen as every row of a tall view (stride 0). 912 px: the AVX2 kernel's

@@ -460,6 +460,25 @@ TEST_CASE("segment_clut equals a per-pixel reference on random images, windows, 
     CHECK(no_mask.sum_v == ref.sum_v);
     CHECK(no_mask.sum_uu == ref.sum_uu);
     CHECK(no_mask.sum_vv == ref.sum_vv);
+    CHECK(seg.moments == pfollow::ClutMoments::Spread);
+    // Centroid: the same count, coordinate sums and mask, no sums of squares, no spread.
+    cv::Mat mask_c(ref.window.height, ref.window.width, CV_8U, cv::Scalar(77));
+    for (const auto& cen :
+         {pfollow::segment_clut(view, window, clut, mutable_view_of(mask_c),
+                                pfollow::ClutMoments::Centroid),
+          pfollow::segment_clut(view, window, clut, {}, pfollow::ClutMoments::Centroid)}) {
+      REQUIRE(cen.ok());
+      CHECK(cen.moments == pfollow::ClutMoments::Centroid);
+      CHECK(cen.window == ref.window);
+      CHECK(cen.pixel_count == ref.count);
+      CHECK(cen.sum_u == ref.sum_u);
+      CHECK(cen.sum_v == ref.sum_v);
+      CHECK(cen.sum_uu == 0);
+      CHECK(cen.sum_vv == 0);
+      CHECK(std::isnan(cen.sigma_u()));
+      CHECK(std::isnan(cen.sigma_v<float>()));
+    }
+    CHECK(cv::countNonZero(mask_c != ref.mask) == 0);
     // The one-pixel-at-a-time kernel gives the same.
     cv::Mat mask_scalar(ref.window.height, ref.window.width, CV_8U, cv::Scalar(77));
     const auto sc = pfollow::detail::clut_scan_view<pfollow::detail::ClutKernel::Scalar>(

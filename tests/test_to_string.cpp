@@ -93,6 +93,7 @@ TEST_CASE("Every to_string(enum) gives each enumerator its distinct identifier",
   PFOLLOW_CHECK_NAMES(ClutConfigError, InvalidModelUpdate);
   PFOLLOW_CHECK_NAMES(ClutModel, Discriminative);
   PFOLLOW_CHECK_NAMES(ClutSegmentStatus, InvalidMask);
+  PFOLLOW_CHECK_NAMES(ClutMoments, Centroid);
   PFOLLOW_CHECK_NAMES(ClutLearnStatus, NotDiscriminative);
   PFOLLOW_CHECK_NAMES(ClutTrackStatus, Ambiguous);
   PFOLLOW_CHECK_NAMES(BodyIndexConvention, KinectV2);

@@ -260,11 +260,30 @@ enum class ClutSegmentStatus : std::uint8_t {
   return "Unknown";
 }
 
+/// Which sums segment_clut() forms.
+enum class ClutMoments : std::uint8_t {
+  Spread,    ///< count, coordinate sums and sums of squares: centre of mass and spread (default)
+  Centroid,  ///< count and coordinate sums only (sum_uu = sum_vv = 0, sigma_u() / sigma_v() NaN):
+             ///< for callers that need no spread, e.g. pixel counts; up to ~8 % faster (AVX2)
+};
+
+[[nodiscard]] constexpr const char* to_string(ClutMoments m) noexcept {
+  switch (m) {
+    case ClutMoments::Spread:
+      return "Spread";
+    case ClutMoments::Centroid:
+      return "Centroid";
+  }
+  return "Unknown";
+}
+
 /// Target pixels of a window: count and the sums of their full-image pixel coordinates and of
 /// their squares, from which the centre of mass ([P1] Sec. V) and the blob's spread follow. All
-/// exact integers; all 0 unless ok().
+/// exact integers; all 0 unless ok(). The sums of squares are formed only when moments is Spread
+/// (else 0).
 struct ClutSegmentation {
   ClutSegmentStatus status = ClutSegmentStatus::InvalidImage;
+  ClutMoments moments = ClutMoments::Spread;  ///< the sums asked for
   Rect window;  ///< the window actually scanned (clipped to the image; empty unless ok())
   std::int64_t pixel_count = 0;
   std::int64_t sum_u = 0;   ///< sum of the target pixels' columns u (px)
@@ -285,26 +304,30 @@ struct ClutSegmentation {
     return detail::mean_or_nan<Scalar>(sum_v, pixel_count);
   }
   /// Spread of the blob in the image: population standard deviation sqrt(sum (u - u_bar)^2 / n) of
-  /// the target pixels' columns (px); NaN when there is no target pixel. Computed from the exact
+  /// the target pixels' columns (px); NaN when there is no target pixel or when moments is Centroid
+  /// (no sums of squares formed). Computed from the exact
   /// integer sums (detail::population_sd_or_nan: exact numerator for any window up to a whole
   /// 1920 x 1080 image), so a uniform w-px-wide rectangle gives sqrt((w^2 - 1) / 12) -> w /
   /// sqrt(12) (pixel quantisation). For the planar-target correction of the centre of mass in
   /// triangulation (triangulate_planar_target(), pfollow/triangulation.hpp).
   template <typename Scalar = double>
   [[nodiscard]] Scalar sigma_u() const noexcept {
+    if (moments != ClutMoments::Spread) return std::numeric_limits<Scalar>::quiet_NaN();
     return detail::population_sd_or_nan<Scalar>(sum_u, sum_uu, pixel_count);
   }
-  /// Population standard deviation of the target pixels' rows v (px); NaN when there is none. See
-  /// sigma_u().
+  /// Population standard deviation of the target pixels' rows v (px); NaN when there is none or
+  /// when moments is Centroid. See sigma_u().
   template <typename Scalar = double>
   [[nodiscard]] Scalar sigma_v() const noexcept {
+    if (moments != ClutMoments::Spread) return std::numeric_limits<Scalar>::quiet_NaN();
     return detail::population_sd_or_nan<Scalar>(sum_v, sum_vv, pixel_count);
   }
 };
 
 /// Classifies every pixel of `window` clipped to the image ([P1] Sec. V, tracking phase) and
-/// returns the target pixel count, coordinate sums and sums of squared coordinates. `image` must be
-/// Rgb8 or Bgr8 (any stride,
+/// returns the target pixel count, coordinate sums and (moments Spread, the default) sums of
+/// squared coordinates; moments Centroid skips the latter (result.moments records which; the count,
+/// the coordinate sums and the mask are the same). `image` must be Rgb8 or Bgr8 (any stride,
 /// e.g. a ROI). When `mask` is a non-null view it must be a Gray8 view of exactly the clipped
 /// window's size (result.window); mask pixel (i, j) receives 255 when image pixel (result.window.x
 /// + i, result.window.y + j) is a target pixel and 0 otherwise. A default (null) mask means no
@@ -314,10 +337,11 @@ struct ClutSegmentation {
 /// reference loop and to OpenCV's float pipeline.
 /// Precondition (asserted): the sums of squares fit int64, i.e. area * max(u)^2 and area * max(v)^2
 /// of the clipped window are at most 2^63 - 1; true for every window of images up to 50000 x 50000.
-[[nodiscard]] inline ClutSegmentation segment_clut(const ImageView& image, const Rect& window,
-                                                   const Clut& clut,
-                                                   const MutableImageView& mask = {}) noexcept {
+[[nodiscard]] inline ClutSegmentation segment_clut(
+    const ImageView& image, const Rect& window, const Clut& clut, const MutableImageView& mask = {},
+    ClutMoments moments = ClutMoments::Spread) noexcept {
   ClutSegmentation out;
+  out.moments = moments;
   if (!image.valid()) return out;
   if (image.format == PixelFormat::Gray8) {
     out.status = ClutSegmentStatus::UnsupportedFormat;
@@ -335,9 +359,9 @@ struct ClutSegmentation {
     return out;
   }
   PFOLLOW_ASSERT(detail::clut_sums_fit(w));
-  const detail::ClutSums s = detail::clut_segment(image, w, clut.r.data(), clut.g.data(),
-                                                  std::max(1, clut.min_intensity_sum),
-                                                  with_mask ? mask.data : nullptr, mask.stride);
+  const detail::ClutSums s = detail::clut_segment(
+      image, w, clut.r.data(), clut.g.data(), std::max(1, clut.min_intensity_sum),
+      with_mask ? mask.data : nullptr, mask.stride, moments == ClutMoments::Spread);
   out.status = ClutSegmentStatus::Ok;
   out.window = w;
   out.pixel_count = s.count;
@@ -679,9 +703,11 @@ inline std::int64_t chroma_cell_histogram(const std::uint8_t* data, std::ptrdiff
     out.clut.g[x] = static_cast<std::uint8_t>(table_g[b]);
   }
   out.target = segment_clut(image, w, out.clut);
-  const std::int64_t outer_hits = segment_clut(image, out.ring_outer, out.clut).pixel_count;
-  const std::int64_t inner_hits =
-      out.inner.empty() ? 0 : segment_clut(image, out.inner, out.clut).pixel_count;
+  const auto count_in = [&image, &out](const Rect& r) {
+    return segment_clut(image, r, out.clut, {}, ClutMoments::Centroid).pixel_count;
+  };
+  const std::int64_t outer_hits = count_in(out.ring_outer);
+  const std::int64_t inner_hits = out.inner.empty() ? 0 : count_in(out.inner);
   out.ring_target_pixels = outer_hits - inner_hits;
   out.window_target_share =
       static_cast<double>(out.target.pixel_count) / static_cast<double>(w.area());
@@ -691,7 +717,7 @@ inline std::int64_t chroma_cell_histogram(const std::uint8_t* data, std::ptrdiff
   {
     const Rect whole{0, 0, image.width, image.height};
     const std::int64_t outside = whole.area() - out.inner.area();
-    const std::int64_t hits = segment_clut(image, whole, out.clut).pixel_count - inner_hits;
+    const std::int64_t hits = count_in(whole) - inner_hits;
     out.image_target_share =
         outside > 0 ? static_cast<double>(hits) / static_cast<double>(outside) : 0.0;
   }
@@ -1337,8 +1363,8 @@ class ClutTracker {
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
         const Rect t = intersect(Rect{w.x + i * tw, w.y + j * th, tw, th}, w);
-        counts[static_cast<std::size_t>(j * nx + i)] =
-            static_cast<std::int32_t>(segment_clut(image, t, clut_).pixel_count);
+        counts[static_cast<std::size_t>(j * nx + i)] = static_cast<std::int32_t>(
+            segment_clut(image, t, clut_, {}, ClutMoments::Centroid).pixel_count);
       }
     const auto at = [&](int i, int j) -> std::int64_t {
       return (i < nx && j < ny) ? counts[static_cast<std::size_t>(j * nx + i)] : 0;
@@ -1377,7 +1403,7 @@ class ClutTracker {
                    m.u, m.v, static_cast<int>(std::ceil(static_cast<double>(scale_) * base_width_)),
                    static_cast<int>(std::ceil(static_cast<double>(scale_) * base_height_))),
                image_width_, image_height_);
-      const ClutSegmentation around = segment_clut(image, normal, clut_);
+      const ClutSegmentation around = segment_clut(image, normal, clut_, {}, ClutMoments::Centroid);
       m.fill = around.window.area() > 0 ? static_cast<Scalar>(around.pixel_count) /
                                               static_cast<Scalar>(around.window.area())
                                         : Scalar(0);

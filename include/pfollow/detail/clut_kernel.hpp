@@ -4,9 +4,10 @@
 /// histograms. Internal; the public API is pfollow/clut_tracker.hpp.
 ///
 /// Every kernel returns, besides the count and the coordinate sums, the sums of the squared
-/// coordinates (ClutSums), exactly in int64. Range: the largest per-pixel term is (image width -
-/// 1)^2 < 2^62, and the totals fit int64 whenever area * max(u)^2 and area * max(v)^2 do, e.g. for
-/// every window of an image up to 50000 x 50000 px (segment_clut() asserts it). Row and chunk
+/// coordinates (ClutSums), exactly in int64, unless called with second_moments false (then 0).
+/// Range: the largest per-pixel term is (image width - 1)^2 < 2^62, and the totals fit int64
+/// whenever area * max(u)^2 and area * max(v)^2 do, e.g. for every window of an image up to
+/// 50000 x 50000 px (segment_clut() asserts it). Row and chunk
 /// partials that are int32 (or int16) are bounded below, each independent of the image size.
 #pragma once
 
@@ -1088,13 +1089,22 @@ using ClutRunsKernel = ClutSums (*)(const std::uint8_t*, std::ptrdiff_t, const R
                                     const ClutRuns&, const ClutRuns&, std::uint8_t*,
                                     std::ptrdiff_t) noexcept;
 
+/// s without its second moments (sum_uu = sum_vv = 0): the contract of every kernel asked for
+/// no second moments.
+[[nodiscard]] constexpr ClutSums clut_first_moments(ClutSums s) noexcept {
+  s.sum_uu = 0;
+  s.sum_vv = 0;
+  return s;
+}
+
 /// Picks the instantiation of threshold kernel family K for the format, the mask and the run counts
-/// (1..kMaxClutRuns each), then runs it.
+/// (1..kMaxClutRuns each), then runs it: K::run, or K::run_first (no second moments) when
+/// second_moments is false.
 template <template <int, int, int, bool, int, int> class K>
 [[nodiscard]] inline ClutSums clut_run_dispatch(const ImageView& image, const Rect& w, int min_sum,
                                                 const ClutRuns& rr, const ClutRuns& rg,
-                                                std::uint8_t* mask,
-                                                std::ptrdiff_t mask_stride) noexcept {
+                                                std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                bool second_moments) noexcept {
   const bool bgr = image.format == PixelFormat::Bgr8;
   const bool with_mask = mask != nullptr;
   const int which = (bgr ? 8 : 0) + (with_mask ? 4 : 0) + (rr.count - 1) * 2 + (rg.count - 1);
@@ -1105,7 +1115,17 @@ template <template <int, int, int, bool, int, int> class K>
       K<2, 1, 0, false, 1, 2>::run, K<2, 1, 0, false, 2, 1>::run, K<2, 1, 0, false, 2, 2>::run,
       K<2, 1, 0, true, 1, 1>::run,  K<2, 1, 0, true, 1, 2>::run,  K<2, 1, 0, true, 2, 1>::run,
       K<2, 1, 0, true, 2, 2>::run};
-  return table[which](image.data, image.stride, w, min_sum, rr, rg, mask, mask_stride);
+  static constexpr ClutRunsKernel table_first[16] = {
+      K<0, 1, 2, false, 1, 1>::run_first, K<0, 1, 2, false, 1, 2>::run_first,
+      K<0, 1, 2, false, 2, 1>::run_first, K<0, 1, 2, false, 2, 2>::run_first,
+      K<0, 1, 2, true, 1, 1>::run_first,  K<0, 1, 2, true, 1, 2>::run_first,
+      K<0, 1, 2, true, 2, 1>::run_first,  K<0, 1, 2, true, 2, 2>::run_first,
+      K<2, 1, 0, false, 1, 1>::run_first, K<2, 1, 0, false, 1, 2>::run_first,
+      K<2, 1, 0, false, 2, 1>::run_first, K<2, 1, 0, false, 2, 2>::run_first,
+      K<2, 1, 0, true, 1, 1>::run_first,  K<2, 1, 0, true, 1, 2>::run_first,
+      K<2, 1, 0, true, 2, 1>::run_first,  K<2, 1, 0, true, 2, 2>::run_first};
+  return (second_moments ? table : table_first)[which](image.data, image.stride, w, min_sum, rr, rg,
+                                                       mask, mask_stride);
 }
 
 /// Common front of the threshold kernels: no run in r or g = no target pixel (the mask is cleared);
@@ -1114,8 +1134,8 @@ template <template <int, int, int, bool, int, int> class K>
 [[nodiscard]] inline ClutSums clut_segment_runs(const ImageView& image, const Rect& w,
                                                 const std::uint8_t* lut_r,
                                                 const std::uint8_t* lut_g, int min_sum,
-                                                std::uint8_t* mask,
-                                                std::ptrdiff_t mask_stride) noexcept {
+                                                std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                bool second_moments) noexcept {
   const ClutRuns rr = clut_runs(lut_r);
   const ClutRuns rg = clut_runs(lut_g);
   if (rr.count == 0 || rg.count == 0) {
@@ -1125,9 +1145,12 @@ template <template <int, int, int, bool, int, int> class K>
                   mask + static_cast<std::ptrdiff_t>(j) * mask_stride + w.width, std::uint8_t{0});
     return {};
   }
-  if (rr.count > kMaxClutRuns || rg.count > kMaxClutRuns)
-    return clut_scan_view<ClutKernel::Blocked>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
-  return clut_run_dispatch<K>(image, w, min_sum, rr, rg, mask, mask_stride);
+  if (rr.count > kMaxClutRuns || rg.count > kMaxClutRuns) {
+    const ClutSums s =
+        clut_scan_view<ClutKernel::Blocked>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+    return second_moments ? s : clut_first_moments(s);
+  }
+  return clut_run_dispatch<K>(image, w, min_sum, rr, rg, mask, mask_stride, second_moments);
 }
 
 #if defined(PFOLLOW_HAVE_AVX2_KERNELS)
@@ -1136,7 +1159,14 @@ struct ClutAvx2Kernel {
   static ClutSums run(const std::uint8_t* d, std::ptrdiff_t st, const Rect& w, int min_sum,
                       const ClutRuns& rr, const ClutRuns& rg, std::uint8_t* m,
                       std::ptrdiff_t ms) noexcept {
-    return clut_scan_avx2_runs<RO, GO, BO, WriteMask, NR, NG>(d, st, w, min_sum, rr, rg, m, ms);
+    return clut_scan_avx2_runs<RO, GO, BO, WriteMask, NR, NG, true>(d, st, w, min_sum, rr, rg, m,
+                                                                    ms);
+  }
+  static ClutSums run_first(const std::uint8_t* d, std::ptrdiff_t st, const Rect& w, int min_sum,
+                            const ClutRuns& rr, const ClutRuns& rg, std::uint8_t* m,
+                            std::ptrdiff_t ms) noexcept {
+    return clut_scan_avx2_runs<RO, GO, BO, WriteMask, NR, NG, false>(d, st, w, min_sum, rr, rg, m,
+                                                                     ms);
   }
 };
 #endif
@@ -1148,6 +1178,11 @@ struct ClutAvx512Kernel {
                       std::ptrdiff_t ms) noexcept {
     return clut_scan_avx512_runs<RO, GO, BO, WriteMask, NR, NG>(d, st, w, min_sum, rr, rg, m, ms);
   }
+  static ClutSums run_first(const std::uint8_t* d, std::ptrdiff_t st, const Rect& w, int min_sum,
+                            const ClutRuns& rr, const ClutRuns& rg, std::uint8_t* m,
+                            std::ptrdiff_t ms) noexcept {
+    return clut_first_moments(run(d, st, w, min_sum, rr, rg, m, ms));
+  }
 };
 #endif
 #if defined(PFOLLOW_HAVE_NEON_KERNELS)
@@ -1158,6 +1193,11 @@ struct ClutNeonKernel {
                       std::ptrdiff_t ms) noexcept {
     return clut_scan_neon_runs<RO, GO, BO, WriteMask, NR, NG>(d, st, w, min_sum, rr, rg, m, ms);
   }
+  static ClutSums run_first(const std::uint8_t* d, std::ptrdiff_t st, const Rect& w, int min_sum,
+                            const ClutRuns& rr, const ClutRuns& rg, std::uint8_t* m,
+                            std::ptrdiff_t ms) noexcept {
+    return clut_first_moments(run(d, st, w, min_sum, rr, rg, m, ms));
+  }
 };
 #endif
 
@@ -1165,15 +1205,26 @@ struct ClutNeonKernel {
 // -------------------------------------------------------------- All share one contract: classify
 // window w (clipped, non-empty) of an Rgb8 / Bgr8 view with CLUTs lut_r / lut_g (non-zero =
 // selected) and background threshold min_sum >= 1; mask == nullptr: no mask, else mask row j at
-// mask + j * mask_stride gets 255 / 0. Results are bit-identical.
+// mask + j * mask_stride gets 255 / 0. second_moments false: sum_uu = sum_vv = 0 (the AVX2 kernel
+// then skips them; the others drop them), count, sum_u, sum_v and the mask unchanged; the
+// overloads without it form them. Results are bit-identical.
 
 /// One pixel at a time, portable: the reference.
 [[nodiscard]] inline ClutSums clut_segment_scalar(const ImageView& image, const Rect& w,
                                                   const std::uint8_t* lut_r,
                                                   const std::uint8_t* lut_g, int min_sum,
+                                                  std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                  bool second_moments) noexcept {
+  const ClutSums s =
+      clut_scan_view<ClutKernel::Scalar>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+  return second_moments ? s : clut_first_moments(s);
+}
+[[nodiscard]] inline ClutSums clut_segment_scalar(const ImageView& image, const Rect& w,
+                                                  const std::uint8_t* lut_r,
+                                                  const std::uint8_t* lut_g, int min_sum,
                                                   std::uint8_t* mask,
                                                   std::ptrdiff_t mask_stride) noexcept {
-  return clut_scan_view<ClutKernel::Scalar>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+  return clut_segment_scalar(image, w, lut_r, lut_g, min_sum, mask, mask_stride, true);
 }
 
 /// Blocks of 64 pixels, r8 / g8 by SSE2 divisions (Neon ones on AArch64, a portable loop
@@ -1181,9 +1232,18 @@ struct ClutNeonKernel {
 [[nodiscard]] inline ClutSums clut_segment_sse2(const ImageView& image, const Rect& w,
                                                 const std::uint8_t* lut_r,
                                                 const std::uint8_t* lut_g, int min_sum,
+                                                std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                bool second_moments) noexcept {
+  const ClutSums s =
+      clut_scan_view<ClutKernel::Blocked>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+  return second_moments ? s : clut_first_moments(s);
+}
+[[nodiscard]] inline ClutSums clut_segment_sse2(const ImageView& image, const Rect& w,
+                                                const std::uint8_t* lut_r,
+                                                const std::uint8_t* lut_g, int min_sum,
                                                 std::uint8_t* mask,
                                                 std::ptrdiff_t mask_stride) noexcept {
-  return clut_scan_view<ClutKernel::Blocked>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+  return clut_segment_sse2(image, w, lut_r, lut_g, min_sum, mask, mask_stride, true);
 }
 
 #if defined(PFOLLOW_HAVE_AVX2_KERNELS)
@@ -1192,9 +1252,17 @@ struct ClutNeonKernel {
 [[nodiscard]] inline ClutSums clut_segment_avx2(const ImageView& image, const Rect& w,
                                                 const std::uint8_t* lut_r,
                                                 const std::uint8_t* lut_g, int min_sum,
+                                                std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                bool second_moments) noexcept {
+  return clut_segment_runs<ClutAvx2Kernel>(image, w, lut_r, lut_g, min_sum, mask, mask_stride,
+                                           second_moments);
+}
+[[nodiscard]] inline ClutSums clut_segment_avx2(const ImageView& image, const Rect& w,
+                                                const std::uint8_t* lut_r,
+                                                const std::uint8_t* lut_g, int min_sum,
                                                 std::uint8_t* mask,
                                                 std::ptrdiff_t mask_stride) noexcept {
-  return clut_segment_runs<ClutAvx2Kernel>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+  return clut_segment_avx2(image, w, lut_r, lut_g, min_sum, mask, mask_stride, true);
 }
 #endif
 
@@ -1204,9 +1272,17 @@ struct ClutNeonKernel {
 [[nodiscard]] inline ClutSums clut_segment_avx512(const ImageView& image, const Rect& w,
                                                   const std::uint8_t* lut_r,
                                                   const std::uint8_t* lut_g, int min_sum,
+                                                  std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                  bool second_moments) noexcept {
+  return clut_segment_runs<ClutAvx512Kernel>(image, w, lut_r, lut_g, min_sum, mask, mask_stride,
+                                             second_moments);
+}
+[[nodiscard]] inline ClutSums clut_segment_avx512(const ImageView& image, const Rect& w,
+                                                  const std::uint8_t* lut_r,
+                                                  const std::uint8_t* lut_g, int min_sum,
                                                   std::uint8_t* mask,
                                                   std::ptrdiff_t mask_stride) noexcept {
-  return clut_segment_runs<ClutAvx512Kernel>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+  return clut_segment_avx512(image, w, lut_r, lut_g, min_sum, mask, mask_stride, true);
 }
 #endif
 
@@ -1216,48 +1292,66 @@ struct ClutNeonKernel {
 [[nodiscard]] inline ClutSums clut_segment_neon(const ImageView& image, const Rect& w,
                                                 const std::uint8_t* lut_r,
                                                 const std::uint8_t* lut_g, int min_sum,
-                                                std::uint8_t* mask,
-                                                std::ptrdiff_t mask_stride) noexcept {
-  return clut_segment_runs<ClutNeonKernel>(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+                                                std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                bool second_moments) noexcept {
+  return clut_segment_runs<ClutNeonKernel>(image, w, lut_r, lut_g, min_sum, mask, mask_stride,
+                                           second_moments);
 }
-#endif
-
-/// The kernel k (Scalar when this build lacks it). Precondition: k runs on this CPU
-/// (kernel_available(KernelFamily::Clut, k)).
-[[nodiscard]] inline ClutSums clut_segment_with(SimdKernel k, const ImageView& image, const Rect& w,
+[[nodiscard]] inline ClutSums clut_segment_neon(const ImageView& image, const Rect& w,
                                                 const std::uint8_t* lut_r,
                                                 const std::uint8_t* lut_g, int min_sum,
                                                 std::uint8_t* mask,
                                                 std::ptrdiff_t mask_stride) noexcept {
+  return clut_segment_neon(image, w, lut_r, lut_g, min_sum, mask, mask_stride, true);
+}
+#endif
+
+/// The kernel k (Scalar when this build lacks it). Precondition: k runs on this CPU
+/// (kernel_available(KernelFamily::Clut, k)). second_moments false: sum_uu = sum_vv = 0.
+[[nodiscard]] inline ClutSums clut_segment_with(SimdKernel k, const ImageView& image, const Rect& w,
+                                                const std::uint8_t* lut_r,
+                                                const std::uint8_t* lut_g, int min_sum,
+                                                std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                bool second_moments = true) noexcept {
   switch (k) {
 #if defined(PFOLLOW_HAVE_AVX512_KERNELS)
     case SimdKernel::Avx512Vnni:
-      return clut_segment_avx512(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+      return clut_segment_avx512(image, w, lut_r, lut_g, min_sum, mask, mask_stride,
+                                 second_moments);
 #endif
 #if defined(PFOLLOW_HAVE_AVX2_KERNELS)
     case SimdKernel::Avx2:
-      return clut_segment_avx2(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+      return clut_segment_avx2(image, w, lut_r, lut_g, min_sum, mask, mask_stride, second_moments);
 #endif
 #if defined(PFOLLOW_HAVE_SSE2)
     case SimdKernel::Sse2:
-      return clut_segment_sse2(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+      return clut_segment_sse2(image, w, lut_r, lut_g, min_sum, mask, mask_stride, second_moments);
 #endif
 #if defined(PFOLLOW_HAVE_NEON_KERNELS)
     case SimdKernel::Neon:
-      return clut_segment_neon(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+      return clut_segment_neon(image, w, lut_r, lut_g, min_sum, mask, mask_stride, second_moments);
 #endif
     default:
-      return clut_segment_scalar(image, w, lut_r, lut_g, min_sum, mask, mask_stride);
+      return clut_segment_scalar(image, w, lut_r, lut_g, min_sum, mask, mask_stride,
+                                 second_moments);
   }
 }
 
-/// The kernel the library runs: kernel(KernelFamily::Clut).
+/// The kernel the library runs: kernel(KernelFamily::Clut). second_moments false: sum_uu =
+/// sum_vv = 0.
+[[nodiscard]] inline ClutSums clut_segment(const ImageView& image, const Rect& w,
+                                           const std::uint8_t* lut_r, const std::uint8_t* lut_g,
+                                           int min_sum, std::uint8_t* mask,
+                                           std::ptrdiff_t mask_stride,
+                                           bool second_moments) noexcept {
+  return clut_segment_with(kernel(KernelFamily::Clut), image, w, lut_r, lut_g, min_sum, mask,
+                           mask_stride, second_moments);
+}
 [[nodiscard]] inline ClutSums clut_segment(const ImageView& image, const Rect& w,
                                            const std::uint8_t* lut_r, const std::uint8_t* lut_g,
                                            int min_sum, std::uint8_t* mask,
                                            std::ptrdiff_t mask_stride) noexcept {
-  return clut_segment_with(kernel(KernelFamily::Clut), image, w, lut_r, lut_g, min_sum, mask,
-                           mask_stride);
+  return clut_segment(image, w, lut_r, lut_g, min_sum, mask, mask_stride, true);
 }
 
 /// Adds the r8 and g8 values of every non-background pixel (S >= min_sum, min_sum >= 1) of window w
