@@ -516,6 +516,7 @@ class HsHistogrammer {
       tables_.h_offset[k] = hb < 0 ? n : hb * c.s_bins;
       tables_.s_bin[k] = static_cast<std::uint8_t>(sb);
     }
+    tables_.h_mul = detail::hs_hue_multiplier(tables_);
   }
 
   // cv::equalizeHist's table of a 256-bin histogram (sum total > 0), blended with the identity.

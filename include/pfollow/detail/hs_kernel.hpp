@@ -62,10 +62,38 @@ struct HsKernelTables {
   alignas(64) std::array<std::int32_t, 256> h_offset{};  ///< h_bin * s_bins; trash for H >= 180
   alignas(64) std::array<std::uint8_t, 256> s_bin{};  ///< saturation bin of S = (S * s_bins) >> 8
   int s_bins = 1;                                     ///< saturation bins
+  /// hue bin = (H h_mul) >> 16 for every H < 180, with h_offset = hue bin * s_bins there (0: no
+  /// such multiplier; hs_hue_multiplier() finds it; the AVX2 kernel then reads h_offset)
+  std::uint16_t h_mul = 0;
   int trash = 0;  ///< index given to gated pixels (= h_bins * s_bins: one past the last bin)
   int s_min = 0;  ///< gating: S < s_min -> trash
   int v_min = 0;  ///< gating: V < v_min -> trash
 };
+
+/// The multiplier of HsKernelTables::h_mul for tables t (h_bin, h_offset, s_bins set): the
+/// smallest m in [1, 65535] with (H m) >> 16 == h_bin[H] and h_offset[H] == h_bin[H] * s_bins for
+/// every H < 180, or 0 when there is none. Each H > 0 bounds m to
+/// [ceil(2^16 h_bin[H] / H), ceil(2^16 (h_bin[H] + 1) / H) - 1]; the intersection is checked again
+/// pixel value by pixel value.
+[[nodiscard]] inline std::uint16_t hs_hue_multiplier(const HsKernelTables& t) noexcept {
+  std::int64_t lo = 1;
+  std::int64_t hi = 65535;
+  for (std::int64_t h = 0; h < 180; ++h) {
+    const std::int64_t b = t.h_bin[static_cast<std::size_t>(h)];
+    if (t.h_offset[static_cast<std::size_t>(h)] != b * t.s_bins) return 0;
+    if (h == 0) {
+      if (b != 0) return 0;
+      continue;
+    }
+    lo = std::max(lo, (b * 65536 + h - 1) / h);
+    hi = std::min(hi, ((b + 1) * 65536 + h - 1) / h - 1);
+  }
+  if (lo > hi) return 0;
+  for (std::int64_t h = 0; h < 180; ++h) {
+    if (((h * lo) >> 16) != t.h_bin[static_cast<std::size_t>(h)]) return 0;
+  }
+  return static_cast<std::uint16_t>(lo);
+}
 
 /// Reference kernel. Writes the flat bin index (h_bin * s_bins + s_bin, or t.trash when gated) of
 /// each pixel of the row px[0 .. 3 width) (bytes R, G, B, or B, G, R when bgr) to out[0 .. width)
@@ -203,38 +231,107 @@ PFOLLOW_HS_AVX2 inline __m128i hs_channel_avx2(__m128i a0, __m128i a1, __m128i a
   return _mm_or_si128(_mm_or_si128(x, y), z);
 }
 
-/// Bin indices of 8 pixels (R, G, B in 32-bit lanes), OpenCV's formulas of detail/hsv.hpp.
-PFOLLOW_HS_AVX2 inline __m256i hs_bins8_avx2(__m256i r, __m256i g, __m256i b,
-                                             const HsKernelTables& t) noexcept {
-  const __m256i half = _mm256_set1_epi32(1 << (kHsvShift - 1));
-  const __m256i v = _mm256_max_epi32(_mm256_max_epi32(r, g), b);
-  const __m256i diff = _mm256_sub_epi32(v, _mm256_min_epi32(_mm256_min_epi32(r, g), b));
-  const __m256i sdiv = _mm256_i32gather_epi32(kHsvDivTables.sdiv.data(), v, 4);
-  const __m256i s =
-      _mm256_srli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(diff, sdiv), half), kHsvShift);
-  const __m256i vr = _mm256_cmpeq_epi32(v, r);
-  const __m256i vg = _mm256_cmpeq_epi32(v, g);
-  const __m256i d2 = _mm256_add_epi32(diff, diff);
-  const __m256i not_g = _mm256_add_epi32(_mm256_sub_epi32(r, g), _mm256_add_epi32(d2, d2));
-  const __m256i at_g = _mm256_add_epi32(_mm256_sub_epi32(b, r), d2);
-  __m256i hp = _mm256_blendv_epi8(not_g, at_g, vg);
-  hp = _mm256_blendv_epi8(hp, _mm256_sub_epi32(g, b), vr);
-  const __m256i hdiv = _mm256_i32gather_epi32(kHsvDivTables.hdiv180.data(), diff, 4);
-  __m256i h = _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(hp, hdiv), half), kHsvShift);
-  h = _mm256_add_epi32(
-      h, _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), h), _mm256_set1_epi32(180)));
-  const __m256i sb = _mm256_srli_epi32(_mm256_mullo_epi32(s, _mm256_set1_epi32(t.s_bins)), 8);
-  const __m256i idx = _mm256_add_epi32(_mm256_i32gather_epi32(t.h_offset.data(), h, 4), sb);
-  const __m256i gated = _mm256_or_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(t.s_min), s),
-                                        _mm256_cmpgt_epi32(_mm256_set1_epi32(t.v_min), v));
-  return _mm256_blendv_epi8(idx, _mm256_set1_epi32(t.trash), gated);
+/// round(num / x) in 32-bit lanes for x in 1..255 (OpenCV's sdiv, num = 255 << 12, and hdiv180,
+/// num = 30 << 12, file comment): the float quotient is correctly rounded, no exact quotient of
+/// these numerators lies on a half-integer (num has too few factors of 2), and every one lies at
+/// least num / (2 x) * 2^-20 away from one, far more than the float error (< num / x * 2^-23), so
+/// truncating q + 1/2 (exact) gives the rounded quotient whatever the MXCSR rounding mode.
+PFOLLOW_HS_AVX2 inline __m256i hs_round_quotient_avx2(__m256 num, __m256i x) noexcept {
+  const __m256 q = _mm256_div_ps(num, _mm256_cvtepi32_ps(x));
+  return _mm256_cvttps_epi32(_mm256_add_ps(q, _mm256_set1_ps(0.5f)));
 }
 
-/// AVX2 kernel, same contract and output as hs_bins_row_scalar. The CPU must support AVX2.
-[[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_row_avx2(const std::uint8_t* px, int width,
-                                                          bool bgr, const std::uint8_t* mask,
-                                                          const HsKernelTables& t,
-                                                          std::uint16_t* out) noexcept {
+/// S and H (OpenCV's formulas of detail/hsv.hpp, 32-bit lanes) of 8 pixels from V and diff
+/// (1..255: 0 replaced by 1, whose quotient a zero diff or h' then multiplies) and h'.
+PFOLLOW_HS_AVX2 inline void hs_sh8_avx2(__m256i v, __m256i diff, __m256i hp, __m256i& s,
+                                        __m256i& h) noexcept {
+  const __m256i half = _mm256_set1_epi32(1 << (kHsvShift - 1));
+  const __m256 s_num = _mm256_set1_ps(static_cast<float>(255 << kHsvShift));
+  const __m256 h_num = _mm256_set1_ps(static_cast<float>(30 << kHsvShift));
+  const __m256i one = _mm256_set1_epi32(1);
+  const __m256i sdiv = hs_round_quotient_avx2(s_num, _mm256_max_epi32(v, one));
+  const __m256i hdiv = hs_round_quotient_avx2(h_num, _mm256_max_epi32(diff, one));
+  s = _mm256_srli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(diff, sdiv), half), kHsvShift);
+  h = _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(hp, hdiv), half), kHsvShift);
+}
+
+/// The per-configuration values of the AVX2 kernel, broadcast to 16-bit lanes once a row (the
+/// compiler may not keep them in registers itself: every vector store might alias the tables).
+struct HsAvx2Params {
+  __m256i s_bins;
+  __m256i h_mul;
+  __m256i s_min;  ///< clamped to [0, 256] (S, V <= 255)
+  __m256i v_min;
+  __m256i trash;
+};
+
+PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noexcept {
+  const auto clamp256 = [](int x) { return static_cast<short>(x < 0 ? 0 : x > 256 ? 256 : x); };
+  return {_mm256_set1_epi16(static_cast<short>(t.s_bins)),
+          _mm256_set1_epi16(static_cast<short>(t.h_mul)), _mm256_set1_epi16(clamp256(t.s_min)),
+          _mm256_set1_epi16(clamp256(t.v_min)), _mm256_set1_epi16(static_cast<short>(t.trash))};
+}
+
+/// Bin indices of 16 pixels (channels r, g, b, bytes) in 16-bit lanes, pixel order. kMul: the hue
+/// bin is (H h_mul) >> 16 (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd.
+template <bool kMul>
+PFOLLOW_HS_AVX2 inline __m256i hs_bins16_avx2(__m128i r8, __m128i g8, __m128i b8,
+                                              const HsAvx2Params& c,
+                                              const HsKernelTables& t) noexcept {
+  const __m256i zero = _mm256_setzero_si256();
+  const __m128i v8 = _mm_max_epu8(_mm_max_epu8(r8, g8), b8);
+  const __m128i d8 = _mm_sub_epi8(v8, _mm_min_epu8(_mm_min_epu8(r8, g8), b8));
+  const __m256i r = _mm256_cvtepu8_epi16(r8);
+  const __m256i g = _mm256_cvtepu8_epi16(g8);
+  const __m256i b = _mm256_cvtepu8_epi16(b8);
+  const __m256i v = _mm256_cvtepu8_epi16(v8);
+  const __m256i diff = _mm256_cvtepu8_epi16(d8);
+  const __m256i vr = _mm256_cvtepi8_epi16(_mm_cmpeq_epi8(v8, r8));
+  const __m256i vg = _mm256_cvtepi8_epi16(_mm_cmpeq_epi8(v8, g8));
+  // h' = G - B if V == R, else B - R + 2 diff if V == G, else R - G + 4 diff (in [-255, 1275]).
+  const __m256i d2 = _mm256_add_epi16(diff, diff);
+  const __m256i not_g = _mm256_add_epi16(_mm256_sub_epi16(r, g), _mm256_add_epi16(d2, d2));
+  const __m256i at_g = _mm256_add_epi16(_mm256_sub_epi16(b, r), d2);
+  __m256i hp = _mm256_blendv_epi8(not_g, at_g, vg);
+  hp = _mm256_blendv_epi8(hp, _mm256_sub_epi16(g, b), vr);
+  const __m256i hp_sign = _mm256_srai_epi16(hp, 15);
+  // 32-bit lanes: unpacklo holds pixels 0-3 | 8-11, unpackhi 4-7 | 12-15, and the packs below
+  // (per 128-bit lane) put them back in pixel order.
+  __m256i s_lo;
+  __m256i s_hi;
+  __m256i h_lo;
+  __m256i h_hi;
+  hs_sh8_avx2(_mm256_unpacklo_epi16(v, zero), _mm256_unpacklo_epi16(diff, zero),
+              _mm256_unpacklo_epi16(hp, hp_sign), s_lo, h_lo);
+  hs_sh8_avx2(_mm256_unpackhi_epi16(v, zero), _mm256_unpackhi_epi16(diff, zero),
+              _mm256_unpackhi_epi16(hp, hp_sign), s_hi, h_hi);
+  const __m256i s = _mm256_packus_epi32(s_lo, s_hi);  // S <= 255
+  __m256i h = _mm256_packs_epi32(h_lo, h_hi);         // H in [-30, 180)
+  h = _mm256_add_epi16(h, _mm256_and_si256(_mm256_cmpgt_epi16(zero, h), _mm256_set1_epi16(180)));
+  const __m256i sb = _mm256_srli_epi16(_mm256_mullo_epi16(s, c.s_bins), 8);
+  __m256i idx;
+  if constexpr (kMul) {
+    const __m256i hb = _mm256_mulhi_epu16(h, c.h_mul);
+    idx = _mm256_add_epi16(_mm256_mullo_epi16(hb, c.s_bins), sb);
+  } else {
+    const __m256i o_lo =
+        _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpacklo_epi16(h, zero), 4);
+    const __m256i o_hi =
+        _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpackhi_epi16(h, zero), 4);
+    idx = _mm256_add_epi16(_mm256_packus_epi32(o_lo, o_hi), sb);  // h_offset <= trash < 2^16
+  }
+  const __m256i gated =
+      _mm256_or_si256(_mm256_cmpgt_epi16(c.s_min, s), _mm256_cmpgt_epi16(c.v_min, v));
+  return _mm256_blendv_epi8(idx, c.trash, gated);
+}
+
+/// The AVX2 row kernel for one hue-bin form (hs_bins16_avx2).
+template <bool kMul>
+[[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_row_avx2_impl(const std::uint8_t* px, int width,
+                                                               bool bgr, const std::uint8_t* mask,
+                                                               const HsKernelTables& t,
+                                                               std::uint16_t* out) noexcept {
+  const HsAvx2Params c = hs_avx2_params(t);
   std::uint16_t* o = out;
   alignas(32) std::array<std::uint16_t, 16> tmp;
   alignas(16) std::array<std::uint8_t, 48> tail_px{};
@@ -266,24 +363,25 @@ PFOLLOW_HS_AVX2 inline __m256i hs_bins8_avx2(__m256i r, __m256i g, __m256i b,
     const __m128i c0 = hs_channel_avx2(a0, a1, a2, 0);
     const __m128i c1 = hs_channel_avx2(a0, a1, a2, 1);
     const __m128i c2 = hs_channel_avx2(a0, a1, a2, 2);
-    const __m128i r8 = bgr ? c2 : c0;
-    const __m128i b8 = bgr ? c0 : c2;
-    const __m256i lo = hs_bins8_avx2(_mm256_cvtepu8_epi32(r8), _mm256_cvtepu8_epi32(c1),
-                                     _mm256_cvtepu8_epi32(b8), t);
-    const __m256i hi = hs_bins8_avx2(_mm256_cvtepu8_epi32(_mm_srli_si128(r8, 8)),
-                                     _mm256_cvtepu8_epi32(_mm_srli_si128(c1, 8)),
-                                     _mm256_cvtepu8_epi32(_mm_srli_si128(b8, 8)), t);
-    // packus works per 128-bit lane: restore pixel order.
-    const __m256i packed = _mm256_permute4x64_epi64(_mm256_packus_epi32(lo, hi), 0xD8);
+    const __m256i idx = hs_bins16_avx2<kMul>(bgr ? c2 : c0, c1, bgr ? c0 : c2, c, t);
     if (live == 0xFFFFu) {
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), packed);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), idx);
       o += 16;
     } else {
-      _mm256_store_si256(reinterpret_cast<__m256i*>(tmp.data()), packed);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(tmp.data()), idx);
       o = hs_compress_indices(tmp.data(), live, o);
     }
   }
   return static_cast<int>(o - out);
+}
+
+/// AVX2 kernel, same contract and output as hs_bins_row_scalar. The CPU must support AVX2.
+[[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_row_avx2(const std::uint8_t* px, int width,
+                                                          bool bgr, const std::uint8_t* mask,
+                                                          const HsKernelTables& t,
+                                                          std::uint16_t* out) noexcept {
+  return t.h_mul != 0 ? hs_bins_row_avx2_impl<true>(px, width, bgr, mask, t, out)
+                      : hs_bins_row_avx2_impl<false>(px, width, bgr, mask, t, out);
 }
 
 /// AVX2 form of hs_bins_rows_scalar (same indices, same order): the row kernel row after row.
