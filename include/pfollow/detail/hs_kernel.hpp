@@ -145,9 +145,6 @@ struct HsSplitTables {
   /// the first two 64-byte blocks (lo) or, when 3 i + c >= 128, the last two (hi, minus 64).
   alignas(64) std::array<std::array<std::uint8_t, 64>, 3> deint_lo{};
   alignas(64) std::array<std::array<std::uint8_t, 64>, 3> deint_hi{};
-  /// pshufb masks of the AVX2 kernel: channel c of 16 pixels from the 16-byte block blk of 48 bytes
-  /// at shuf[c][16 blk ..] (0x80 = zero).
-  alignas(16) std::array<std::array<std::uint8_t, 48>, 3> shuf{};
   /// vpermt2b indices: 16-bit lanes lo | hi << 8 of the even (word_even) or odd (word_odd) byte
   /// lanes of two byte vectors lo, hi.
   alignas(64) std::array<std::uint8_t, 64> word_even{};
@@ -193,13 +190,6 @@ struct HsSplitTables {
       t.deint_lo[c][i] = static_cast<std::uint8_t>(byte & 127);
       t.deint_hi[c][i] = static_cast<std::uint8_t>((byte - 64) & 127);
     }
-    for (std::size_t blk = 0; blk < 3; ++blk) {
-      for (std::size_t i = 0; i < 16; ++i) {
-        const std::size_t byte = 3 * i + c;
-        const bool here = byte >= 16 * blk && byte < 16 * blk + 16;
-        t.shuf[c][16 * blk + i] = static_cast<std::uint8_t>(here ? byte - 16 * blk : 0x80);
-      }
-    }
   }
   return t;
 }
@@ -221,41 +211,90 @@ inline constexpr HsSplitTables kHsSplitTables = make_hs_split_tables();
 #define PFOLLOW_UNROLL_2 _Pragma("GCC unroll 2")
 #define PFOLLOW_HS_AVX512 __attribute__((target("avx512f,avx512bw,avx512vbmi")))
 
-/// Channel c (0, 1, 2) of 16 interleaved pixels held in three 16-byte blocks.
-PFOLLOW_HS_AVX2 inline __m128i hs_channel_avx2(__m128i a0, __m128i a1, __m128i a2,
+/// pshufb tables of the AVX2 kernel (both 128-bit lanes alike).
+struct HsAvx2Tables {
+  /// shuf[c][blk]: channel c of 16 pixels (one lane) from the 16-byte block blk of their 48 bytes
+  /// (0x80 = zero)
+  alignas(32) std::array<std::array<std::array<std::uint8_t, 32>, 3>, 3> shuf{};
+  /// dword[k]: bytes 4 k .. 4 k + 3 of each lane to 32-bit lanes
+  alignas(32) std::array<std::array<std::uint8_t, 32>, 4> dword{};
+  /// compress[m]: the 16-bit lanes i of 8 with bit i of m set, moved to the front in order
+  alignas(16) std::array<std::array<std::uint8_t, 16>, 256> compress{};
+};
+
+[[nodiscard]] constexpr HsAvx2Tables make_hs_avx2_tables() noexcept {
+  HsAvx2Tables t{};
+  for (std::size_t lane = 0; lane < 2; ++lane) {
+    for (std::size_t c = 0; c < 3; ++c) {
+      for (std::size_t blk = 0; blk < 3; ++blk) {
+        for (std::size_t i = 0; i < 16; ++i) {
+          const std::size_t byte = 3 * i + c;
+          const bool here = byte >= 16 * blk && byte < 16 * blk + 16;
+          t.shuf[c][blk][16 * lane + i] = static_cast<std::uint8_t>(here ? byte - 16 * blk : 0x80);
+        }
+      }
+    }
+    for (std::size_t k = 0; k < 4; ++k) {
+      for (std::size_t j = 0; j < 16; ++j) {
+        t.dword[k][16 * lane + j] = static_cast<std::uint8_t>(j % 4 == 0 ? 4 * k + j / 4 : 0x80);
+      }
+    }
+  }
+  for (std::size_t m = 0; m < 256; ++m) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < 8; ++i) {
+      if (((m >> i) & 1) == 0) continue;
+      t.compress[m][2 * n] = static_cast<std::uint8_t>(2 * i);
+      t.compress[m][2 * n + 1] = static_cast<std::uint8_t>(2 * i + 1);
+      ++n;
+    }
+    for (std::size_t j = 2 * n; j < 16; ++j) t.compress[m][j] = 0x80;
+  }
+  return t;
+}
+
+inline constexpr HsAvx2Tables kHsAvx2Tables = make_hs_avx2_tables();
+
+PFOLLOW_HS_AVX2 inline __m256i hs_load32_avx2(const std::array<std::uint8_t, 32>& a) noexcept {
+  return _mm256_load_si256(reinterpret_cast<const __m256i*>(a.data()));
+}
+
+/// Channel c (0, 1, 2) of 32 pixels: lane l of a0, a1, a2 holds bytes 0-15, 16-31, 32-47 of the
+/// 16 pixels of lane l.
+PFOLLOW_HS_AVX2 inline __m256i hs_channel_avx2(__m256i a0, __m256i a1, __m256i a2,
                                                std::size_t c) noexcept {
-  const std::uint8_t* s = kHsSplitTables.shuf[c].data();
-  const __m128i x = _mm_shuffle_epi8(a0, _mm_load_si128(reinterpret_cast<const __m128i*>(s)));
-  const __m128i y = _mm_shuffle_epi8(a1, _mm_load_si128(reinterpret_cast<const __m128i*>(s + 16)));
-  const __m128i z = _mm_shuffle_epi8(a2, _mm_load_si128(reinterpret_cast<const __m128i*>(s + 32)));
-  return _mm_or_si128(_mm_or_si128(x, y), z);
+  const auto& m = kHsAvx2Tables.shuf[c];
+  const __m256i x = _mm256_shuffle_epi8(a0, hs_load32_avx2(m[0]));
+  const __m256i y = _mm256_shuffle_epi8(a1, hs_load32_avx2(m[1]));
+  const __m256i z = _mm256_shuffle_epi8(a2, hs_load32_avx2(m[2]));
+  return _mm256_or_si256(_mm256_or_si256(x, y), z);
 }
 
 /// round(num / x) in 32-bit lanes for x in 1..255 (OpenCV's sdiv, num = 255 << 12, and hdiv180,
-/// num = 30 << 12, file comment): the float quotient is correctly rounded, no exact quotient of
-/// these numerators lies on a half-integer (num has too few factors of 2), and every one lies at
-/// least num / (2 x) * 2^-20 away from one, far more than the float error (< num / x * 2^-23), so
-/// truncating q + 1/2 (exact) gives the rounded quotient whatever the MXCSR rounding mode.
+/// num = (180 << 12) / 6 = 30 << 12, detail/hsv.hpp), exact: the float quotient q is correctly
+/// rounded (relative error <= 2^-24, 2^-23 in any MXCSR rounding mode); no exact quotient num / x
+/// is a half-integer (num has 12 or 13 factors of 2, x at most 7) and each lies at least 1 / (2 x)
+/// from one, more than num / x 2^-23 (num < 2^22); so the truncation of q + 1/2 (exact: q < 2^20)
+/// is the rounded quotient.
 PFOLLOW_HS_AVX2 inline __m256i hs_round_quotient_avx2(__m256 num, __m256i x) noexcept {
   const __m256 q = _mm256_div_ps(num, _mm256_cvtepi32_ps(x));
   return _mm256_cvttps_epi32(_mm256_add_ps(q, _mm256_set1_ps(0.5f)));
 }
 
-/// S and H (OpenCV's formulas of detail/hsv.hpp, 32-bit lanes) of 8 pixels from V and diff
-/// (1..255: 0 replaced by 1, whose quotient a zero diff or h' then multiplies) and h'.
-PFOLLOW_HS_AVX2 inline void hs_sh8_avx2(__m256i v, __m256i diff, __m256i hp, __m256i& s,
-                                        __m256i& h) noexcept {
+/// S and H (OpenCV's formulas of detail/hsv.hpp, 32-bit lanes) of 8 pixels from the divisors V
+/// and diff with 0 replaced by 1 (whose quotient a zero diff or h' then multiplies), diff and h'.
+PFOLLOW_HS_AVX2 inline void hs_sh8_avx2(__m256i v_div, __m256i d_div, __m256i diff, __m256i hp,
+                                        __m256i& s, __m256i& h) noexcept {
   const __m256i half = _mm256_set1_epi32(1 << (kHsvShift - 1));
   const __m256 s_num = _mm256_set1_ps(static_cast<float>(255 << kHsvShift));
   const __m256 h_num = _mm256_set1_ps(static_cast<float>(30 << kHsvShift));
-  const __m256i one = _mm256_set1_epi32(1);
-  const __m256i sdiv = hs_round_quotient_avx2(s_num, _mm256_max_epi32(v, one));
-  const __m256i hdiv = hs_round_quotient_avx2(h_num, _mm256_max_epi32(diff, one));
+  const __m256i sdiv = hs_round_quotient_avx2(s_num, v_div);
+  const __m256i hdiv = hs_round_quotient_avx2(h_num, d_div);
   s = _mm256_srli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(diff, sdiv), half), kHsvShift);
   h = _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(hp, hdiv), half), kHsvShift);
 }
 
-/// The per-configuration values of the AVX2 kernel, broadcast to 16-bit lanes once a row (the
+/// The per-configuration values of the AVX2 kernel, broadcast to 16-bit lanes once a call (the
 /// compiler may not keep them in registers itself: every vector store might alias the tables).
 struct HsAvx2Params {
   __m256i s_bins;
@@ -272,105 +311,169 @@ PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noex
           _mm256_set1_epi16(clamp256(t.v_min)), _mm256_set1_epi16(static_cast<short>(t.trash))};
 }
 
-/// Bin indices of 16 pixels (channels r, g, b, bytes) in 16-bit lanes, pixel order. kMul: the hue
-/// bin is (H h_mul) >> 16 (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd.
+/// Bin indices of 32 pixels (channels r, g, b, bytes; lane l holds pixels 16 l .. 16 l + 15):
+/// pixels 0-15 to idx0, 16-31 to idx1, 16-bit lanes. kMul: the hue bin is (H h_mul) >> 16
+/// (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd.
 template <bool kMul>
-PFOLLOW_HS_AVX2 inline __m256i hs_bins16_avx2(__m128i r8, __m128i g8, __m128i b8,
-                                              const HsAvx2Params& c,
-                                              const HsKernelTables& t) noexcept {
+PFOLLOW_HS_AVX2 inline void hs_bins32_avx2(__m256i r, __m256i g, __m256i b, const HsAvx2Params& c,
+                                           const HsKernelTables& t, __m256i& idx0,
+                                           __m256i& idx1) noexcept {
+  const HsAvx2Tables& at = kHsAvx2Tables;
   const __m256i zero = _mm256_setzero_si256();
-  const __m128i v8 = _mm_max_epu8(_mm_max_epu8(r8, g8), b8);
-  const __m128i d8 = _mm_sub_epi8(v8, _mm_min_epu8(_mm_min_epu8(r8, g8), b8));
-  const __m256i r = _mm256_cvtepu8_epi16(r8);
-  const __m256i g = _mm256_cvtepu8_epi16(g8);
-  const __m256i b = _mm256_cvtepu8_epi16(b8);
-  const __m256i v = _mm256_cvtepu8_epi16(v8);
-  const __m256i diff = _mm256_cvtepu8_epi16(d8);
-  const __m256i vr = _mm256_cvtepi8_epi16(_mm_cmpeq_epi8(v8, r8));
-  const __m256i vg = _mm256_cvtepi8_epi16(_mm_cmpeq_epi8(v8, g8));
-  // h' = G - B if V == R, else B - R + 2 diff if V == G, else R - G + 4 diff (in [-255, 1275]).
-  const __m256i d2 = _mm256_add_epi16(diff, diff);
-  const __m256i not_g = _mm256_add_epi16(_mm256_sub_epi16(r, g), _mm256_add_epi16(d2, d2));
-  const __m256i at_g = _mm256_add_epi16(_mm256_sub_epi16(b, r), d2);
-  __m256i hp = _mm256_blendv_epi8(not_g, at_g, vg);
-  hp = _mm256_blendv_epi8(hp, _mm256_sub_epi16(g, b), vr);
-  const __m256i hp_sign = _mm256_srai_epi16(hp, 15);
-  // 32-bit lanes: unpacklo holds pixels 0-3 | 8-11, unpackhi 4-7 | 12-15, and the packs below
-  // (per 128-bit lane) put them back in pixel order.
-  __m256i s_lo;
-  __m256i s_hi;
-  __m256i h_lo;
-  __m256i h_hi;
-  hs_sh8_avx2(_mm256_unpacklo_epi16(v, zero), _mm256_unpacklo_epi16(diff, zero),
-              _mm256_unpacklo_epi16(hp, hp_sign), s_lo, h_lo);
-  hs_sh8_avx2(_mm256_unpackhi_epi16(v, zero), _mm256_unpackhi_epi16(diff, zero),
-              _mm256_unpackhi_epi16(hp, hp_sign), s_hi, h_hi);
-  const __m256i s = _mm256_packus_epi32(s_lo, s_hi);  // S <= 255
-  __m256i h = _mm256_packs_epi32(h_lo, h_hi);         // H in [-30, 180)
-  h = _mm256_add_epi16(h, _mm256_and_si256(_mm256_cmpgt_epi16(zero, h), _mm256_set1_epi16(180)));
-  const __m256i sb = _mm256_srli_epi16(_mm256_mullo_epi16(s, c.s_bins), 8);
-  __m256i idx;
-  if constexpr (kMul) {
-    const __m256i hb = _mm256_mulhi_epu16(h, c.h_mul);
-    idx = _mm256_add_epi16(_mm256_mullo_epi16(hb, c.s_bins), sb);
-  } else {
-    const __m256i o_lo =
-        _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpacklo_epi16(h, zero), 4);
-    const __m256i o_hi =
-        _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpackhi_epi16(h, zero), 4);
-    idx = _mm256_add_epi16(_mm256_packus_epi32(o_lo, o_hi), sb);  // h_offset <= trash < 2^16
+  const __m256i one8 = _mm256_set1_epi8(1);
+  const __m256i v = _mm256_max_epu8(_mm256_max_epu8(r, g), b);
+  const __m256i diff = _mm256_sub_epi8(v, _mm256_min_epu8(_mm256_min_epu8(r, g), b));
+  const __m256i vr = _mm256_cmpeq_epi8(v, r);
+  const __m256i vg = _mm256_cmpeq_epi8(v, g);
+  // h' = x - y + k diff, (x, y, k) = (G, B, 0) if V == R, else (B, R, 2) if V == G, else (R, G, 4)
+  // (in [-255, 1275]); x + k diff by vpmaddubsw of the byte pairs (x, diff) and (1, k).
+  const __m256i x = _mm256_blendv_epi8(_mm256_blendv_epi8(r, b, vg), g, vr);
+  const __m256i y = _mm256_blendv_epi8(_mm256_blendv_epi8(g, r, vg), b, vr);
+  const __m256i k =
+      _mm256_andnot_si256(vr, _mm256_blendv_epi8(_mm256_set1_epi8(4), _mm256_set1_epi8(2), vg));
+  const __m256i v_div = _mm256_max_epu8(v, one8);
+  const __m256i d_div = _mm256_max_epu8(diff, one8);
+  // Halves hx in 16-bit lanes: [0] pixels 0-7 | 16-23 (unpacklo), [1] pixels 8-15 | 24-31
+  // (unpackhi); their 32-bit quarters are pixels 8 hx + 4 q .. + 3 of each lane (dword[2 hx + q],
+  // unpacklo / unpackhi of the 16-bit lanes), and the packs put them back.
+  const __m256i hp[2] = {// NOLINT: std::array drops the vector type's attributes
+                         _mm256_sub_epi16(_mm256_maddubs_epi16(_mm256_unpacklo_epi8(x, diff),
+                                                               _mm256_unpacklo_epi8(one8, k)),
+                                          _mm256_unpacklo_epi8(y, zero)),
+                         _mm256_sub_epi16(_mm256_maddubs_epi16(_mm256_unpackhi_epi8(x, diff),
+                                                               _mm256_unpackhi_epi8(one8, k)),
+                                          _mm256_unpackhi_epi8(y, zero))};
+  const __m256i v16[2] = {_mm256_unpacklo_epi8(v, zero), _mm256_unpackhi_epi8(v, zero)};  // NOLINT
+  __m256i res[2];                                                                         // NOLINT
+  PFOLLOW_UNROLL_2
+  for (int hx = 0; hx < 2; ++hx) {
+    const __m256i hp_sign = _mm256_srai_epi16(hp[hx], 15);
+    const __m256i dm_lo = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx)]);
+    const __m256i dm_hi = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx + 1)]);
+    __m256i s_lo;
+    __m256i s_hi;
+    __m256i h_lo;
+    __m256i h_hi;
+    hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_lo), _mm256_shuffle_epi8(d_div, dm_lo),
+                _mm256_shuffle_epi8(diff, dm_lo), _mm256_unpacklo_epi16(hp[hx], hp_sign), s_lo,
+                h_lo);
+    hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_hi), _mm256_shuffle_epi8(d_div, dm_hi),
+                _mm256_shuffle_epi8(diff, dm_hi), _mm256_unpackhi_epi16(hp[hx], hp_sign), s_hi,
+                h_hi);
+    const __m256i s = _mm256_packus_epi32(s_lo, s_hi);  // S <= 255
+    __m256i h = _mm256_packs_epi32(h_lo, h_hi);         // H in [-30, 180)
+    h = _mm256_add_epi16(h, _mm256_and_si256(_mm256_cmpgt_epi16(zero, h), _mm256_set1_epi16(180)));
+    const __m256i sb = _mm256_srli_epi16(_mm256_mullo_epi16(s, c.s_bins), 8);
+    __m256i bin;
+    if constexpr (kMul) {
+      bin = _mm256_add_epi16(_mm256_mullo_epi16(_mm256_mulhi_epu16(h, c.h_mul), c.s_bins), sb);
+    } else {
+      const __m256i o_lo =
+          _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpacklo_epi16(h, zero), 4);
+      const __m256i o_hi =
+          _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpackhi_epi16(h, zero), 4);
+      bin = _mm256_add_epi16(_mm256_packus_epi32(o_lo, o_hi), sb);  // h_offset <= trash < 2^16
+    }
+    const __m256i gated =
+        _mm256_or_si256(_mm256_cmpgt_epi16(c.s_min, s), _mm256_cmpgt_epi16(c.v_min, v16[hx]));
+    res[hx] = _mm256_blendv_epi8(bin, c.trash, gated);
   }
-  const __m256i gated =
-      _mm256_or_si256(_mm256_cmpgt_epi16(c.s_min, s), _mm256_cmpgt_epi16(c.v_min, v));
-  return _mm256_blendv_epi8(idx, c.trash, gated);
+  idx0 = _mm256_permute2x128_si256(res[0], res[1], 0x20);
+  idx1 = _mm256_permute2x128_si256(res[0], res[1], 0x31);
 }
 
-/// The AVX2 row kernel for one hue-bin form (hs_bins16_avx2).
+/// 16 bytes at lo in lane 0, 16 at hi in lane 1.
+PFOLLOW_HS_AVX2 inline __m256i hs_load2x16_avx2(const std::uint8_t* lo,
+                                                const std::uint8_t* hi) noexcept {
+  return _mm256_inserti128_si256(
+      _mm256_castsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo))),
+      _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi)), 1);
+}
+
+/// One 32-pixel step: lane 0 is the 16 pixels at p0 (48 bytes), lane 1 those at p1; writes the
+/// indices of the pixels set in `live` (bit i: pixel i, ascending) to o and returns the new end
+/// (o has room for 32 more).
+template <bool kMul>
+PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) std::uint16_t* hs_step_avx2(
+    const std::uint8_t* p0, const std::uint8_t* p1, bool bgr, std::uint32_t live,
+    const HsAvx2Params& c, const HsKernelTables& t, std::uint16_t* o) noexcept {
+  const __m256i a0 = hs_load2x16_avx2(p0, p1);
+  const __m256i a1 = hs_load2x16_avx2(p0 + 16, p1 + 16);
+  const __m256i a2 = hs_load2x16_avx2(p0 + 32, p1 + 32);
+  const __m256i c0 = hs_channel_avx2(a0, a1, a2, 0);
+  const __m256i c1 = hs_channel_avx2(a0, a1, a2, 1);
+  const __m256i c2 = hs_channel_avx2(a0, a1, a2, 2);
+  __m256i idx0;
+  __m256i idx1;
+  hs_bins32_avx2<kMul>(bgr ? c2 : c0, c1, bgr ? c0 : c2, c, t, idx0, idx1);
+  if ((live & (live + 1)) == 0) {  // pixels 0 .. n-1 (always so without a mask)
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), idx0);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + 16), idx1);
+    return o + popcount32(live);
+  }
+  const __m128i q[4] = {_mm256_castsi256_si128(idx0), _mm256_extracti128_si256(idx0, 1),  // NOLINT
+                        _mm256_castsi256_si128(idx1), _mm256_extracti128_si256(idx1, 1)};
+  for (int j = 0; j < 4; ++j) {
+    const std::uint32_t m = (live >> (8 * j)) & 255u;
+    const __m128i sel =
+        _mm_load_si128(reinterpret_cast<const __m128i*>(kHsAvx2Tables.compress[m].data()));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(o), _mm_shuffle_epi8(q[j], sel));
+    o += popcount32(m);
+  }
+  return o;
+}
+
+/// Mask bits of 32 (n = 32) or 16 (n = 16) mask bytes at m (bit i: m[i] != 0).
+PFOLLOW_HS_AVX2 inline std::uint32_t hs_mask_bits_avx2(const std::uint8_t* m, int n) noexcept {
+  if (n == 32) {
+    const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(m));
+    return ~static_cast<std::uint32_t>(
+        _mm256_movemask_epi8(_mm256_cmpeq_epi8(x, _mm256_setzero_si256())));
+  }
+  const __m128i x = _mm_loadu_si128(reinterpret_cast<const __m128i*>(m));
+  return ~static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(x, _mm_setzero_si128()))) &
+         0xFFFFu;
+}
+
+/// The AVX2 row kernel for one hue-bin form: 32-pixel steps; the last 1..31 pixels by a step over
+/// the row's last 32 pixels (width >= 32, the ones done before not counted again) or through a
+/// zero-padded copy.
 template <bool kMul>
 [[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_row_avx2_impl(const std::uint8_t* px, int width,
                                                                bool bgr, const std::uint8_t* mask,
+                                                               const HsAvx2Params& c,
                                                                const HsKernelTables& t,
                                                                std::uint16_t* out) noexcept {
-  const HsAvx2Params c = hs_avx2_params(t);
   std::uint16_t* o = out;
-  alignas(32) std::array<std::uint16_t, 16> tmp;
-  alignas(16) std::array<std::uint8_t, 48> tail_px{};
-  for (int i = 0; i < width; i += 16) {
-    const int n = width - i < 16 ? width - i : 16;
-    std::uint64_t live = n == 16 ? 0xFFFFu : (std::uint64_t{1} << n) - 1;
-    if (mask != nullptr) {
-      std::uint64_t m = 0;
-      if (n == 16) {
-        const __m128i mk = _mm_loadu_si128(reinterpret_cast<const __m128i*>(mask + i));
-        m = ~static_cast<std::uint64_t>(
-                _mm_movemask_epi8(_mm_cmpeq_epi8(mk, _mm_setzero_si128()))) &
-            0xFFFFu;
-      } else {
-        for (int k = 0; k < n; ++k) m |= static_cast<std::uint64_t>(mask[i + k] != 0) << k;
-      }
-      live &= m;
-      if (live == 0) continue;
-    }
+  int i = 0;
+  for (; i + 32 <= width; i += 32) {
+    const std::uint32_t live = mask != nullptr ? hs_mask_bits_avx2(mask + i, 32) : ~0u;
+    if (live == 0) continue;
     const std::uint8_t* p = px + static_cast<std::ptrdiff_t>(i) * 3;
-    if (n < 16) {
-      tail_px.fill(0);
-      for (int k = 0; k < 3 * n; ++k) tail_px[static_cast<std::size_t>(k)] = p[k];
-      p = tail_px.data();
+    o = hs_step_avx2<kMul>(p, p + 48, bgr, live, c, t, o);
+  }
+  const int rest = width - i;
+  if (rest == 0) return static_cast<int>(o - out);
+  if (width >= 32) {
+    const int i0 = width - 32;
+    std::uint32_t live = ~0u << (32 - rest);
+    if (mask != nullptr) live &= hs_mask_bits_avx2(mask + i0, 32);
+    if (live != 0) {
+      const std::uint8_t* p = px + static_cast<std::ptrdiff_t>(i0) * 3;
+      o = hs_step_avx2<kMul>(p, p + 48, bgr, live, c, t, o);
     }
-    const __m128i a0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
-    const __m128i a1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16));
-    const __m128i a2 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32));
-    const __m128i c0 = hs_channel_avx2(a0, a1, a2, 0);
-    const __m128i c1 = hs_channel_avx2(a0, a1, a2, 1);
-    const __m128i c2 = hs_channel_avx2(a0, a1, a2, 2);
-    const __m256i idx = hs_bins16_avx2<kMul>(bgr ? c2 : c0, c1, bgr ? c0 : c2, c, t);
-    if (live == 0xFFFFu) {
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), idx);
-      o += 16;
-    } else {
-      _mm256_store_si256(reinterpret_cast<__m256i*>(tmp.data()), idx);
-      o = hs_compress_indices(tmp.data(), live, o);
-    }
+    return static_cast<int>(o - out);
+  }
+  std::uint32_t live = (1u << rest) - 1u;
+  if (mask != nullptr) {
+    std::uint32_t m = 0;
+    for (int k = 0; k < rest; ++k) m |= static_cast<std::uint32_t>(mask[k] != 0) << k;
+    live &= m;
+  }
+  if (live != 0) {
+    alignas(32) std::array<std::uint8_t, 96> tail_px{};
+    std::copy(px, px + 3 * rest, tail_px.begin());
+    o = hs_step_avx2<kMul>(tail_px.data(), tail_px.data() + 48, bgr, live, c, t, o);
   }
   return static_cast<int>(o - out);
 }
@@ -380,21 +483,60 @@ template <bool kMul>
                                                           bool bgr, const std::uint8_t* mask,
                                                           const HsKernelTables& t,
                                                           std::uint16_t* out) noexcept {
-  return t.h_mul != 0 ? hs_bins_row_avx2_impl<true>(px, width, bgr, mask, t, out)
-                      : hs_bins_row_avx2_impl<false>(px, width, bgr, mask, t, out);
+  const HsAvx2Params c = hs_avx2_params(t);
+  return t.h_mul != 0 ? hs_bins_row_avx2_impl<true>(px, width, bgr, mask, c, t, out)
+                      : hs_bins_row_avx2_impl<false>(px, width, bgr, mask, c, t, out);
 }
 
-/// AVX2 form of hs_bins_rows_scalar (same indices, same order): the row kernel row after row.
+/// The AVX2 rows kernel for one hue-bin form (hs_bins_rows_avx2).
+template <bool kMul>
+[[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_rows_avx2_impl(
+    const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows, bool bgr,
+    const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsAvx2Params& c,
+    const HsKernelTables& t, std::uint16_t* out) noexcept {
+  const int full = width / 32 * 32;
+  const int tail = width - full;
+  std::uint16_t* o = out;
+  const auto mask_row = [&](int j) { return mask != nullptr ? mask + j * mask_stride : nullptr; };
+  if (tail == 0 || tail > 16 || width < 16 || rows == 1) {
+    for (int j = 0; j < rows; ++j)
+      o += hs_bins_row_avx2_impl<kMul>(px + j * stride, width, bgr, mask_row(j), c, t, o);
+    return static_cast<int>(o - out);
+  }
+  // The last 16 pixels of rows j and j + 1 (of which the last `tail` are not done yet) in one
+  // step, lanes 0 and 1.
+  const std::uint32_t tail_bits = (0xFFFFu << (16 - tail)) & 0xFFFFu;
+  const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(width - 16) * 3;
+  for (int j = 0; j < rows; j += 2) {
+    const bool pair = j + 1 < rows;
+    const std::uint8_t* row0 = px + j * stride;
+    const std::uint8_t* row1 = pair ? row0 + stride : row0;
+    if (full > 0) {
+      o += hs_bins_row_avx2_impl<kMul>(row0, full, bgr, mask_row(j), c, t, o);
+      if (pair) o += hs_bins_row_avx2_impl<kMul>(row1, full, bgr, mask_row(j + 1), c, t, o);
+    }
+    std::uint32_t live = tail_bits | (pair ? tail_bits << 16 : 0u);
+    if (mask != nullptr) {
+      std::uint32_t m = hs_mask_bits_avx2(mask_row(j) + width - 16, 16);
+      if (pair) m |= hs_mask_bits_avx2(mask_row(j + 1) + width - 16, 16) << 16;
+      live &= m;
+    }
+    if (live != 0) o = hs_step_avx2<kMul>(row0 + at, row1 + at, bgr, live, c, t, o);
+  }
+  return static_cast<int>(o - out);
+}
+
+/// AVX2 form of hs_bins_rows_scalar (same multiset of indices, not the same order): rows whose
+/// width w has w % 32 <= 16 (and w >= 16) get the last 16 pixels of two rows in one step.
 [[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_rows_avx2(
     const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows, bool bgr,
     const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsKernelTables& t,
     std::uint16_t* out) noexcept {
-  int n = 0;
-  for (int j = 0; j < rows; ++j) {
-    n += hs_bins_row_avx2(px + j * stride, width, bgr,
-                          mask != nullptr ? mask + j * mask_stride : nullptr, t, out + n);
-  }
-  return n;
+  const HsAvx2Params c = hs_avx2_params(t);
+  return t.h_mul != 0 ? hs_bins_rows_avx2_impl<true>(px, stride, width, rows, bgr, mask,
+                                                     mask_stride, c, t, out)
+                      : hs_bins_rows_avx2_impl<false>(px, stride, width, rows, bgr, mask,
+                                                      mask_stride, c, t, out);
 }
 
 /// 256-entry byte table look-up of 64 byte indices (two vpermi2b, one blend on the top bit).
