@@ -30,7 +30,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <memory>
 #include <random>
 #include <string>
@@ -211,13 +210,12 @@ std::int64_t run_counts(pfollow::SimdKernel k, const Case& c, std::size_t i, Cou
   std::uint32_t* c3 = c2 + stride;
   const auto add = [&](int m) noexcept {
     int j = 0;
+    const std::uint16_t* ix = out.idx.data();
     for (; j + 4 <= m; j += 4) {
-      std::uint64_t four;
-      std::memcpy(&four, out.idx.data() + j, sizeof four);
-      ++c0[four & 0xFFFFu];
-      ++c1[(four >> 16) & 0xFFFFu];
-      ++c2[(four >> 32) & 0xFFFFu];
-      ++c3[four >> 48];
+      ++c0[ix[j]];
+      ++c1[ix[j + 1]];
+      ++c2[ix[j + 2]];
+      ++c3[ix[j + 3]];
     }
     for (; j < m; ++j) ++c0[out.idx[static_cast<std::size_t>(j)]];
   };

@@ -85,7 +85,6 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
 #include <limits>
 #include <optional>
 #include <vector>
@@ -633,17 +632,18 @@ class HsHistogrammer {
     std::uint32_t* c1 = c0 + step;
     std::uint32_t* c2 = c1 + step;
     std::uint32_t* c3 = c2 + step;
+    // One load per index (movzx): unpacking four from one 64-bit load costs more ALU work than
+    // the loads it saves.
     auto add = [&](int k) noexcept {
+      const std::uint16_t* ix = idx.data();
       int i = 0;
       for (; i + 4 <= k; i += 4) {
-        std::uint64_t four;  // one load for four indices
-        std::memcpy(&four, idx.data() + i, sizeof four);
-        ++c0[four & 0xFFFFu];
-        ++c1[(four >> 16) & 0xFFFFu];
-        ++c2[(four >> 32) & 0xFFFFu];
-        ++c3[four >> 48];
+        ++c0[ix[i]];
+        ++c1[ix[i + 1]];
+        ++c2[ix[i + 2]];
+        ++c3[ix[i + 3]];
       }
-      for (; i < k; ++i) ++c0[idx[static_cast<std::size_t>(i)]];
+      for (; i < k; ++i) ++c0[ix[i]];
     };
     if (sc.w.width <= detail::kHsRowChunk) {
       // Several short rows per kernel call (the AVX-512 kernel packs their tails together).

@@ -216,7 +216,8 @@ struct HsAvx2Tables {
   /// shuf[c][blk]: channel c of 16 pixels (one lane) from the 16-byte block blk of their 48 bytes
   /// (0x80 = zero)
   alignas(32) std::array<std::array<std::array<std::uint8_t, 32>, 3>, 3> shuf{};
-  /// dword[k]: bytes 4 k .. 4 k + 3 of each lane to 32-bit lanes
+  /// dword[2 h + e]: bytes 8 h + e, 8 h + e + 2, 8 h + e + 4, 8 h + e + 6 of each lane to 32-bit
+  /// lanes (h = 0, 1; e = 0, 1)
   alignas(32) std::array<std::array<std::uint8_t, 32>, 4> dword{};
   /// compress[m]: the 16-bit lanes i of 8 with bit i of m set, moved to the front in order
   alignas(16) std::array<std::array<std::uint8_t, 16>, 256> compress{};
@@ -236,7 +237,8 @@ struct HsAvx2Tables {
     }
     for (std::size_t k = 0; k < 4; ++k) {
       for (std::size_t j = 0; j < 16; ++j) {
-        t.dword[k][16 * lane + j] = static_cast<std::uint8_t>(j % 4 == 0 ? 4 * k + j / 4 : 0x80);
+        const std::size_t byte = 8 * (k / 2) + k % 2 + 2 * (j / 4);
+        t.dword[k][16 * lane + j] = static_cast<std::uint8_t>(j % 4 == 0 ? byte : 0x80);
       }
     }
   }
@@ -270,57 +272,87 @@ PFOLLOW_HS_AVX2 inline __m256i hs_channel_avx2(__m256i a0, __m256i a1, __m256i a
   return _mm256_or_si256(_mm256_or_si256(x, y), z);
 }
 
+/// The per-configuration values and the constants of the AVX2 kernel, set once a call (the
+/// compiler may not keep them in registers itself: every vector store might alias the tables).
+struct HsAvx2Params {
+  __m256i s_bins;     ///< 16-bit lanes
+  __m256i s_bins256;  ///< s_bins << 8, 16-bit lanes
+  __m256i h_mul;      ///< 16-bit lanes
+  __m256i s_min;      ///< clamped to [0, 256] (S, V <= 255), 16-bit lanes
+  __m256i v_min;
+  __m256i trash;
+  __m256i one8;    ///< 1 in bytes
+  __m256i two8;    ///< 2 in bytes
+  __m256i four8;   ///< 4 in bytes
+  __m256i k180;    ///< 180 in 16-bit lanes
+  __m256i half32;  ///< 2048 in 32-bit lanes
+  __m256 half_ps;  ///< 0.5f
+  __m256 s_num;    ///< 255 << 12
+  __m256 h_num;    ///< 30 << 12
+  __m256i even16;  ///< 1 in 32-bit lanes: vpmaddwd by it sign-extends the even 16-bit lanes
+  __m256i odd16;   ///< 1 << 16 in 32-bit lanes: the same for the odd 16-bit lanes
+  __m256i lo16;    ///< 0x0000FFFF in 32-bit lanes
+  __m256i hi16;    ///< 0xFFFF0000 in 32-bit lanes
+};
+
+PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noexcept {
+  const auto clamp256 = [](int x) { return static_cast<short>(x < 0 ? 0 : x > 256 ? 256 : x); };
+  HsAvx2Params c;
+  c.s_bins = _mm256_set1_epi16(static_cast<short>(t.s_bins));
+  c.s_bins256 = _mm256_set1_epi16(static_cast<short>(t.s_bins << 8));
+  c.h_mul = _mm256_set1_epi16(static_cast<short>(t.h_mul));
+  c.s_min = _mm256_set1_epi16(clamp256(t.s_min));
+  c.v_min = _mm256_set1_epi16(clamp256(t.v_min));
+  c.trash = _mm256_set1_epi16(static_cast<short>(t.trash));
+  c.one8 = _mm256_set1_epi8(1);
+  c.two8 = _mm256_set1_epi8(2);
+  c.four8 = _mm256_set1_epi8(4);
+  c.k180 = _mm256_set1_epi16(180);
+  c.half32 = _mm256_set1_epi32(1 << (kHsvShift - 1));
+  c.half_ps = _mm256_set1_ps(0.5f);
+  c.s_num = _mm256_set1_ps(static_cast<float>(255 << kHsvShift));
+  c.h_num = _mm256_set1_ps(static_cast<float>(30 << kHsvShift));
+  c.even16 = _mm256_set1_epi32(1);
+  c.odd16 = _mm256_set1_epi32(1 << 16);
+  c.lo16 = _mm256_set1_epi32(0xFFFF);
+  c.hi16 = _mm256_set1_epi32(static_cast<int>(0xFFFF0000u));
+  return c;
+}
+
 /// round(num / x) in 32-bit lanes for x in 1..255 (OpenCV's sdiv, num = 255 << 12, and hdiv180,
 /// num = (180 << 12) / 6 = 30 << 12, detail/hsv.hpp), exact: the float quotient q is correctly
 /// rounded (relative error <= 2^-24, 2^-23 in any MXCSR rounding mode); no exact quotient num / x
 /// is a half-integer (num has 12 or 13 factors of 2, x at most 7) and each lies at least 1 / (2 x)
 /// from one, more than num / x 2^-23 (num < 2^22); so the truncation of q + 1/2 (exact: q < 2^20)
 /// is the rounded quotient.
-PFOLLOW_HS_AVX2 inline __m256i hs_round_quotient_avx2(__m256 num, __m256i x) noexcept {
+PFOLLOW_HS_AVX2 inline __m256i hs_round_quotient_avx2(__m256 num, __m256i x, __m256 half) noexcept {
   const __m256 q = _mm256_div_ps(num, _mm256_cvtepi32_ps(x));
-  return _mm256_cvttps_epi32(_mm256_add_ps(q, _mm256_set1_ps(0.5f)));
+  return _mm256_cvttps_epi32(_mm256_add_ps(q, half));
 }
 
-/// S and H (OpenCV's formulas of detail/hsv.hpp, 32-bit lanes) of 8 pixels from the divisors V
-/// and diff with 0 replaced by 1 (whose quotient a zero diff or h' then multiplies), diff and h'.
+/// S and H (OpenCV's formulas of detail/hsv.hpp) of 8 pixels before the final shift, in 32-bit
+/// lanes: ps = diff sdiv[V] + 2048 (< 2^20), ph = h' hdiv[diff] + 2048 (|ph| < 2^20), from the
+/// divisors V and diff with 0 replaced by 1 (whose quotient a zero diff or h' then multiplies),
+/// diff and h'.
 PFOLLOW_HS_AVX2 inline void hs_sh8_avx2(__m256i v_div, __m256i d_div, __m256i diff, __m256i hp,
-                                        __m256i& s, __m256i& h) noexcept {
-  const __m256i half = _mm256_set1_epi32(1 << (kHsvShift - 1));
-  const __m256 s_num = _mm256_set1_ps(static_cast<float>(255 << kHsvShift));
-  const __m256 h_num = _mm256_set1_ps(static_cast<float>(30 << kHsvShift));
-  const __m256i sdiv = hs_round_quotient_avx2(s_num, v_div);
-  const __m256i hdiv = hs_round_quotient_avx2(h_num, d_div);
-  s = _mm256_srli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(diff, sdiv), half), kHsvShift);
-  h = _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(hp, hdiv), half), kHsvShift);
-}
-
-/// The per-configuration values of the AVX2 kernel, broadcast to 16-bit lanes once a call (the
-/// compiler may not keep them in registers itself: every vector store might alias the tables).
-struct HsAvx2Params {
-  __m256i s_bins;
-  __m256i h_mul;
-  __m256i s_min;  ///< clamped to [0, 256] (S, V <= 255)
-  __m256i v_min;
-  __m256i trash;
-};
-
-PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noexcept {
-  const auto clamp256 = [](int x) { return static_cast<short>(x < 0 ? 0 : x > 256 ? 256 : x); };
-  return {_mm256_set1_epi16(static_cast<short>(t.s_bins)),
-          _mm256_set1_epi16(static_cast<short>(t.h_mul)), _mm256_set1_epi16(clamp256(t.s_min)),
-          _mm256_set1_epi16(clamp256(t.v_min)), _mm256_set1_epi16(static_cast<short>(t.trash))};
+                                        const HsAvx2Params& c, __m256i& ps, __m256i& ph) noexcept {
+  const __m256i sdiv = hs_round_quotient_avx2(c.s_num, v_div, c.half_ps);
+  const __m256i hdiv = hs_round_quotient_avx2(c.h_num, d_div, c.half_ps);
+  ps = _mm256_add_epi32(_mm256_mullo_epi32(diff, sdiv), c.half32);
+  ph = _mm256_add_epi32(_mm256_mullo_epi32(hp, hdiv), c.half32);
 }
 
 /// Bin indices of 32 pixels (channels r, g, b, bytes; lane l holds pixels 16 l .. 16 l + 15):
 /// pixels 0-15 to idx0, 16-31 to idx1, 16-bit lanes. kMul: the hue bin is (H h_mul) >> 16
-/// (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd.
-template <bool kMul>
+/// (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd. kGate: s_min or v_min is
+/// above 0 (else no pixel is gated).
+template <bool kMul, bool kGate>
 PFOLLOW_HS_AVX2 inline void hs_bins32_avx2(__m256i r, __m256i g, __m256i b, const HsAvx2Params& c,
                                            const HsKernelTables& t, __m256i& idx0,
                                            __m256i& idx1) noexcept {
   const HsAvx2Tables& at = kHsAvx2Tables;
   const __m256i zero = _mm256_setzero_si256();
-  const __m256i one8 = _mm256_set1_epi8(1);
+  const __m256i one8 = c.one8;
   const __m256i v = _mm256_max_epu8(_mm256_max_epu8(r, g), b);
   const __m256i diff = _mm256_sub_epi8(v, _mm256_min_epu8(_mm256_min_epu8(r, g), b));
   const __m256i vr = _mm256_cmpeq_epi8(v, r);
@@ -329,13 +361,11 @@ PFOLLOW_HS_AVX2 inline void hs_bins32_avx2(__m256i r, __m256i g, __m256i b, cons
   // (in [-255, 1275]); x + k diff by vpmaddubsw of the byte pairs (x, diff) and (1, k).
   const __m256i x = _mm256_blendv_epi8(_mm256_blendv_epi8(r, b, vg), g, vr);
   const __m256i y = _mm256_blendv_epi8(_mm256_blendv_epi8(g, r, vg), b, vr);
-  const __m256i k =
-      _mm256_andnot_si256(vr, _mm256_blendv_epi8(_mm256_set1_epi8(4), _mm256_set1_epi8(2), vg));
+  const __m256i k = _mm256_andnot_si256(vr, _mm256_blendv_epi8(c.four8, c.two8, vg));
   const __m256i v_div = _mm256_max_epu8(v, one8);
   const __m256i d_div = _mm256_max_epu8(diff, one8);
   // Halves hx in 16-bit lanes: [0] pixels 0-7 | 16-23 (unpacklo), [1] pixels 8-15 | 24-31
-  // (unpackhi); their 32-bit quarters are pixels 8 hx + 4 q .. + 3 of each lane (dword[2 hx + q],
-  // unpacklo / unpackhi of the 16-bit lanes), and the packs put them back.
+  // (unpackhi).
   const __m256i hp[2] = {// NOLINT: std::array drops the vector type's attributes
                          _mm256_sub_epi16(_mm256_maddubs_epi16(_mm256_unpacklo_epi8(x, diff),
                                                                _mm256_unpacklo_epi8(one8, k)),
@@ -343,27 +373,30 @@ PFOLLOW_HS_AVX2 inline void hs_bins32_avx2(__m256i r, __m256i g, __m256i b, cons
                          _mm256_sub_epi16(_mm256_maddubs_epi16(_mm256_unpackhi_epi8(x, diff),
                                                                _mm256_unpackhi_epi8(one8, k)),
                                           _mm256_unpackhi_epi8(y, zero))};
-  const __m256i v16[2] = {_mm256_unpacklo_epi8(v, zero), _mm256_unpackhi_epi8(v, zero)};  // NOLINT
-  __m256i res[2];                                                                         // NOLINT
+  __m256i res[2];  // NOLINT
   PFOLLOW_UNROLL_2
   for (int hx = 0; hx < 2; ++hx) {
-    const __m256i hp_sign = _mm256_srai_epi16(hp[hx], 15);
-    const __m256i dm_lo = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx)]);
-    const __m256i dm_hi = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx + 1)]);
-    __m256i s_lo;
-    __m256i s_hi;
-    __m256i h_lo;
-    __m256i h_hi;
-    hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_lo), _mm256_shuffle_epi8(d_div, dm_lo),
-                _mm256_shuffle_epi8(diff, dm_lo), _mm256_unpacklo_epi16(hp[hx], hp_sign), s_lo,
-                h_lo);
-    hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_hi), _mm256_shuffle_epi8(d_div, dm_hi),
-                _mm256_shuffle_epi8(diff, dm_hi), _mm256_unpackhi_epi16(hp[hx], hp_sign), s_hi,
-                h_hi);
-    const __m256i s = _mm256_packus_epi32(s_lo, s_hi);  // S <= 255
-    __m256i h = _mm256_packs_epi32(h_lo, h_hi);         // H in [-30, 180)
-    h = _mm256_add_epi16(h, _mm256_and_si256(_mm256_cmpgt_epi16(zero, h), _mm256_set1_epi16(180)));
-    const __m256i sb = _mm256_srli_epi16(_mm256_mullo_epi16(s, c.s_bins), 8);
+    // 32-bit lanes: the even 16-bit lanes of half hx (e), then the odd ones (o); the results go
+    // back to the 16-bit lanes they came from: x >> 12 in the low half of each 32-bit lane, and
+    // (x << 4) & 0xFFFF0000 = (x >> 12) << 16 in the high half (|x| < 2^20).
+    const __m256i dm_e = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx)]);
+    const __m256i dm_o = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx + 1)]);
+    __m256i ps_e;
+    __m256i ps_o;
+    __m256i ph_e;
+    __m256i ph_o;
+    hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_e), _mm256_shuffle_epi8(d_div, dm_e),
+                _mm256_shuffle_epi8(diff, dm_e), _mm256_madd_epi16(hp[hx], c.even16), c, ps_e,
+                ph_e);
+    hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_o), _mm256_shuffle_epi8(d_div, dm_o),
+                _mm256_shuffle_epi8(diff, dm_o), _mm256_madd_epi16(hp[hx], c.odd16), c, ps_o, ph_o);
+    const __m256i s = _mm256_or_si256(_mm256_srli_epi32(ps_e, kHsvShift),  // S <= 255
+                                      _mm256_and_si256(_mm256_slli_epi32(ps_o, 4), c.hi16));
+    __m256i h = _mm256_or_si256(  // H in [-30, 180)
+        _mm256_and_si256(_mm256_srli_epi32(ph_e, kHsvShift), c.lo16),
+        _mm256_and_si256(_mm256_slli_epi32(ph_o, 4), c.hi16));
+    h = _mm256_add_epi16(h, _mm256_and_si256(_mm256_cmpgt_epi16(zero, h), c.k180));
+    const __m256i sb = _mm256_mulhi_epu16(s, c.s_bins256);  // (S s_bins) >> 8
     __m256i bin;
     if constexpr (kMul) {
       bin = _mm256_add_epi16(_mm256_mullo_epi16(_mm256_mulhi_epu16(h, c.h_mul), c.s_bins), sb);
@@ -374,9 +407,14 @@ PFOLLOW_HS_AVX2 inline void hs_bins32_avx2(__m256i r, __m256i g, __m256i b, cons
           _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpackhi_epi16(h, zero), 4);
       bin = _mm256_add_epi16(_mm256_packus_epi32(o_lo, o_hi), sb);  // h_offset <= trash < 2^16
     }
-    const __m256i gated =
-        _mm256_or_si256(_mm256_cmpgt_epi16(c.s_min, s), _mm256_cmpgt_epi16(c.v_min, v16[hx]));
-    res[hx] = _mm256_blendv_epi8(bin, c.trash, gated);
+    if constexpr (kGate) {
+      const __m256i v16 = hx == 0 ? _mm256_unpacklo_epi8(v, zero) : _mm256_unpackhi_epi8(v, zero);
+      const __m256i gated =
+          _mm256_or_si256(_mm256_cmpgt_epi16(c.s_min, s), _mm256_cmpgt_epi16(c.v_min, v16));
+      res[hx] = _mm256_blendv_epi8(bin, c.trash, gated);
+    } else {
+      res[hx] = bin;
+    }
   }
   idx0 = _mm256_permute2x128_si256(res[0], res[1], 0x20);
   idx1 = _mm256_permute2x128_si256(res[0], res[1], 0x31);
@@ -390,22 +428,31 @@ PFOLLOW_HS_AVX2 inline __m256i hs_load2x16_avx2(const std::uint8_t* lo,
       _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi)), 1);
 }
 
-/// One 32-pixel step: lane 0 is the 16 pixels at p0 (48 bytes), lane 1 those at p1; writes the
-/// indices of the pixels set in `live` (bit i: pixel i, ascending) to o and returns the new end
-/// (o has room for 32 more).
-template <bool kMul>
+/// 32 contiguous pixels at p (96 bytes) as hs_channel_avx2 takes them: three loads, two blends
+/// and one lane permutation.
+PFOLLOW_HS_AVX2 inline void hs_load96_avx2(const std::uint8_t* p, __m256i& a0, __m256i& a1,
+                                           __m256i& a2) noexcept {
+  const __m256i l0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  const __m256i l1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32));
+  const __m256i l2 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 64));
+  a0 = _mm256_blend_epi32(l0, l1, 0xF0);         // bytes 0-15 | 48-63
+  a1 = _mm256_permute2x128_si256(l0, l2, 0x21);  // bytes 16-31 | 64-79
+  a2 = _mm256_blend_epi32(l1, l2, 0xF0);         // bytes 32-47 | 80-95
+}
+
+/// One 32-pixel step on the blocks a0, a1, a2 of hs_channel_avx2: writes the indices of the
+/// pixels set in `live` (bit i: pixel i, ascending) to o and returns the new end (o has room for
+/// 32 more).
+template <bool kMul, bool kGate>
 PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) std::uint16_t* hs_step_avx2(
-    const std::uint8_t* p0, const std::uint8_t* p1, bool bgr, std::uint32_t live,
-    const HsAvx2Params& c, const HsKernelTables& t, std::uint16_t* o) noexcept {
-  const __m256i a0 = hs_load2x16_avx2(p0, p1);
-  const __m256i a1 = hs_load2x16_avx2(p0 + 16, p1 + 16);
-  const __m256i a2 = hs_load2x16_avx2(p0 + 32, p1 + 32);
+    __m256i a0, __m256i a1, __m256i a2, bool bgr, std::uint32_t live, const HsAvx2Params& c,
+    const HsKernelTables& t, std::uint16_t* o) noexcept {
   const __m256i c0 = hs_channel_avx2(a0, a1, a2, 0);
   const __m256i c1 = hs_channel_avx2(a0, a1, a2, 1);
   const __m256i c2 = hs_channel_avx2(a0, a1, a2, 2);
   __m256i idx0;
   __m256i idx1;
-  hs_bins32_avx2<kMul>(bgr ? c2 : c0, c1, bgr ? c0 : c2, c, t, idx0, idx1);
+  hs_bins32_avx2<kMul, kGate>(bgr ? c2 : c0, c1, bgr ? c0 : c2, c, t, idx0, idx1);
   if ((live & (live + 1)) == 0) {  // pixels 0 .. n-1 (always so without a mask)
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), idx0);
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + 16), idx1);
@@ -438,7 +485,7 @@ PFOLLOW_HS_AVX2 inline std::uint32_t hs_mask_bits_avx2(const std::uint8_t* m, in
 /// The AVX2 row kernel for one hue-bin form: 32-pixel steps; the last 1..31 pixels by a step over
 /// the row's last 32 pixels (width >= 32, the ones done before not counted again) or through a
 /// zero-padded copy.
-template <bool kMul>
+template <bool kMul, bool kGate>
 [[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_row_avx2_impl(const std::uint8_t* px, int width,
                                                                bool bgr, const std::uint8_t* mask,
                                                                const HsAvx2Params& c,
@@ -449,8 +496,11 @@ template <bool kMul>
   for (; i + 32 <= width; i += 32) {
     const std::uint32_t live = mask != nullptr ? hs_mask_bits_avx2(mask + i, 32) : ~0u;
     if (live == 0) continue;
-    const std::uint8_t* p = px + static_cast<std::ptrdiff_t>(i) * 3;
-    o = hs_step_avx2<kMul>(p, p + 48, bgr, live, c, t, o);
+    __m256i a0;
+    __m256i a1;
+    __m256i a2;
+    hs_load96_avx2(px + static_cast<std::ptrdiff_t>(i) * 3, a0, a1, a2);
+    o = hs_step_avx2<kMul, kGate>(a0, a1, a2, bgr, live, c, t, o);
   }
   const int rest = width - i;
   if (rest == 0) return static_cast<int>(o - out);
@@ -459,8 +509,11 @@ template <bool kMul>
     std::uint32_t live = ~0u << (32 - rest);
     if (mask != nullptr) live &= hs_mask_bits_avx2(mask + i0, 32);
     if (live != 0) {
-      const std::uint8_t* p = px + static_cast<std::ptrdiff_t>(i0) * 3;
-      o = hs_step_avx2<kMul>(p, p + 48, bgr, live, c, t, o);
+      __m256i a0;
+      __m256i a1;
+      __m256i a2;
+      hs_load96_avx2(px + static_cast<std::ptrdiff_t>(i0) * 3, a0, a1, a2);
+      o = hs_step_avx2<kMul, kGate>(a0, a1, a2, bgr, live, c, t, o);
     }
     return static_cast<int>(o - out);
   }
@@ -473,7 +526,11 @@ template <bool kMul>
   if (live != 0) {
     alignas(32) std::array<std::uint8_t, 96> tail_px{};
     std::copy(px, px + 3 * rest, tail_px.begin());
-    o = hs_step_avx2<kMul>(tail_px.data(), tail_px.data() + 48, bgr, live, c, t, o);
+    __m256i a0;
+    __m256i a1;
+    __m256i a2;
+    hs_load96_avx2(tail_px.data(), a0, a1, a2);
+    o = hs_step_avx2<kMul, kGate>(a0, a1, a2, bgr, live, c, t, o);
   }
   return static_cast<int>(o - out);
 }
@@ -484,12 +541,17 @@ template <bool kMul>
                                                           const HsKernelTables& t,
                                                           std::uint16_t* out) noexcept {
   const HsAvx2Params c = hs_avx2_params(t);
-  return t.h_mul != 0 ? hs_bins_row_avx2_impl<true>(px, width, bgr, mask, c, t, out)
-                      : hs_bins_row_avx2_impl<false>(px, width, bgr, mask, c, t, out);
+  const bool gate = t.s_min > 0 || t.v_min > 0;
+  if (t.h_mul != 0) {
+    return gate ? hs_bins_row_avx2_impl<true, true>(px, width, bgr, mask, c, t, out)
+                : hs_bins_row_avx2_impl<true, false>(px, width, bgr, mask, c, t, out);
+  }
+  return gate ? hs_bins_row_avx2_impl<false, true>(px, width, bgr, mask, c, t, out)
+              : hs_bins_row_avx2_impl<false, false>(px, width, bgr, mask, c, t, out);
 }
 
 /// The AVX2 rows kernel for one hue-bin form (hs_bins_rows_avx2).
-template <bool kMul>
+template <bool kMul, bool kGate>
 [[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_rows_avx2_impl(
     const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows, bool bgr,
     const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsAvx2Params& c,
@@ -500,7 +562,7 @@ template <bool kMul>
   const auto mask_row = [&](int j) { return mask != nullptr ? mask + j * mask_stride : nullptr; };
   if (tail == 0 || tail > 16 || width < 16 || rows == 1) {
     for (int j = 0; j < rows; ++j)
-      o += hs_bins_row_avx2_impl<kMul>(px + j * stride, width, bgr, mask_row(j), c, t, o);
+      o += hs_bins_row_avx2_impl<kMul, kGate>(px + j * stride, width, bgr, mask_row(j), c, t, o);
     return static_cast<int>(o - out);
   }
   // The last 16 pixels of rows j and j + 1 (of which the last `tail` are not done yet) in one
@@ -512,8 +574,8 @@ template <bool kMul>
     const std::uint8_t* row0 = px + j * stride;
     const std::uint8_t* row1 = pair ? row0 + stride : row0;
     if (full > 0) {
-      o += hs_bins_row_avx2_impl<kMul>(row0, full, bgr, mask_row(j), c, t, o);
-      if (pair) o += hs_bins_row_avx2_impl<kMul>(row1, full, bgr, mask_row(j + 1), c, t, o);
+      o += hs_bins_row_avx2_impl<kMul, kGate>(row0, full, bgr, mask_row(j), c, t, o);
+      if (pair) o += hs_bins_row_avx2_impl<kMul, kGate>(row1, full, bgr, mask_row(j + 1), c, t, o);
     }
     std::uint32_t live = tail_bits | (pair ? tail_bits << 16 : 0u);
     if (mask != nullptr) {
@@ -521,7 +583,12 @@ template <bool kMul>
       if (pair) m |= hs_mask_bits_avx2(mask_row(j + 1) + width - 16, 16) << 16;
       live &= m;
     }
-    if (live != 0) o = hs_step_avx2<kMul>(row0 + at, row1 + at, bgr, live, c, t, o);
+    if (live != 0) {
+      const std::uint8_t* p0 = row0 + at;
+      const std::uint8_t* p1 = row1 + at;
+      o = hs_step_avx2<kMul, kGate>(hs_load2x16_avx2(p0, p1), hs_load2x16_avx2(p0 + 16, p1 + 16),
+                                    hs_load2x16_avx2(p0 + 32, p1 + 32), bgr, live, c, t, o);
+    }
   }
   return static_cast<int>(o - out);
 }
@@ -533,10 +600,17 @@ template <bool kMul>
     const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsKernelTables& t,
     std::uint16_t* out) noexcept {
   const HsAvx2Params c = hs_avx2_params(t);
-  return t.h_mul != 0 ? hs_bins_rows_avx2_impl<true>(px, stride, width, rows, bgr, mask,
+  const bool gate = t.s_min > 0 || t.v_min > 0;
+  if (t.h_mul != 0) {
+    return gate ? hs_bins_rows_avx2_impl<true, true>(px, stride, width, rows, bgr, mask,
                                                      mask_stride, c, t, out)
-                      : hs_bins_rows_avx2_impl<false>(px, stride, width, rows, bgr, mask,
+                : hs_bins_rows_avx2_impl<true, false>(px, stride, width, rows, bgr, mask,
                                                       mask_stride, c, t, out);
+  }
+  return gate ? hs_bins_rows_avx2_impl<false, true>(px, stride, width, rows, bgr, mask, mask_stride,
+                                                    c, t, out)
+              : hs_bins_rows_avx2_impl<false, false>(px, stride, width, rows, bgr, mask,
+                                                     mask_stride, c, t, out);
 }
 
 /// 256-entry byte table look-up of 64 byte indices (two vpermi2b, one blend on the top bit).
