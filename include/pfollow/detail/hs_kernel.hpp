@@ -291,8 +291,6 @@ struct HsAvx2Params {
   __m256 h_num;    ///< 30 << 12
   __m256i even16;  ///< 1 in 32-bit lanes: vpmaddwd by it sign-extends the even 16-bit lanes
   __m256i odd16;   ///< 1 << 16 in 32-bit lanes: the same for the odd 16-bit lanes
-  __m256i lo16;    ///< 0x0000FFFF in 32-bit lanes
-  __m256i hi16;    ///< 0xFFFF0000 in 32-bit lanes
 };
 
 PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noexcept {
@@ -314,8 +312,6 @@ PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noex
   c.h_num = _mm256_set1_ps(static_cast<float>(30 << kHsvShift));
   c.even16 = _mm256_set1_epi32(1);
   c.odd16 = _mm256_set1_epi32(1 << 16);
-  c.lo16 = _mm256_set1_epi32(0xFFFF);
-  c.hi16 = _mm256_set1_epi32(static_cast<int>(0xFFFF0000u));
   return c;
 }
 
@@ -347,9 +343,9 @@ PFOLLOW_HS_AVX2 inline void hs_sh8_avx2(__m256i v_div, __m256i d_div, __m256i di
 /// (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd. kGate: s_min or v_min is
 /// above 0 (else no pixel is gated).
 template <bool kMul, bool kGate>
-PFOLLOW_HS_AVX2 inline void hs_bins32_avx2(__m256i r, __m256i g, __m256i b, const HsAvx2Params& c,
-                                           const HsKernelTables& t, __m256i& idx0,
-                                           __m256i& idx1) noexcept {
+PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) void hs_bins32_avx2(
+    __m256i r, __m256i g, __m256i b, const HsAvx2Params& c, const HsKernelTables& t, __m256i& idx0,
+    __m256i& idx1) noexcept {
   const HsAvx2Tables& at = kHsAvx2Tables;
   const __m256i zero = _mm256_setzero_si256();
   const __m256i one8 = c.one8;
@@ -377,8 +373,8 @@ PFOLLOW_HS_AVX2 inline void hs_bins32_avx2(__m256i r, __m256i g, __m256i b, cons
   PFOLLOW_UNROLL_2
   for (int hx = 0; hx < 2; ++hx) {
     // 32-bit lanes: the even 16-bit lanes of half hx (e), then the odd ones (o); the results go
-    // back to the 16-bit lanes they came from: x >> 12 in the low half of each 32-bit lane, and
-    // (x << 4) & 0xFFFF0000 = (x >> 12) << 16 in the high half (|x| < 2^20).
+    // back to the 16-bit lanes they came from: the low half of x >> 12, the high half of x << 4
+    // (= (x >> 12) << 16 there, |x| < 2^20).
     const __m256i dm_e = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx)]);
     const __m256i dm_o = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx + 1)]);
     __m256i ps_e;
@@ -390,12 +386,11 @@ PFOLLOW_HS_AVX2 inline void hs_bins32_avx2(__m256i r, __m256i g, __m256i b, cons
                 ph_e);
     hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_o), _mm256_shuffle_epi8(d_div, dm_o),
                 _mm256_shuffle_epi8(diff, dm_o), _mm256_madd_epi16(hp[hx], c.odd16), c, ps_o, ph_o);
-    const __m256i s = _mm256_or_si256(_mm256_srli_epi32(ps_e, kHsvShift),  // S <= 255
-                                      _mm256_and_si256(_mm256_slli_epi32(ps_o, 4), c.hi16));
-    __m256i h = _mm256_or_si256(  // H in [-30, 180)
-        _mm256_and_si256(_mm256_srli_epi32(ph_e, kHsvShift), c.lo16),
-        _mm256_and_si256(_mm256_slli_epi32(ph_o, 4), c.hi16));
-    h = _mm256_add_epi16(h, _mm256_and_si256(_mm256_cmpgt_epi16(zero, h), c.k180));
+    const __m256i s = _mm256_blend_epi16(_mm256_srli_epi32(ps_e, kHsvShift),  // S <= 255
+                                         _mm256_slli_epi32(ps_o, 4), 0xAA);
+    __m256i h = _mm256_blend_epi16(_mm256_srli_epi32(ph_e, kHsvShift),  // H in [-30, 180)
+                                   _mm256_slli_epi32(ph_o, 4), 0xAA);
+    h = _mm256_min_epu16(h, _mm256_add_epi16(h, c.k180));   // + 180 where negative
     const __m256i sb = _mm256_mulhi_epu16(s, c.s_bins256);  // (S s_bins) >> 8
     __m256i bin;
     if constexpr (kMul) {
