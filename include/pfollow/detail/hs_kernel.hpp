@@ -213,9 +213,12 @@ inline constexpr HsSplitTables kHsSplitTables = make_hs_split_tables();
 
 /// pshufb tables of the AVX2 kernel (both 128-bit lanes alike).
 struct HsAvx2Tables {
-  /// shuf[c][blk]: channel c of 16 pixels (one lane) from the 16-byte block blk of their 48 bytes
-  /// (0x80 = zero)
-  alignas(32) std::array<std::array<std::array<std::uint8_t, 32>, 3>, 3> shuf{};
+  /// Channel deinterleave of 16 pixels a lane from the blocks a0, a1, a2 of their 48 bytes (bytes
+  /// 0-15, 16-31, 32-47): byte p of a_k belongs to channel (p + k) % 3, so channel c takes a_k
+  /// where p % 3 == (c - k) % 3, blended by residue[r] (0xFF where p % 3 == r), then put in pixel
+  /// order by order[c] (pixel i: position (3 i + c) % 16).
+  alignas(32) std::array<std::array<std::uint8_t, 32>, 3> residue{};
+  alignas(32) std::array<std::array<std::uint8_t, 32>, 3> order{};
   /// dword[2 h + e]: bytes 8 h + e, 8 h + e + 2, 8 h + e + 4, 8 h + e + 6 of each lane to 32-bit
   /// lanes (h = 0, 1; e = 0, 1)
   alignas(32) std::array<std::array<std::uint8_t, 32>, 4> dword{};
@@ -227,12 +230,9 @@ struct HsAvx2Tables {
   HsAvx2Tables t{};
   for (std::size_t lane = 0; lane < 2; ++lane) {
     for (std::size_t c = 0; c < 3; ++c) {
-      for (std::size_t blk = 0; blk < 3; ++blk) {
-        for (std::size_t i = 0; i < 16; ++i) {
-          const std::size_t byte = 3 * i + c;
-          const bool here = byte >= 16 * blk && byte < 16 * blk + 16;
-          t.shuf[c][blk][16 * lane + i] = static_cast<std::uint8_t>(here ? byte - 16 * blk : 0x80);
-        }
+      for (std::size_t i = 0; i < 16; ++i) {
+        t.residue[c][16 * lane + i] = static_cast<std::uint8_t>(i % 3 == c ? 0xFF : 0);
+        t.order[c][16 * lane + i] = static_cast<std::uint8_t>((3 * i + c) % 16);
       }
     }
     for (std::size_t k = 0; k < 4; ++k) {
@@ -265,11 +265,10 @@ PFOLLOW_HS_AVX2 inline __m256i hs_load32_avx2(const std::array<std::uint8_t, 32>
 /// 16 pixels of lane l.
 PFOLLOW_HS_AVX2 inline __m256i hs_channel_avx2(__m256i a0, __m256i a1, __m256i a2,
                                                std::size_t c) noexcept {
-  const auto& m = kHsAvx2Tables.shuf[c];
-  const __m256i x = _mm256_shuffle_epi8(a0, hs_load32_avx2(m[0]));
-  const __m256i y = _mm256_shuffle_epi8(a1, hs_load32_avx2(m[1]));
-  const __m256i z = _mm256_shuffle_epi8(a2, hs_load32_avx2(m[2]));
-  return _mm256_or_si256(_mm256_or_si256(x, y), z);
+  const HsAvx2Tables& at = kHsAvx2Tables;
+  const __m256i x = _mm256_blendv_epi8(a0, a1, hs_load32_avx2(at.residue[(c + 2) % 3]));
+  const __m256i y = _mm256_blendv_epi8(x, a2, hs_load32_avx2(at.residue[(c + 1) % 3]));
+  return _mm256_shuffle_epi8(y, hs_load32_avx2(at.order[c]));
 }
 
 /// The per-configuration values and the constants of the AVX2 kernel, set once a call (the
