@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cfenv>
 #include <cstddef>
 #include <cstdint>
 #include <random>
@@ -216,4 +217,151 @@ TEST_CASE("multi-row kernels give the scalar reference's indices (as a multiset)
     }
   }
   CHECK(compared >= 600);
+}
+
+TEST_CASE("the hue-bin multiplier reproduces calcHist's hue bins for every hue bin count",
+          "[hs_kernel]") {
+  for (int h_bins = 1; h_bins <= pfollow::kMaxHsHueBins; ++h_bins) {
+    INFO("h_bins " << h_bins);
+    const HsHistogrammer h = make_histogrammer(h_bins, 7);
+    const detail::HsKernelTables& t = kernel_tables(h);
+    REQUIRE(t.h_mul != 0);
+    CHECK(t.h_mul == detail::hs_hue_multiplier(t));
+    for (int hue = 0; hue < 180; ++hue) {
+      const int want = detail::calc_hist_bin_8u(hue, h_bins, 0.0, 180.0);
+      REQUIRE(((hue * t.h_mul) >> 16) == want);
+    }
+  }
+}
+
+TEST_CASE("the hue-bin multiplier is 0 where no multiply-shift gives the table", "[hs_kernel]") {
+  detail::HsKernelTables t = kernel_tables(make_histogrammer(30, 32));
+  REQUIRE(detail::hs_hue_multiplier(t) != 0);
+  detail::HsKernelTables bumped = t;  // one bin early: no longer floor(30 H / 180)
+  bumped.h_bin[5] = 1;
+  bumped.h_offset[5] = 32;
+  CHECK(detail::hs_hue_multiplier(bumped) == 0);
+  detail::HsKernelTables inconsistent = t;  // h_offset disagrees with h_bin * s_bins
+  inconsistent.h_offset[100] += 1;
+  CHECK(detail::hs_hue_multiplier(inconsistent) == 0);
+  detail::HsKernelTables nonzero_start = t;
+  nonzero_start.h_bin[0] = 1;
+  nonzero_start.h_offset[0] = 32;
+  CHECK(detail::hs_hue_multiplier(nonzero_start) == 0);
+}
+
+namespace {
+
+// Tables of a histogrammer of h_bins x s_bins with gates, the hue bins replaced by bin_of(H) and
+// no multiplier (the AVX2 kernel then reads h_offset).
+template <typename BinOf>
+detail::HsKernelTables tables_without_multiplier(int h_bins, int s_bins, int s_min, int v_min,
+                                                 BinOf bin_of) {
+  detail::HsKernelTables t =
+      kernel_tables(make_histogrammer(h_bins, s_bins, HsWeighting::Uniform, s_min, v_min));
+  for (int hue = 0; hue < 180; ++hue) {
+    const int b = bin_of(hue);
+    t.h_bin[static_cast<std::size_t>(hue)] = static_cast<std::uint8_t>(b);
+    t.h_offset[static_cast<std::size_t>(hue)] = b * s_bins;
+  }
+  t.h_mul = detail::hs_hue_multiplier(t);
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("SIMD kernels equal the scalar reference on hue tables without a multiplier",
+          "[hs_kernel]") {
+  const std::uint32_t seed = 2718u;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> byte(0, 255);
+  std::vector<detail::HsKernelTables> tables;
+  tables.push_back(tables_without_multiplier(13, 32, 0, 0, [](int hue) { return (hue * 7) % 13; }));
+  tables.push_back(
+      tables_without_multiplier(30, 32, 30, 32, [](int hue) { return std::min(29, hue / 6 + 1); }));
+  for (const detail::HsKernelTables& t : tables) REQUIRE(t.h_mul == 0);
+  // The same tables with the multiplier forced off (it exists for these).
+  for (const HsHistogrammer& h :
+       {make_histogrammer(30, 32), make_histogrammer(7, 13, HsWeighting::Uniform, 1, 255)}) {
+    detail::HsKernelTables t = kernel_tables(h);
+    REQUIRE(t.h_mul != 0);
+    t.h_mul = 0;
+    tables.push_back(t);
+  }
+  // Every colour once, then random rows of every length with and without a mask.
+  std::vector<std::uint8_t> all(3 * 4096);
+  int compared = 0;
+  for (const NamedKernel& k : simd_kernels()) {
+    for (std::size_t ti = 0; ti < tables.size(); ++ti) {
+      const detail::HsKernelTables& t = tables[ti];
+      INFO("kernel " << k.name << " table " << ti);
+      std::int64_t wrong = 0;
+      for (int y = 0; y < 4096; ++y) {
+        for (int x = 0; x < 4096; ++x) {
+          const int idx = y * 4096 + x;
+          all[static_cast<std::size_t>(3 * x)] = static_cast<std::uint8_t>(idx & 255);
+          all[static_cast<std::size_t>(3 * x + 1)] = static_cast<std::uint8_t>((idx >> 8) & 255);
+          all[static_cast<std::size_t>(3 * x + 2)] = static_cast<std::uint8_t>(idx >> 16);
+        }
+        const auto ref =
+            run_hs_kernel(&detail::hs_bins_row_scalar, all.data(), 4096, false, nullptr, t);
+        const auto got = run_hs_kernel(k.fn, all.data(), 4096, false, nullptr, t);
+        REQUIRE(got.size() == ref.size());
+        for (std::size_t x = 0; x < ref.size(); ++x) wrong += static_cast<int>(got[x] != ref[x]);
+      }
+      CHECK(wrong == 0);
+      for (int n = 1; n <= 100; ++n) {
+        std::vector<std::uint8_t> px(static_cast<std::size_t>(3 * n));
+        for (auto& b : px) b = static_cast<std::uint8_t>(byte(rng));
+        std::vector<std::uint8_t> mask(static_cast<std::size_t>(n));
+        for (auto& m : mask) m = static_cast<std::uint8_t>(byte(rng) < 128 ? 0 : 1);
+        for (const bool use_bgr : {true, false}) {
+          for (const bool use_mask : {false, true}) {
+            INFO("n " << n << " bgr " << use_bgr << " mask " << use_mask);
+            const std::uint8_t* m = use_mask ? mask.data() : nullptr;
+            const auto ref =
+                run_hs_kernel(&detail::hs_bins_row_scalar, px.data(), n, use_bgr, m, t);
+            REQUIRE(run_hs_kernel(k.fn, px.data(), n, use_bgr, m, t) == ref);
+            ++compared;
+          }
+        }
+      }
+    }
+  }
+  CHECK(compared == static_cast<int>(simd_kernels().size() * tables.size()) * 400);
+}
+
+TEST_CASE("SIMD kernels equal the scalar reference in every floating-point rounding mode",
+          "[hs_kernel]") {
+  const std::uint32_t seed = 31337u;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> byte(0, 255);
+  const HsHistogrammer h = make_histogrammer(30, 32, HsWeighting::Uniform, 20, 20);
+  std::vector<std::uint8_t> px(3 * 1000);
+  for (auto& b : px) b = static_cast<std::uint8_t>(byte(rng));
+  std::vector<std::uint16_t> ref(detail::kHsRowBuffer);
+  std::vector<std::uint16_t> got(detail::kHsRowBuffer);
+  const int previous = std::fegetround();
+  for (const int mode : {FE_TONEAREST, FE_DOWNWARD, FE_UPWARD, FE_TOWARDZERO}) {
+    INFO("rounding mode " << mode);
+    REQUIRE(std::fesetround(mode) == 0);
+    for (const NamedKernel& k : simd_kernels()) {
+      INFO("kernel " << k.name);
+      CHECK(run_hs_kernel(k.fn, px.data(), 1000, true, nullptr, kernel_tables(h)) ==
+            run_hs_kernel(&detail::hs_bins_row_scalar, px.data(), 1000, true, nullptr,
+                          kernel_tables(h)));
+    }
+    // The rows form: 12 rows of 80 pixels (two tails of 16 in one AVX2 step).
+    const int n_ref = detail::hs_bins_rows_scalar(px.data(), 240, 80, 12, false, nullptr, 0,
+                                                  kernel_tables(h), ref.data());
+    const int n_got = detail::hs_bins_rows(px.data(), 240, 80, 12, false, nullptr, 0,
+                                           kernel_tables(h), got.data());
+    REQUIRE(n_got == n_ref);
+    std::sort(ref.begin(), ref.begin() + n_ref);
+    std::sort(got.begin(), got.begin() + n_got);
+    CHECK(std::equal(ref.begin(), ref.begin() + n_ref, got.begin()));
+  }
+  std::fesetround(previous);
 }

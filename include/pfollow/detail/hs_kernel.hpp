@@ -211,6 +211,12 @@ inline constexpr HsSplitTables kHsSplitTables = make_hs_split_tables();
 #define PFOLLOW_UNROLL_2 _Pragma("GCC unroll 2")
 #define PFOLLOW_HS_AVX512 __attribute__((target("avx512f,avx512bw,avx512vbmi")))
 
+/// The SSE rounding mode (MXCSR) is round to nearest, the default, which the AVX2 kernel's float
+/// quotients need (it runs the scalar reference otherwise).
+[[nodiscard]] inline bool hs_mxcsr_round_to_nearest() noexcept {
+  return (_mm_getcsr() & 0x6000u) == 0;  // rounding control bits 13-14
+}
+
 /// pshufb tables of the AVX2 kernel (both 128-bit lanes alike).
 struct HsAvx2Tables {
   /// Channel deinterleave of 16 pixels a lane from the blocks a0, a1, a2 of their 48 bytes (bytes
@@ -285,7 +291,6 @@ struct HsAvx2Params {
   __m256i four8;   ///< 4 in bytes
   __m256i k180;    ///< 180 in 16-bit lanes
   __m256i half32;  ///< 2048 in 32-bit lanes
-  __m256 half_ps;  ///< 0.5f
   __m256 s_num;    ///< 255 << 12
   __m256 h_num;    ///< 30 << 12
   __m256i even16;  ///< 1 in 32-bit lanes: vpmaddwd by it sign-extends the even 16-bit lanes
@@ -306,7 +311,6 @@ PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noex
   c.four8 = _mm256_set1_epi8(4);
   c.k180 = _mm256_set1_epi16(180);
   c.half32 = _mm256_set1_epi32(1 << (kHsvShift - 1));
-  c.half_ps = _mm256_set1_ps(0.5f);
   c.s_num = _mm256_set1_ps(static_cast<float>(255 << kHsvShift));
   c.h_num = _mm256_set1_ps(static_cast<float>(30 << kHsvShift));
   c.even16 = _mm256_set1_epi32(1);
@@ -315,14 +319,13 @@ PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noex
 }
 
 /// round(num / x) in 32-bit lanes for x in 1..255 (OpenCV's sdiv, num = 255 << 12, and hdiv180,
-/// num = (180 << 12) / 6 = 30 << 12, detail/hsv.hpp), exact: the float quotient q is correctly
-/// rounded (relative error <= 2^-24, 2^-23 in any MXCSR rounding mode); no exact quotient num / x
-/// is a half-integer (num has 12 or 13 factors of 2, x at most 7) and each lies at least 1 / (2 x)
-/// from one, more than num / x 2^-23 (num < 2^22); so the truncation of q + 1/2 (exact: q < 2^20)
-/// is the rounded quotient.
-PFOLLOW_HS_AVX2 inline __m256i hs_round_quotient_avx2(__m256 num, __m256i x, __m256 half) noexcept {
-  const __m256 q = _mm256_div_ps(num, _mm256_cvtepi32_ps(x));
-  return _mm256_cvttps_epi32(_mm256_add_ps(q, half));
+/// num = (180 << 12) / 6 = 30 << 12, detail/hsv.hpp), exact in the default rounding mode (round
+/// to nearest, hs_mxcsr_round_to_nearest()): the float quotient q is correctly rounded (relative
+/// error <= 2^-24); no exact quotient num / x is a half-integer (num has 12 or 13 factors of 2, x
+/// at most 7) and each lies at least 1 / (2 x) from one, more than num / x 2^-24 (num < 2^23); so
+/// vcvtps2dq (to nearest) gives the rounded quotient.
+PFOLLOW_HS_AVX2 inline __m256i hs_round_quotient_avx2(__m256 num, __m256i x) noexcept {
+  return _mm256_cvtps_epi32(_mm256_div_ps(num, _mm256_cvtepi32_ps(x)));
 }
 
 /// S and H (OpenCV's formulas of detail/hsv.hpp) of 8 pixels before the final shift, in 32-bit
@@ -331,8 +334,8 @@ PFOLLOW_HS_AVX2 inline __m256i hs_round_quotient_avx2(__m256 num, __m256i x, __m
 /// diff and h'.
 PFOLLOW_HS_AVX2 inline void hs_sh8_avx2(__m256i v_div, __m256i d_div, __m256i diff, __m256i hp,
                                         const HsAvx2Params& c, __m256i& ps, __m256i& ph) noexcept {
-  const __m256i sdiv = hs_round_quotient_avx2(c.s_num, v_div, c.half_ps);
-  const __m256i hdiv = hs_round_quotient_avx2(c.h_num, d_div, c.half_ps);
+  const __m256i sdiv = hs_round_quotient_avx2(c.s_num, v_div);
+  const __m256i hdiv = hs_round_quotient_avx2(c.h_num, d_div);
   ps = _mm256_add_epi32(_mm256_mullo_epi32(diff, sdiv), c.half32);
   ph = _mm256_add_epi32(_mm256_mullo_epi32(hp, hdiv), c.half32);
 }
@@ -534,6 +537,7 @@ template <bool kMul, bool kGate>
                                                           bool bgr, const std::uint8_t* mask,
                                                           const HsKernelTables& t,
                                                           std::uint16_t* out) noexcept {
+  if (!hs_mxcsr_round_to_nearest()) return hs_bins_row_scalar(px, width, bgr, mask, t, out);
   const HsAvx2Params c = hs_avx2_params(t);
   const bool gate = t.s_min > 0 || t.v_min > 0;
   if (t.h_mul != 0) {
@@ -593,6 +597,9 @@ template <bool kMul, bool kGate>
     const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows, bool bgr,
     const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsKernelTables& t,
     std::uint16_t* out) noexcept {
+  if (!hs_mxcsr_round_to_nearest()) {
+    return hs_bins_rows_scalar(px, stride, width, rows, bgr, mask, mask_stride, t, out);
+  }
   const HsAvx2Params c = hs_avx2_params(t);
   const bool gate = t.s_min > 0 || t.v_min > 0;
   if (t.h_mul != 0) {
