@@ -341,9 +341,9 @@ PFOLLOW_HS_AVX2 inline void hs_sh8_avx2(__m256i v_div, __m256i d_div, __m256i di
 }
 
 /// Bin indices of 32 pixels (channels r, g, b, bytes; lane l holds pixels 16 l .. 16 l + 15):
-/// pixels 0-15 to idx0, 16-31 to idx1, 16-bit lanes. kMul: the hue bin is (H h_mul) >> 16
-/// (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd. kGate: s_min or v_min is
-/// above 0 (else no pixel is gated).
+/// pixels 0-7 | 16-23 to idx0, 8-15 | 24-31 to idx1, 16-bit lanes. kMul: the hue bin is (H h_mul)
+/// >> 16 (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd. kGate: s_min or v_min
+/// is above 0 (else no pixel is gated).
 template <bool kMul, bool kGate>
 PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) void hs_bins32_avx2(
     __m256i r, __m256i g, __m256i b, const HsAvx2Params& c, const HsKernelTables& t, __m256i& idx0,
@@ -413,8 +413,8 @@ PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) void hs_bins32_avx2(
       res[hx] = bin;
     }
   }
-  idx0 = _mm256_permute2x128_si256(res[0], res[1], 0x20);
-  idx1 = _mm256_permute2x128_si256(res[0], res[1], 0x31);
+  idx0 = res[0];
+  idx1 = res[1];
 }
 
 /// 16 bytes at lo in lane 0, 16 at hi in lane 1.
@@ -450,13 +450,13 @@ PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) std::uint16_t* hs_step_avx
   __m256i idx0;
   __m256i idx1;
   hs_bins32_avx2<kMul, kGate>(bgr ? c2 : c0, c1, bgr ? c0 : c2, c, t, idx0, idx1);
+  // Pixels 0-7, 8-15, 16-23, 24-31.
+  const __m128i q[4] = {_mm256_castsi256_si128(idx0), _mm256_castsi256_si128(idx1),  // NOLINT
+                        _mm256_extracti128_si256(idx0, 1), _mm256_extracti128_si256(idx1, 1)};
   if ((live & (live + 1)) == 0) {  // pixels 0 .. n-1 (always so without a mask)
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), idx0);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + 16), idx1);
+    for (int j = 0; j < 4; ++j) _mm_storeu_si128(reinterpret_cast<__m128i*>(o + 8 * j), q[j]);
     return o + popcount32(live);
   }
-  const __m128i q[4] = {_mm256_castsi256_si128(idx0), _mm256_extracti128_si256(idx0, 1),  // NOLINT
-                        _mm256_castsi256_si128(idx1), _mm256_extracti128_si256(idx1, 1)};
   for (int j = 0; j < 4; ++j) {
     const std::uint32_t m = (live >> (8 * j)) & 255u;
     const __m128i sel =
