@@ -13,9 +13,9 @@
 // (jacket) of the woman in the red jacket's box in 16 frames of vtest.avi, fully masked, against
 // her histogram in the first, when the video is there (not registered otherwise).
 // Per kernel (BM_Pfollow_HsCounts, the per-kernel table of the report): the bin counts alone with
-// each HS kernel the CPU runs (detail/hs_kernel.hpp through hs_bins_rows_with(), the library's
-// batching of rows and its four interleaved sub-histograms, copied here since the library has no
-// per-kernel entry for a whole histogram) + the division by the total, fully masked, beside
+// each HS kernel the CPU runs (detail/hs_kernel.hpp through hs_count_rows_with() into four
+// interleaved sub-histograms, with the library's batching of rows, copied here since the library
+// has no per-kernel entry for a whole histogram) + the division by the total, fully masked, beside
 // BM_OpenCV_HsCounts (cvtColor + calcHist with the mask + normalize(L1)); the pipeline above runs
 // kernel(KernelFamily::Hs) (printed first).
 // Before timing each case, its first use checks that both give the same intersection (1e-5) and
@@ -197,7 +197,6 @@ double run_ours(const Case& c, std::size_t i, pfollow::HsHistogram& out) {
 struct Counts {
   std::array<std::uint32_t, 4 * (kHBins * kSBins + 1)> c{};
   std::array<float, kHBins * kSBins> bins{};
-  std::array<std::uint16_t, pfollow::detail::kHsRowBuffer> idx{};
 };
 
 std::int64_t run_counts(pfollow::SimdKernel k, const Case& c, std::size_t i, Counts& out) {
@@ -205,20 +204,7 @@ std::int64_t run_counts(pfollow::SimdKernel k, const Case& c, std::size_t i, Cou
   constexpr int stride = n + 1;
   std::fill(out.c.begin(), out.c.end(), 0u);
   std::uint32_t* c0 = out.c.data();
-  std::uint32_t* c1 = c0 + stride;
-  std::uint32_t* c2 = c1 + stride;
-  std::uint32_t* c3 = c2 + stride;
-  const auto add = [&](int m) noexcept {
-    int j = 0;
-    const std::uint16_t* ix = out.idx.data();
-    for (; j + 4 <= m; j += 4) {
-      ++c0[ix[j]];
-      ++c1[ix[j + 1]];
-      ++c2[ix[j + 2]];
-      ++c3[ix[j + 3]];
-    }
-    for (; j < m; ++j) ++c0[out.idx[static_cast<std::size_t>(j)]];
-  };
+  const pfollow::detail::HsCounters sub{{c0, c0 + stride, c0 + 2 * stride, c0 + 3 * stride}};
   const cv::Rect& r = c.rois[i];
   const cv::Mat& img = c.images[i];
   const cv::Mat& mask = c.masks[i];
@@ -226,14 +212,14 @@ std::int64_t run_counts(pfollow::SimdKernel k, const Case& c, std::size_t i, Cou
   const int batch = pfollow::detail::kHsRowChunk / r.width;  // widths here are <= 1024
   for (int j = 0; j < r.height; j += batch) {
     const int rows = std::min(batch, r.height - j);
-    add(pfollow::detail::hs_bins_rows_with(
-        k, img.ptr<std::uint8_t>(r.y + j) + 3 * r.x, static_cast<std::ptrdiff_t>(img.step[0]),
-        r.width, rows, true, mask.ptr<std::uint8_t>(r.y + j) + r.x,
-        static_cast<std::ptrdiff_t>(mask.step[0]), tables, out.idx.data()));
+    pfollow::detail::hs_count_rows_with(k, img.ptr<std::uint8_t>(r.y + j) + 3 * r.x,
+                                        static_cast<std::ptrdiff_t>(img.step[0]), r.width, rows,
+                                        true, mask.ptr<std::uint8_t>(r.y + j) + r.x,
+                                        static_cast<std::ptrdiff_t>(mask.step[0]), tables, sub);
   }
   std::int64_t total = 0;
   for (int b = 0; b < n; ++b) {
-    c0[b] += c1[b] + c2[b] + c3[b];
+    c0[b] += c0[b + stride] + c0[b + 2 * stride] + c0[b + 3 * stride];
     total += c0[b];
   }
   const float t = static_cast<float>(std::max<std::int64_t>(total, 1));

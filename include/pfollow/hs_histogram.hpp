@@ -623,50 +623,39 @@ class HsHistogrammer {
   void accumulate_counts(const Scan& sc, HsHistogram& out) const noexcept {
     constexpr int kSlots = kMaxHsBins + kMaxHsSatBins;
     std::array<std::uint32_t, kSlots> counts;
-    std::array<std::uint16_t, detail::kHsRowBuffer> idx;
     const int n = config_.h_bins * config_.s_bins;
     const int stride = n + 1;
     const std::ptrdiff_t step = 4 * stride <= kSlots ? stride : 0;  // 0: one histogram (n > 1039)
     std::fill(counts.begin(), counts.begin() + (step != 0 ? 4 * stride : stride), 0u);
     std::uint32_t* c0 = counts.data();
-    std::uint32_t* c1 = c0 + step;
-    std::uint32_t* c2 = c1 + step;
-    std::uint32_t* c3 = c2 + step;
-    // One load per index (movzx): unpacking four from one 64-bit load costs more ALU work than
-    // the loads it saves.
-    auto add = [&](int k) noexcept {
-      const std::uint16_t* ix = idx.data();
-      int i = 0;
-      for (; i + 4 <= k; i += 4) {
-        ++c0[ix[i]];
-        ++c1[ix[i + 1]];
-        ++c2[ix[i + 2]];
-        ++c3[ix[i + 3]];
-      }
-      for (; i < k; ++i) ++c0[ix[i]];
-    };
+    const detail::HsCounters sub{{c0, c0 + step, c0 + 2 * step, c0 + 3 * step}};
     if (sc.w.width <= detail::kHsRowChunk) {
-      // Several short rows per kernel call (the AVX-512 kernel packs their tails together).
+      // Several short rows per kernel call (the AVX-512 kernel packs their tails together; the
+      // AVX2 one counts each step's indices during the next step).
       const int batch = detail::kHsRowChunk / sc.w.width;
       for (int j = 0; j < sc.w.height; j += batch) {
         const int rows = std::min(batch, sc.w.height - j);
-        add(detail::hs_bins_rows(sc.row(j), sc.stride, sc.w.width, rows, sc.bgr, sc.mask_row(j),
-                                 sc.mask_stride, tables_, idx.data()));
+        detail::hs_count_rows(sc.row(j), sc.stride, sc.w.width, rows, sc.bgr, sc.mask_row(j),
+                              sc.mask_stride, tables_, sub);
       }
     } else {
+      std::array<std::uint16_t, detail::kHsRowBuffer> idx;
       for (int j = 0; j < sc.w.height; ++j) {
         const std::uint8_t* p = sc.row(j);
         const std::uint8_t* m = sc.mask_row(j);
         for (int x0 = 0; x0 < sc.w.width; x0 += detail::kHsRowChunk) {
           const int len = std::min(detail::kHsRowChunk, sc.w.width - x0);
-          add(detail::hs_bins_row(p + static_cast<std::ptrdiff_t>(x0) * 3, len, sc.bgr,
-                                  m != nullptr ? m + x0 : nullptr, tables_, idx.data()));
+          detail::hs_count_indices(
+              idx.data(),
+              detail::hs_bins_row(p + static_cast<std::ptrdiff_t>(x0) * 3, len, sc.bgr,
+                                  m != nullptr ? m + x0 : nullptr, tables_, idx.data()),
+              sub);
         }
       }
     }
     std::int64_t total = 0;
     for (int k = 0; k < n; ++k) {
-      if (step != 0) c0[k] += c1[k] + c2[k] + c3[k];
+      if (step != 0) c0[k] += c0[k + step] + c0[k + 2 * step] + c0[k + 3 * step];
       total += c0[k];
     }
     out.pixel_count = total;

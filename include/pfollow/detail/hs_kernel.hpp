@@ -95,6 +95,30 @@ struct HsKernelTables {
   return static_cast<std::uint16_t>(lo);
 }
 
+/// Four interleaved sub-histograms of flat bin indices (they may be the same one): index i of a
+/// run goes to c[i % 4] (the caller adds them up). Interleaving keeps runs of one bin from waiting
+/// on store-to-load forwarding.
+struct HsCounters {
+  std::array<std::uint32_t*, 4> c{};
+};
+
+/// Counts the n indices at ix into k (one load per index: unpacking four from one 64-bit load
+/// costs more ALU work than the loads it saves).
+inline void hs_count_indices(const std::uint16_t* ix, int n, const HsCounters& k) noexcept {
+  std::uint32_t* const c0 = k.c[0];
+  std::uint32_t* const c1 = k.c[1];
+  std::uint32_t* const c2 = k.c[2];
+  std::uint32_t* const c3 = k.c[3];
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    ++c0[ix[i]];
+    ++c1[ix[i + 1]];
+    ++c2[ix[i + 2]];
+    ++c3[ix[i + 3]];
+  }
+  for (; i < n; ++i) ++c0[ix[i]];
+}
+
 /// Reference kernel. Writes the flat bin index (h_bin * s_bins + s_bin, or t.trash when gated) of
 /// each pixel of the row px[0 .. 3 width) (bytes R, G, B, or B, G, R when bgr) to out[0 .. width)
 /// and returns width; with a mask (nonzero = counted), only the counted pixels' indices, in order,
@@ -277,6 +301,15 @@ PFOLLOW_HS_AVX2 inline __m256i hs_channel_avx2(__m256i a0, __m256i a1, __m256i a
   return _mm256_shuffle_epi8(y, hs_load32_avx2(at.order[c]));
 }
 
+/// State of the AVX2 counting form: a step's indices go to one of two buffers and are counted
+/// during the next step.
+struct HsCountState {
+  HsCounters counters;
+  std::array<std::uint16_t*, 2> buffer{};  ///< 40 entries each
+  std::uint16_t* pending = nullptr;        ///< indices not counted yet
+  int pending_n = 0;
+};
+
 /// The per-configuration values and the constants of the AVX2 kernel, set once a call (the
 /// compiler may not keep them in registers itself: every vector store might alias the tables).
 struct HsAvx2Params {
@@ -295,6 +328,7 @@ struct HsAvx2Params {
   __m256 h_num;    ///< 30 << 12
   __m256i even16;  ///< 1 in 32-bit lanes: vpmaddwd by it sign-extends the even 16-bit lanes
   __m256i odd16;   ///< 1 << 16 in 32-bit lanes: the same for the odd 16-bit lanes
+  HsCountState* count = nullptr;  ///< the counting form's state (kCount)
 };
 
 PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noexcept {
@@ -439,8 +473,9 @@ PFOLLOW_HS_AVX2 inline void hs_load96_avx2(const std::uint8_t* p, __m256i& a0, _
 
 /// One 32-pixel step on the blocks a0, a1, a2 of hs_channel_avx2: writes the indices of the
 /// pixels set in `live` (bit i: pixel i, ascending) to o and returns the new end (o has room for
-/// 32 more).
-template <bool kMul, bool kGate>
+/// 40 more); kCount: counts them into c.count (the pending indices of the step before, then these
+/// are pending) and returns its other buffer.
+template <bool kMul, bool kGate, bool kCount>
 PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) std::uint16_t* hs_step_avx2(
     __m256i a0, __m256i a1, __m256i a2, bool bgr, std::uint32_t live, const HsAvx2Params& c,
     const HsKernelTables& t, std::uint16_t* o) noexcept {
@@ -453,18 +488,30 @@ PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) std::uint16_t* hs_step_avx
   // Pixels 0-7, 8-15, 16-23, 24-31.
   const __m128i q[4] = {_mm256_castsi256_si128(idx0), _mm256_castsi256_si128(idx1),  // NOLINT
                         _mm256_extracti128_si256(idx0, 1), _mm256_extracti128_si256(idx1, 1)};
+  std::uint16_t* e = o;
   if ((live & (live + 1)) == 0) {  // pixels 0 .. n-1 (always so without a mask)
     for (int j = 0; j < 4; ++j) _mm_storeu_si128(reinterpret_cast<__m128i*>(o + 8 * j), q[j]);
-    return o + popcount32(live);
+    e += popcount32(live);
+  } else {
+    for (int j = 0; j < 4; ++j) {
+      const std::uint32_t m = (live >> (8 * j)) & 255u;
+      const __m128i sel =
+          _mm_load_si128(reinterpret_cast<const __m128i*>(kHsAvx2Tables.compress[m].data()));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(e), _mm_shuffle_epi8(q[j], sel));
+      e += popcount32(m);
+    }
   }
-  for (int j = 0; j < 4; ++j) {
-    const std::uint32_t m = (live >> (8 * j)) & 255u;
-    const __m128i sel =
-        _mm_load_si128(reinterpret_cast<const __m128i*>(kHsAvx2Tables.compress[m].data()));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(o), _mm_shuffle_epi8(q[j], sel));
-    o += popcount32(m);
+  if constexpr (kCount) {
+    // Count the previous step's indices (stored long enough ago to be read without waiting on
+    // store forwarding), keep these for the next step, write the next ones to the other buffer.
+    HsCountState& st = *c.count;
+    hs_count_indices(st.pending, st.pending_n, st.counters);
+    st.pending = o;
+    st.pending_n = static_cast<int>(e - o);
+    return o == st.buffer[0] ? st.buffer[1] : st.buffer[0];
+  } else {
+    return e;
   }
-  return o;
 }
 
 /// Mask bits of 32 (n = 32) or 16 (n = 16) mask bytes at m (bit i: m[i] != 0).
@@ -482,7 +529,7 @@ PFOLLOW_HS_AVX2 inline std::uint32_t hs_mask_bits_avx2(const std::uint8_t* m, in
 /// The AVX2 row kernel for one hue-bin form: 32-pixel steps; the last 1..31 pixels by a step over
 /// the row's last 32 pixels (width >= 32, the ones done before not counted again) or through a
 /// zero-padded copy.
-template <bool kMul, bool kGate>
+template <bool kMul, bool kGate, bool kCount>
 [[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_row_avx2_impl(const std::uint8_t* px, int width,
                                                                bool bgr, const std::uint8_t* mask,
                                                                const HsAvx2Params& c,
@@ -497,7 +544,7 @@ template <bool kMul, bool kGate>
     __m256i a1;
     __m256i a2;
     hs_load96_avx2(px + static_cast<std::ptrdiff_t>(i) * 3, a0, a1, a2);
-    o = hs_step_avx2<kMul, kGate>(a0, a1, a2, bgr, live, c, t, o);
+    o = hs_step_avx2<kMul, kGate, kCount>(a0, a1, a2, bgr, live, c, t, o);
   }
   const int rest = width - i;
   if (rest == 0) return static_cast<int>(o - out);
@@ -510,7 +557,7 @@ template <bool kMul, bool kGate>
       __m256i a1;
       __m256i a2;
       hs_load96_avx2(px + static_cast<std::ptrdiff_t>(i0) * 3, a0, a1, a2);
-      o = hs_step_avx2<kMul, kGate>(a0, a1, a2, bgr, live, c, t, o);
+      o = hs_step_avx2<kMul, kGate, kCount>(a0, a1, a2, bgr, live, c, t, o);
     }
     return static_cast<int>(o - out);
   }
@@ -527,7 +574,7 @@ template <bool kMul, bool kGate>
     __m256i a1;
     __m256i a2;
     hs_load96_avx2(tail_px.data(), a0, a1, a2);
-    o = hs_step_avx2<kMul, kGate>(a0, a1, a2, bgr, live, c, t, o);
+    o = hs_step_avx2<kMul, kGate, kCount>(a0, a1, a2, bgr, live, c, t, o);
   }
   return static_cast<int>(o - out);
 }
@@ -541,15 +588,15 @@ template <bool kMul, bool kGate>
   const HsAvx2Params c = hs_avx2_params(t);
   const bool gate = t.s_min > 0 || t.v_min > 0;
   if (t.h_mul != 0) {
-    return gate ? hs_bins_row_avx2_impl<true, true>(px, width, bgr, mask, c, t, out)
-                : hs_bins_row_avx2_impl<true, false>(px, width, bgr, mask, c, t, out);
+    return gate ? hs_bins_row_avx2_impl<true, true, false>(px, width, bgr, mask, c, t, out)
+                : hs_bins_row_avx2_impl<true, false, false>(px, width, bgr, mask, c, t, out);
   }
-  return gate ? hs_bins_row_avx2_impl<false, true>(px, width, bgr, mask, c, t, out)
-              : hs_bins_row_avx2_impl<false, false>(px, width, bgr, mask, c, t, out);
+  return gate ? hs_bins_row_avx2_impl<false, true, false>(px, width, bgr, mask, c, t, out)
+              : hs_bins_row_avx2_impl<false, false, false>(px, width, bgr, mask, c, t, out);
 }
 
 /// The AVX2 rows kernel for one hue-bin form (hs_bins_rows_avx2).
-template <bool kMul, bool kGate>
+template <bool kMul, bool kGate, bool kCount>
 [[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_rows_avx2_impl(
     const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows, bool bgr,
     const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsAvx2Params& c,
@@ -560,7 +607,8 @@ template <bool kMul, bool kGate>
   const auto mask_row = [&](int j) { return mask != nullptr ? mask + j * mask_stride : nullptr; };
   if (tail == 0 || tail > 16 || width < 16 || rows == 1) {
     for (int j = 0; j < rows; ++j)
-      o += hs_bins_row_avx2_impl<kMul, kGate>(px + j * stride, width, bgr, mask_row(j), c, t, o);
+      o += hs_bins_row_avx2_impl<kMul, kGate, kCount>(px + j * stride, width, bgr, mask_row(j), c,
+                                                      t, o);
     return static_cast<int>(o - out);
   }
   // The last 16 pixels of rows j and j + 1 (of which the last `tail` are not done yet) in one
@@ -572,8 +620,9 @@ template <bool kMul, bool kGate>
     const std::uint8_t* row0 = px + j * stride;
     const std::uint8_t* row1 = pair ? row0 + stride : row0;
     if (full > 0) {
-      o += hs_bins_row_avx2_impl<kMul, kGate>(row0, full, bgr, mask_row(j), c, t, o);
-      if (pair) o += hs_bins_row_avx2_impl<kMul, kGate>(row1, full, bgr, mask_row(j + 1), c, t, o);
+      o += hs_bins_row_avx2_impl<kMul, kGate, kCount>(row0, full, bgr, mask_row(j), c, t, o);
+      if (pair)
+        o += hs_bins_row_avx2_impl<kMul, kGate, kCount>(row1, full, bgr, mask_row(j + 1), c, t, o);
     }
     std::uint32_t live = tail_bits | (pair ? tail_bits << 16 : 0u);
     if (mask != nullptr) {
@@ -584,8 +633,9 @@ template <bool kMul, bool kGate>
     if (live != 0) {
       const std::uint8_t* p0 = row0 + at;
       const std::uint8_t* p1 = row1 + at;
-      o = hs_step_avx2<kMul, kGate>(hs_load2x16_avx2(p0, p1), hs_load2x16_avx2(p0 + 16, p1 + 16),
-                                    hs_load2x16_avx2(p0 + 32, p1 + 32), bgr, live, c, t, o);
+      o = hs_step_avx2<kMul, kGate, kCount>(hs_load2x16_avx2(p0, p1),
+                                            hs_load2x16_avx2(p0 + 16, p1 + 16),
+                                            hs_load2x16_avx2(p0 + 32, p1 + 32), bgr, live, c, t, o);
     }
   }
   return static_cast<int>(o - out);
@@ -603,15 +653,52 @@ template <bool kMul, bool kGate>
   const HsAvx2Params c = hs_avx2_params(t);
   const bool gate = t.s_min > 0 || t.v_min > 0;
   if (t.h_mul != 0) {
-    return gate ? hs_bins_rows_avx2_impl<true, true>(px, stride, width, rows, bgr, mask,
-                                                     mask_stride, c, t, out)
-                : hs_bins_rows_avx2_impl<true, false>(px, stride, width, rows, bgr, mask,
-                                                      mask_stride, c, t, out);
+    return gate ? hs_bins_rows_avx2_impl<true, true, false>(px, stride, width, rows, bgr, mask,
+                                                            mask_stride, c, t, out)
+                : hs_bins_rows_avx2_impl<true, false, false>(px, stride, width, rows, bgr, mask,
+                                                             mask_stride, c, t, out);
   }
-  return gate ? hs_bins_rows_avx2_impl<false, true>(px, stride, width, rows, bgr, mask, mask_stride,
-                                                    c, t, out)
-              : hs_bins_rows_avx2_impl<false, false>(px, stride, width, rows, bgr, mask,
-                                                     mask_stride, c, t, out);
+  return gate ? hs_bins_rows_avx2_impl<false, true, false>(px, stride, width, rows, bgr, mask,
+                                                           mask_stride, c, t, out)
+              : hs_bins_rows_avx2_impl<false, false, false>(px, stride, width, rows, bgr, mask,
+                                                            mask_stride, c, t, out);
+}
+
+/// Counting form of hs_bins_rows_avx2: the same indices counted into k (the per-step counting
+/// overlaps the next step's vector work). Preconditions as hs_bins_rows_scalar.
+PFOLLOW_HS_AVX2 inline void hs_count_rows_avx2(const std::uint8_t* px, std::ptrdiff_t stride,
+                                               int width, int rows, bool bgr,
+                                               const std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                               const HsKernelTables& t,
+                                               const HsCounters& k) noexcept {
+  if (!hs_mxcsr_round_to_nearest()) {
+    std::array<std::uint16_t, kHsRowBuffer> idx;
+    hs_count_indices(
+        idx.data(),
+        hs_bins_rows_scalar(px, stride, width, rows, bgr, mask, mask_stride, t, idx.data()), k);
+    return;
+  }
+  alignas(32) std::array<std::uint16_t, 128> scratch;  // two steps' indices
+  HsCountState st;
+  st.counters = k;
+  st.buffer = {scratch.data(), scratch.data() + 64};
+  st.pending = scratch.data();
+  HsAvx2Params c = hs_avx2_params(t);
+  c.count = &st;
+  std::uint16_t* o = scratch.data();
+  const bool gate = t.s_min > 0 || t.v_min > 0;
+  if (t.h_mul != 0) {
+    static_cast<void>(gate ? hs_bins_rows_avx2_impl<true, true, true>(px, stride, width, rows, bgr,
+                                                                      mask, mask_stride, c, t, o)
+                           : hs_bins_rows_avx2_impl<true, false, true>(px, stride, width, rows, bgr,
+                                                                       mask, mask_stride, c, t, o));
+  } else {
+    static_cast<void>(gate ? hs_bins_rows_avx2_impl<false, true, true>(px, stride, width, rows, bgr,
+                                                                       mask, mask_stride, c, t, o)
+                           : hs_bins_rows_avx2_impl<false, false, true>(
+                                 px, stride, width, rows, bgr, mask, mask_stride, c, t, o));
+  }
+  hs_count_indices(st.pending, st.pending_n, k);
 }
 
 /// 256-entry byte table look-up of 64 byte indices (two vpermi2b, one blend on the top bit).
@@ -1078,6 +1165,24 @@ inline void hs_bins16_neon(uint8x16_t r, uint8x16_t g, uint8x16_t b, const HsKer
   }
 }
 
+/// The indices of hs_bins_rows_with(k, ...) counted into c (for SimdKernel::Avx2 by
+/// hs_count_rows_avx2, else through a buffer). Preconditions as hs_bins_rows_with.
+inline void hs_count_rows_with(SimdKernel k, const std::uint8_t* px, std::ptrdiff_t stride,
+                               int width, int rows, bool bgr, const std::uint8_t* mask,
+                               std::ptrdiff_t mask_stride, const HsKernelTables& t,
+                               const HsCounters& c) noexcept {
+#if defined(PFOLLOW_HS_X86_KERNELS)
+  if (k == SimdKernel::Avx2) {
+    hs_count_rows_avx2(px, stride, width, rows, bgr, mask, mask_stride, t, c);
+    return;
+  }
+#endif
+  std::array<std::uint16_t, kHsRowBuffer> idx;
+  hs_count_indices(
+      idx.data(),
+      hs_bins_rows_with(k, px, stride, width, rows, bgr, mask, mask_stride, t, idx.data()), c);
+}
+
 /// The row kernel the library uses: kernel(KernelFamily::Hs) (see the file comment).
 [[nodiscard]] inline int hs_bins_row(const std::uint8_t* px, int width, bool bgr,
                                      const std::uint8_t* mask, const HsKernelTables& t,
@@ -1092,6 +1197,14 @@ inline void hs_bins16_neon(uint8x16_t r, uint8x16_t g, uint8x16_t b, const HsKer
                                       std::uint16_t* out) noexcept {
   return hs_bins_rows_with(kernel(KernelFamily::Hs), px, stride, width, rows, bgr, mask,
                            mask_stride, t, out);
+}
+
+/// hs_count_rows_with(kernel(KernelFamily::Hs), ...): the counting the library uses.
+inline void hs_count_rows(const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows,
+                          bool bgr, const std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                          const HsKernelTables& t, const HsCounters& c) noexcept {
+  hs_count_rows_with(kernel(KernelFamily::Hs), px, stride, width, rows, bgr, mask, mask_stride, t,
+                     c);
 }
 
 }  // namespace pfollow::detail
