@@ -365,3 +365,65 @@ TEST_CASE("SIMD kernels equal the scalar reference in every floating-point round
   }
   std::fesetround(previous);
 }
+
+TEST_CASE("counting forms count the scalar reference's indices", "[hs_kernel]") {
+  const std::uint32_t seed = 4242u;
+  INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> byte(0, 255);
+  using pfollow::KernelFamily;
+  using pfollow::SimdKernel;
+  std::vector<SimdKernel> kernels{SimdKernel::Scalar};
+  for (const SimdKernel k : {SimdKernel::Avx2, SimdKernel::Avx512Vbmi, SimdKernel::Neon})
+    if (pfollow::kernel_available(KernelFamily::Hs, k)) kernels.push_back(k);
+  std::vector<detail::HsKernelTables> tables{
+      kernel_tables(make_histogrammer(30, 32)),
+      kernel_tables(make_histogrammer(64, 64, HsWeighting::Uniform, 30, 32)),
+      tables_without_multiplier(13, 32, 10, 0, [](int hue) { return (hue * 7) % 13; })};
+  constexpr int kW = 200;
+  constexpr int kH = 40;
+  constexpr std::ptrdiff_t kStride = 3 * kW;
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(kStride * kH));
+  for (auto& b : img) b = static_cast<std::uint8_t>(byte(rng));
+  std::vector<std::uint16_t> idx(detail::kHsRowBuffer);
+  int compared = 0;
+  for (const SimdKernel k : kernels) {
+    for (std::size_t ti = 0; ti < tables.size(); ++ti) {
+      const detail::HsKernelTables& t = tables[ti];
+      const auto slots = static_cast<std::size_t>(t.trash + 1);
+      for (int width = 1; width <= 120; ++width) {
+        const int rows = std::min(detail::kHsRowChunk / width, 1 + width % 13);
+        const std::ptrdiff_t m_step = width + 5;
+        std::vector<std::uint8_t> mask(static_cast<std::size_t>(rows * m_step));
+        std::uniform_int_distribution<int> mask_value(0, width % 3);  // width % 3 == 0: none
+        for (auto& m : mask) m = static_cast<std::uint8_t>(mask_value(rng));
+        std::uniform_int_distribution<int> pick_x(0, kW - width);
+        std::uniform_int_distribution<int> pick_y(0, kH - rows);
+        const int x = pick_x(rng);
+        const int y = pick_y(rng);
+        const std::uint8_t* px = img.data() + y * kStride + 3 * x;
+        for (const bool use_mask : {false, true}) {
+          for (const bool shared : {false, true}) {  // shared: all four sub-histograms one array
+            INFO("kernel " << pfollow::to_string(k) << " table " << ti << " width " << width
+                           << " rows " << rows << " mask " << use_mask << " shared " << shared);
+            const std::uint8_t* m = use_mask ? mask.data() : nullptr;
+            std::vector<std::uint32_t> want(slots, 0);
+            const int n = detail::hs_bins_rows_scalar(px, kStride, width, rows, use_mask, m, m_step,
+                                                      t, idx.data());
+            for (int i = 0; i < n; ++i) ++want[idx[static_cast<std::size_t>(i)]];
+            std::vector<std::uint32_t> got(4 * slots, 0);
+            const std::size_t step = shared ? 0 : slots;
+            const detail::HsCounters sub{
+                {got.data(), got.data() + step, got.data() + 2 * step, got.data() + 3 * step}};
+            detail::hs_count_rows_with(k, px, kStride, width, rows, use_mask, m, m_step, t, sub);
+            for (std::size_t b = 0; b < slots; ++b)
+              got[b] += shared ? 0 : got[b + slots] + got[b + 2 * slots] + got[b + 3 * slots];
+            REQUIRE(std::equal(want.begin(), want.end(), got.begin()));
+            ++compared;
+          }
+        }
+      }
+    }
+  }
+  CHECK(compared == static_cast<int>(kernels.size() * tables.size()) * 120 * 4);
+}
