@@ -362,6 +362,14 @@ TEST_CASE("SIMD kernels equal the scalar reference in every floating-point round
     std::sort(ref.begin(), ref.begin() + n_ref);
     std::sort(got.begin(), got.begin() + n_got);
     CHECK(std::equal(ref.begin(), ref.begin() + n_ref, got.begin()));
+    // The counting form of the same rows.
+    const auto slots = static_cast<std::size_t>(kernel_tables(h).trash + 1);
+    std::vector<std::uint32_t> want(slots, 0);
+    for (int i = 0; i < n_ref; ++i) ++want[ref[static_cast<std::size_t>(i)]];
+    std::vector<std::uint32_t> counted(slots, 0);
+    const detail::HsCounters one{{counted.data(), counted.data(), counted.data(), counted.data()}};
+    detail::hs_count_rows(px.data(), 240, 80, 12, false, nullptr, 0, kernel_tables(h), one);
+    CHECK(counted == want);
   }
   std::fesetround(previous);
 }
@@ -402,20 +410,21 @@ TEST_CASE("counting forms count the scalar reference's indices", "[hs_kernel]") 
         const int x = pick_x(rng);
         const int y = pick_y(rng);
         const std::uint8_t* px = img.data() + y * kStride + 3 * x;
+        const bool bgr = width % 2 == 0;
         for (const bool use_mask : {false, true}) {
           for (const bool shared : {false, true}) {  // shared: all four sub-histograms one array
             INFO("kernel " << pfollow::to_string(k) << " table " << ti << " width " << width
                            << " rows " << rows << " mask " << use_mask << " shared " << shared);
             const std::uint8_t* m = use_mask ? mask.data() : nullptr;
             std::vector<std::uint32_t> want(slots, 0);
-            const int n = detail::hs_bins_rows_scalar(px, kStride, width, rows, use_mask, m, m_step,
-                                                      t, idx.data());
+            const int n = detail::hs_bins_rows_scalar(px, kStride, width, rows, bgr, m, m_step, t,
+                                                      idx.data());
             for (int i = 0; i < n; ++i) ++want[idx[static_cast<std::size_t>(i)]];
             std::vector<std::uint32_t> got(4 * slots, 0);
             const std::size_t step = shared ? 0 : slots;
             const detail::HsCounters sub{
                 {got.data(), got.data() + step, got.data() + 2 * step, got.data() + 3 * step}};
-            detail::hs_count_rows_with(k, px, kStride, width, rows, use_mask, m, m_step, t, sub);
+            detail::hs_count_rows_with(k, px, kStride, width, rows, bgr, m, m_step, t, sub);
             for (std::size_t b = 0; b < slots; ++b)
               got[b] += shared ? 0 : got[b + slots] + got[b + 2 * slots] + got[b + 3 * slots];
             REQUIRE(std::equal(want.begin(), want.end(), got.begin()));
