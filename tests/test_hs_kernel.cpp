@@ -366,10 +366,17 @@ TEST_CASE("SIMD kernels equal the scalar reference in every floating-point round
     const auto slots = static_cast<std::size_t>(kernel_tables(h).trash + 1);
     std::vector<std::uint32_t> want(slots, 0);
     for (int i = 0; i < n_ref; ++i) ++want[ref[static_cast<std::size_t>(i)]];
-    std::vector<std::uint32_t> counted(slots, 0);
-    const detail::HsCounters one{{counted.data(), counted.data(), counted.data(), counted.data()}};
-    detail::hs_count_rows(px.data(), 240, 80, 12, false, nullptr, 0, kernel_tables(h), one);
-    CHECK(counted == want);
+    for (const pfollow::SimdKernel k :
+         {pfollow::SimdKernel::Avx2, pfollow::SimdKernel::Avx512Vbmi, pfollow::SimdKernel::Neon}) {
+      if (!pfollow::kernel_available(pfollow::KernelFamily::Hs, k)) continue;
+      INFO("counting with " << pfollow::to_string(k));
+      std::vector<std::uint32_t> counted(slots, 0);
+      const detail::HsCounters one{
+          {counted.data(), counted.data(), counted.data(), counted.data()}};
+      detail::hs_count_rows_with(k, px.data(), 240, 80, 12, false, nullptr, 0, kernel_tables(h),
+                                 one);
+      CHECK(counted == want);
+    }
   }
   std::fesetround(previous);
 }
