@@ -40,12 +40,13 @@
 /// - Speed: the per-pixel work (HSV, bins, gating, mask) is one of three kernels of
 ///   detail/hs_kernel.hpp with identical results (all 2^24 colours and every row length tested):
 ///   AVX-512 (BW + VBMI: table look-ups in registers, 64 pixels a step) when the CPU has it (Zen 4,
-///   Ice Lake and later), else AVX2 (16 pixels a step, gathers), else the portable scalar
-///   reference: kernel(KernelFamily::Hs), chosen once at run time (pfollow/detail/simd.hpp);
-///   PFOLLOW_FORCE_SCALAR forces the scalar one. Fully masked 64-pixel steps are skipped.
-///   Counting uses four interleaved sub-histograms; the bins are then
-///   float(count) / float(total), bit-identical to float(count / total in double) for totals below
-///   2^24 (double rounding of a quotient is innocuous since 53 >= 2 * 24 + 2), double otherwise.
+///   Ice Lake and later), else AVX2 (32 pixels a step, OpenCV's division tables rebuilt by exact
+///   float division), else the portable scalar reference: kernel(KernelFamily::Hs), chosen once
+///   at run time (pfollow/detail/simd.hpp); PFOLLOW_FORCE_SCALAR forces the scalar one. Fully
+///   masked steps are skipped. Counting uses four interleaved sub-histograms (the AVX2 kernel
+///   counts each step's pixels during the next step); the bins are then float(count) /
+///   float(total), bit-identical to float(count / total in double) for totals below 2^24 (double
+///   rounding of a quotient is innocuous since 53 >= 2 * 24 + 2), double otherwise.
 ///
 /// Illumination-robust option (off by default; not in the paper):
 /// - Achromatic value bins (v_bins > 0, after Perez, Hue, Vermaak, Gangnet, "Color-based

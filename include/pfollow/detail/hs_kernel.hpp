@@ -6,8 +6,14 @@
 /// Four implementations with identical output (tested on all 2^24 colours against OpenCV, random
 /// rows of every length 1..200 and more, with and without mask, gating, RGB and BGR):
 /// - hs_bins_row_scalar: the portable reference, detail::rgb_to_hsv8 and look-up tables per pixel.
-/// - hs_bins_row_avx2 (x86 AVX2, 16 pixels a step): OpenCV's integer formulas in 32-bit lanes, the
-///   division tables and the hue-bin table read with vpgatherdd.
+/// - hs_bins_row_avx2 (x86 AVX2, 32 pixels a step, no table read per pixel): the channels
+///   deinterleaved by byte blends and pshufb, V and diff in bytes, h' = x + k diff - y in 16-bit
+///   lanes (vpmaddubsw), OpenCV's division tables rebuilt exactly by float division
+///   (sdiv[V] = round((255 << 12) / V), hdiv[diff] = round((30 << 12) / diff), vcvtps2dq; see
+///   hs_round_quotient_avx2) and the fixed-point products in 32-bit lanes, the bins in 16-bit
+///   lanes with the hue bin as (H h_mul) >> 16, a multiplier found and checked at table build
+///   (hs_hue_multiplier; h_offset read with vpgatherdd for tables that have none). Needs the
+///   default MXCSR rounding (to nearest): it runs the scalar reference otherwise.
 /// - hs_bins_row_avx512 (x86 AVX-512 F + BW + VBMI, 64 pixels a step): the channels deinterleaved
 ///   with vpermi2b, every 256-entry byte table looked up in registers (two vpermi2b and a blend),
 ///   the fixed-point products in 16-bit lanes (even and odd pixels in the low and high bytes of the
@@ -16,8 +22,11 @@
 /// - hs_bins_row_neon (AArch64 Neon, 16 pixels a step): OpenCV's integer formulas in 32-bit lanes,
 ///   every table (the bytes of the division tables, the bin tables) read with vqtbl4q / vqtbx4q.
 /// The hs_bins_rows_* forms take several rows at once (same multiset of indices, any order); the
-/// AVX-512 one packs the short tails (width % 64 <= 21 pixels) of several rows into one step, which
-/// matters for narrow regions such as 80 x 120 clothing boxes.
+/// AVX-512 one packs the short tails (width % 64 <= 21 pixels) of several rows into one step, the
+/// AVX2 one the last 16 pixels of two rows (width % 32 <= 16), which matters for narrow regions
+/// such as 80 x 120 clothing boxes. hs_count_rows_with() / hs_count_rows() count the indices into
+/// four interleaved sub-histograms (HsCounters); the AVX2 form counts each step's indices during
+/// the next step (hs_count_rows_avx2), so that the scalar increments overlap the vector work.
 /// On GCC and Clang for x86 both SIMD kernels are always compiled (function target attributes), so
 /// one test binary compares all of them on any build; call a SIMD kernel only when the CPU runs it
 /// (kernel_available(KernelFamily::Hs, ...)). hs_bins_row() / hs_bins_rows() are the ones the
