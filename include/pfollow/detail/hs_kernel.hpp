@@ -314,7 +314,7 @@ PFOLLOW_HS_AVX2 inline __m256i hs_channel_avx2(__m256i a0, __m256i a1, __m256i a
 /// during the next step.
 struct HsCountState {
   HsCounters counters;
-  std::array<std::uint16_t*, 2> buffer{};  ///< 40 entries each
+  std::array<std::uint16_t*, 2> buffer{};  ///< room for 32 entries each
   std::uint16_t* pending = nullptr;        ///< indices not counted yet
   int pending_n = 0;
 };
@@ -482,7 +482,7 @@ PFOLLOW_HS_AVX2 inline void hs_load96_avx2(const std::uint8_t* p, __m256i& a0, _
 
 /// One 32-pixel step on the blocks a0, a1, a2 of hs_channel_avx2: writes the indices of the
 /// pixels set in `live` (bit i: pixel i, ascending) to o and returns the new end (o has room for
-/// 40 more); kCount: counts them into c.count (the pending indices of the step before, then these
+/// 32 more); kCount: counts them into c.count (the pending indices of the step before, then these
 /// are pending) and returns its other buffer.
 template <bool kMul, bool kGate, bool kCount>
 PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) std::uint16_t* hs_step_avx2(
