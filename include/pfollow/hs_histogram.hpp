@@ -40,12 +40,13 @@
 /// - Speed: the per-pixel work (HSV, bins, gating, mask) is one of three kernels of
 ///   detail/hs_kernel.hpp with identical results (all 2^24 colours and every row length tested):
 ///   AVX-512 (BW + VBMI: table look-ups in registers, 64 pixels a step) when the CPU has it (Zen 4,
-///   Ice Lake and later), else AVX2 (16 pixels a step, gathers), else the portable scalar
-///   reference: kernel(KernelFamily::Hs), chosen once at run time (pfollow/detail/simd.hpp);
-///   PFOLLOW_FORCE_SCALAR forces the scalar one. Fully masked 64-pixel steps are skipped.
-///   Counting uses four interleaved sub-histograms; the bins are then
-///   float(count) / float(total), bit-identical to float(count / total in double) for totals below
-///   2^24 (double rounding of a quotient is innocuous since 53 >= 2 * 24 + 2), double otherwise.
+///   Ice Lake and later), else AVX2 (32 pixels a step, OpenCV's division tables rebuilt by exact
+///   float division), else the portable scalar reference: kernel(KernelFamily::Hs), chosen once
+///   at run time (pfollow/detail/simd.hpp); PFOLLOW_FORCE_SCALAR forces the scalar one. Fully
+///   masked steps are skipped. Counting uses four interleaved sub-histograms (the AVX2 kernel
+///   counts each step's pixels during the next step); the bins are then float(count) /
+///   float(total), bit-identical to float(count / total in double) for totals below 2^24 (double
+///   rounding of a quotient is innocuous since 53 >= 2 * 24 + 2), double otherwise.
 ///
 /// Illumination-robust option (off by default; not in the paper):
 /// - Achromatic value bins (v_bins > 0, after Perez, Hue, Vermaak, Gangnet, "Color-based
@@ -85,7 +86,6 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
 #include <limits>
 #include <optional>
 #include <vector>
@@ -516,6 +516,7 @@ class HsHistogrammer {
       tables_.h_offset[k] = hb < 0 ? n : hb * c.s_bins;
       tables_.s_bin[k] = static_cast<std::uint8_t>(sb);
     }
+    tables_.h_mul = detail::hs_hue_multiplier(tables_);
   }
 
   // cv::equalizeHist's table of a 256-bin histogram (sum total > 0), blended with the identity.
@@ -623,49 +624,39 @@ class HsHistogrammer {
   void accumulate_counts(const Scan& sc, HsHistogram& out) const noexcept {
     constexpr int kSlots = kMaxHsBins + kMaxHsSatBins;
     std::array<std::uint32_t, kSlots> counts;
-    std::array<std::uint16_t, detail::kHsRowBuffer> idx;
     const int n = config_.h_bins * config_.s_bins;
     const int stride = n + 1;
     const std::ptrdiff_t step = 4 * stride <= kSlots ? stride : 0;  // 0: one histogram (n > 1039)
     std::fill(counts.begin(), counts.begin() + (step != 0 ? 4 * stride : stride), 0u);
     std::uint32_t* c0 = counts.data();
-    std::uint32_t* c1 = c0 + step;
-    std::uint32_t* c2 = c1 + step;
-    std::uint32_t* c3 = c2 + step;
-    auto add = [&](int k) noexcept {
-      int i = 0;
-      for (; i + 4 <= k; i += 4) {
-        std::uint64_t four;  // one load for four indices
-        std::memcpy(&four, idx.data() + i, sizeof four);
-        ++c0[four & 0xFFFFu];
-        ++c1[(four >> 16) & 0xFFFFu];
-        ++c2[(four >> 32) & 0xFFFFu];
-        ++c3[four >> 48];
-      }
-      for (; i < k; ++i) ++c0[idx[static_cast<std::size_t>(i)]];
-    };
+    const detail::HsCounters sub{{c0, c0 + step, c0 + 2 * step, c0 + 3 * step}};
     if (sc.w.width <= detail::kHsRowChunk) {
-      // Several short rows per kernel call (the AVX-512 kernel packs their tails together).
+      // Several short rows per kernel call (the AVX-512 kernel packs their tails together; the
+      // AVX2 one counts each step's indices during the next step).
       const int batch = detail::kHsRowChunk / sc.w.width;
       for (int j = 0; j < sc.w.height; j += batch) {
         const int rows = std::min(batch, sc.w.height - j);
-        add(detail::hs_bins_rows(sc.row(j), sc.stride, sc.w.width, rows, sc.bgr, sc.mask_row(j),
-                                 sc.mask_stride, tables_, idx.data()));
+        detail::hs_count_rows(sc.row(j), sc.stride, sc.w.width, rows, sc.bgr, sc.mask_row(j),
+                              sc.mask_stride, tables_, sub);
       }
     } else {
+      std::array<std::uint16_t, detail::kHsRowBuffer> idx;
       for (int j = 0; j < sc.w.height; ++j) {
         const std::uint8_t* p = sc.row(j);
         const std::uint8_t* m = sc.mask_row(j);
         for (int x0 = 0; x0 < sc.w.width; x0 += detail::kHsRowChunk) {
           const int len = std::min(detail::kHsRowChunk, sc.w.width - x0);
-          add(detail::hs_bins_row(p + static_cast<std::ptrdiff_t>(x0) * 3, len, sc.bgr,
-                                  m != nullptr ? m + x0 : nullptr, tables_, idx.data()));
+          detail::hs_count_indices(
+              idx.data(),
+              detail::hs_bins_row(p + static_cast<std::ptrdiff_t>(x0) * 3, len, sc.bgr,
+                                  m != nullptr ? m + x0 : nullptr, tables_, idx.data()),
+              sub);
         }
       }
     }
     std::int64_t total = 0;
     for (int k = 0; k < n; ++k) {
-      if (step != 0) c0[k] += c1[k] + c2[k] + c3[k];
+      if (step != 0) c0[k] += c0[k + step] + c0[k + 2 * step] + c0[k + 3 * step];
       total += c0[k];
     }
     out.pixel_count = total;

@@ -6,8 +6,14 @@
 /// Four implementations with identical output (tested on all 2^24 colours against OpenCV, random
 /// rows of every length 1..200 and more, with and without mask, gating, RGB and BGR):
 /// - hs_bins_row_scalar: the portable reference, detail::rgb_to_hsv8 and look-up tables per pixel.
-/// - hs_bins_row_avx2 (x86 AVX2, 16 pixels a step): OpenCV's integer formulas in 32-bit lanes, the
-///   division tables and the hue-bin table read with vpgatherdd.
+/// - hs_bins_row_avx2 (x86 AVX2, 32 pixels a step, no table read per pixel): the channels
+///   deinterleaved by byte blends and pshufb, V and diff in bytes, h' = x + k diff - y in 16-bit
+///   lanes (vpmaddubsw), OpenCV's division tables rebuilt exactly by float division
+///   (sdiv[V] = round((255 << 12) / V), hdiv[diff] = round((30 << 12) / diff), vcvtps2dq; see
+///   hs_round_quotient_avx2) and the fixed-point products in 32-bit lanes, the bins in 16-bit
+///   lanes with the hue bin as (H h_mul) >> 16, a multiplier found and checked at table build
+///   (hs_hue_multiplier; h_offset read with vpgatherdd for tables that have none). Needs the
+///   default MXCSR rounding (to nearest): it runs the scalar reference otherwise.
 /// - hs_bins_row_avx512 (x86 AVX-512 F + BW + VBMI, 64 pixels a step): the channels deinterleaved
 ///   with vpermi2b, every 256-entry byte table looked up in registers (two vpermi2b and a blend),
 ///   the fixed-point products in 16-bit lanes (even and odd pixels in the low and high bytes of the
@@ -16,8 +22,11 @@
 /// - hs_bins_row_neon (AArch64 Neon, 16 pixels a step): OpenCV's integer formulas in 32-bit lanes,
 ///   every table (the bytes of the division tables, the bin tables) read with vqtbl4q / vqtbx4q.
 /// The hs_bins_rows_* forms take several rows at once (same multiset of indices, any order); the
-/// AVX-512 one packs the short tails (width % 64 <= 21 pixels) of several rows into one step, which
-/// matters for narrow regions such as 80 x 120 clothing boxes.
+/// AVX-512 one packs the short tails (width % 64 <= 21 pixels) of several rows into one step, the
+/// AVX2 one the last 16 pixels of two rows (width % 32 <= 16), which matters for narrow regions
+/// such as 80 x 120 clothing boxes. hs_count_rows_with() / hs_count_rows() count the indices into
+/// four interleaved sub-histograms (HsCounters); the AVX2 form counts each step's indices during
+/// the next step (hs_count_rows_avx2), so that the scalar increments overlap the vector work.
 /// On GCC and Clang for x86 both SIMD kernels are always compiled (function target attributes), so
 /// one test binary compares all of them on any build; call a SIMD kernel only when the CPU runs it
 /// (kernel_available(KernelFamily::Hs, ...)). hs_bins_row() / hs_bins_rows() are the ones the
@@ -62,10 +71,62 @@ struct HsKernelTables {
   alignas(64) std::array<std::int32_t, 256> h_offset{};  ///< h_bin * s_bins; trash for H >= 180
   alignas(64) std::array<std::uint8_t, 256> s_bin{};  ///< saturation bin of S = (S * s_bins) >> 8
   int s_bins = 1;                                     ///< saturation bins
+  /// hue bin = (H h_mul) >> 16 for every H < 180, with h_offset = hue bin * s_bins there (0: no
+  /// such multiplier; hs_hue_multiplier() finds it; the AVX2 kernel then reads h_offset)
+  std::uint16_t h_mul = 0;
   int trash = 0;  ///< index given to gated pixels (= h_bins * s_bins: one past the last bin)
   int s_min = 0;  ///< gating: S < s_min -> trash
   int v_min = 0;  ///< gating: V < v_min -> trash
 };
+
+/// The multiplier of HsKernelTables::h_mul for tables t (h_bin, h_offset, s_bins set): the
+/// smallest m in [1, 65535] with (H m) >> 16 == h_bin[H] and h_offset[H] == h_bin[H] * s_bins for
+/// every H < 180, or 0 when there is none. Each H > 0 bounds m to
+/// [ceil(2^16 h_bin[H] / H), ceil(2^16 (h_bin[H] + 1) / H) - 1]; the intersection is checked again
+/// pixel value by pixel value.
+[[nodiscard]] inline std::uint16_t hs_hue_multiplier(const HsKernelTables& t) noexcept {
+  std::int64_t lo = 1;
+  std::int64_t hi = 65535;
+  for (std::int64_t h = 0; h < 180; ++h) {
+    const std::int64_t b = t.h_bin[static_cast<std::size_t>(h)];
+    if (t.h_offset[static_cast<std::size_t>(h)] != b * t.s_bins) return 0;
+    if (h == 0) {
+      if (b != 0) return 0;
+      continue;
+    }
+    lo = std::max(lo, (b * 65536 + h - 1) / h);
+    hi = std::min(hi, ((b + 1) * 65536 + h - 1) / h - 1);
+  }
+  if (lo > hi) return 0;
+  for (std::int64_t h = 0; h < 180; ++h) {
+    if (((h * lo) >> 16) != t.h_bin[static_cast<std::size_t>(h)]) return 0;
+  }
+  return static_cast<std::uint16_t>(lo);
+}
+
+/// Four interleaved sub-histograms of flat bin indices (they may be the same one): index i of a
+/// run goes to c[i % 4] (the caller adds them up). Interleaving keeps runs of one bin from waiting
+/// on store-to-load forwarding.
+struct HsCounters {
+  std::array<std::uint32_t*, 4> c{};
+};
+
+/// Counts the n indices at ix into k (one load per index: unpacking four from one 64-bit load
+/// costs more ALU work than the loads it saves).
+inline void hs_count_indices(const std::uint16_t* ix, int n, const HsCounters& k) noexcept {
+  std::uint32_t* const c0 = k.c[0];
+  std::uint32_t* const c1 = k.c[1];
+  std::uint32_t* const c2 = k.c[2];
+  std::uint32_t* const c3 = k.c[3];
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    ++c0[ix[i]];
+    ++c1[ix[i + 1]];
+    ++c2[ix[i + 2]];
+    ++c3[ix[i + 3]];
+  }
+  for (; i < n; ++i) ++c0[ix[i]];
+}
 
 /// Reference kernel. Writes the flat bin index (h_bin * s_bins + s_bin, or t.trash when gated) of
 /// each pixel of the row px[0 .. 3 width) (bytes R, G, B, or B, G, R when bgr) to out[0 .. width)
@@ -117,9 +178,6 @@ struct HsSplitTables {
   /// the first two 64-byte blocks (lo) or, when 3 i + c >= 128, the last two (hi, minus 64).
   alignas(64) std::array<std::array<std::uint8_t, 64>, 3> deint_lo{};
   alignas(64) std::array<std::array<std::uint8_t, 64>, 3> deint_hi{};
-  /// pshufb masks of the AVX2 kernel: channel c of 16 pixels from the 16-byte block blk of 48 bytes
-  /// at shuf[c][16 blk ..] (0x80 = zero).
-  alignas(16) std::array<std::array<std::uint8_t, 48>, 3> shuf{};
   /// vpermt2b indices: 16-bit lanes lo | hi << 8 of the even (word_even) or odd (word_odd) byte
   /// lanes of two byte vectors lo, hi.
   alignas(64) std::array<std::uint8_t, 64> word_even{};
@@ -165,13 +223,6 @@ struct HsSplitTables {
       t.deint_lo[c][i] = static_cast<std::uint8_t>(byte & 127);
       t.deint_hi[c][i] = static_cast<std::uint8_t>((byte - 64) & 127);
     }
-    for (std::size_t blk = 0; blk < 3; ++blk) {
-      for (std::size_t i = 0; i < 16; ++i) {
-        const std::size_t byte = 3 * i + c;
-        const bool here = byte >= 16 * blk && byte < 16 * blk + 16;
-        t.shuf[c][16 * blk + i] = static_cast<std::uint8_t>(here ? byte - 16 * blk : 0x80);
-      }
-    }
   }
   return t;
 }
@@ -193,41 +244,348 @@ inline constexpr HsSplitTables kHsSplitTables = make_hs_split_tables();
 #define PFOLLOW_UNROLL_2 _Pragma("GCC unroll 2")
 #define PFOLLOW_HS_AVX512 __attribute__((target("avx512f,avx512bw,avx512vbmi")))
 
-/// Channel c (0, 1, 2) of 16 interleaved pixels held in three 16-byte blocks.
-PFOLLOW_HS_AVX2 inline __m128i hs_channel_avx2(__m128i a0, __m128i a1, __m128i a2,
-                                               std::size_t c) noexcept {
-  const std::uint8_t* s = kHsSplitTables.shuf[c].data();
-  const __m128i x = _mm_shuffle_epi8(a0, _mm_load_si128(reinterpret_cast<const __m128i*>(s)));
-  const __m128i y = _mm_shuffle_epi8(a1, _mm_load_si128(reinterpret_cast<const __m128i*>(s + 16)));
-  const __m128i z = _mm_shuffle_epi8(a2, _mm_load_si128(reinterpret_cast<const __m128i*>(s + 32)));
-  return _mm_or_si128(_mm_or_si128(x, y), z);
+/// The SSE rounding mode (MXCSR) is round to nearest, the default, which the AVX2 kernel's float
+/// quotients need (it runs the scalar reference otherwise).
+[[nodiscard]] inline bool hs_mxcsr_round_to_nearest() noexcept {
+  return (_mm_getcsr() & 0x6000u) == 0;  // rounding control bits 13-14
 }
 
-/// Bin indices of 8 pixels (R, G, B in 32-bit lanes), OpenCV's formulas of detail/hsv.hpp.
-PFOLLOW_HS_AVX2 inline __m256i hs_bins8_avx2(__m256i r, __m256i g, __m256i b,
-                                             const HsKernelTables& t) noexcept {
-  const __m256i half = _mm256_set1_epi32(1 << (kHsvShift - 1));
-  const __m256i v = _mm256_max_epi32(_mm256_max_epi32(r, g), b);
-  const __m256i diff = _mm256_sub_epi32(v, _mm256_min_epi32(_mm256_min_epi32(r, g), b));
-  const __m256i sdiv = _mm256_i32gather_epi32(kHsvDivTables.sdiv.data(), v, 4);
-  const __m256i s =
-      _mm256_srli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(diff, sdiv), half), kHsvShift);
-  const __m256i vr = _mm256_cmpeq_epi32(v, r);
-  const __m256i vg = _mm256_cmpeq_epi32(v, g);
-  const __m256i d2 = _mm256_add_epi32(diff, diff);
-  const __m256i not_g = _mm256_add_epi32(_mm256_sub_epi32(r, g), _mm256_add_epi32(d2, d2));
-  const __m256i at_g = _mm256_add_epi32(_mm256_sub_epi32(b, r), d2);
-  __m256i hp = _mm256_blendv_epi8(not_g, at_g, vg);
-  hp = _mm256_blendv_epi8(hp, _mm256_sub_epi32(g, b), vr);
-  const __m256i hdiv = _mm256_i32gather_epi32(kHsvDivTables.hdiv180.data(), diff, 4);
-  __m256i h = _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(hp, hdiv), half), kHsvShift);
-  h = _mm256_add_epi32(
-      h, _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), h), _mm256_set1_epi32(180)));
-  const __m256i sb = _mm256_srli_epi32(_mm256_mullo_epi32(s, _mm256_set1_epi32(t.s_bins)), 8);
-  const __m256i idx = _mm256_add_epi32(_mm256_i32gather_epi32(t.h_offset.data(), h, 4), sb);
-  const __m256i gated = _mm256_or_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(t.s_min), s),
-                                        _mm256_cmpgt_epi32(_mm256_set1_epi32(t.v_min), v));
-  return _mm256_blendv_epi8(idx, _mm256_set1_epi32(t.trash), gated);
+/// pshufb tables of the AVX2 kernel (both 128-bit lanes alike).
+struct HsAvx2Tables {
+  /// Channel deinterleave of 16 pixels a lane from the blocks a0, a1, a2 of their 48 bytes (bytes
+  /// 0-15, 16-31, 32-47): byte p of a_k belongs to channel (p + k) % 3, so channel c takes a_k
+  /// where p % 3 == (c - k) % 3, blended by residue[r] (0xFF where p % 3 == r), then put in pixel
+  /// order by order[c] (pixel i: position (3 i + c) % 16).
+  alignas(32) std::array<std::array<std::uint8_t, 32>, 3> residue{};
+  alignas(32) std::array<std::array<std::uint8_t, 32>, 3> order{};
+  /// dword[2 h + e]: bytes 8 h + e, 8 h + e + 2, 8 h + e + 4, 8 h + e + 6 of each lane to 32-bit
+  /// lanes (h = 0, 1; e = 0, 1)
+  alignas(32) std::array<std::array<std::uint8_t, 32>, 4> dword{};
+  /// compress[m]: the 16-bit lanes i of 8 with bit i of m set, moved to the front in order
+  alignas(16) std::array<std::array<std::uint8_t, 16>, 256> compress{};
+};
+
+[[nodiscard]] constexpr HsAvx2Tables make_hs_avx2_tables() noexcept {
+  HsAvx2Tables t{};
+  for (std::size_t lane = 0; lane < 2; ++lane) {
+    for (std::size_t c = 0; c < 3; ++c) {
+      for (std::size_t i = 0; i < 16; ++i) {
+        t.residue[c][16 * lane + i] = static_cast<std::uint8_t>(i % 3 == c ? 0xFF : 0);
+        t.order[c][16 * lane + i] = static_cast<std::uint8_t>((3 * i + c) % 16);
+      }
+    }
+    for (std::size_t k = 0; k < 4; ++k) {
+      for (std::size_t j = 0; j < 16; ++j) {
+        const std::size_t byte = 8 * (k / 2) + k % 2 + 2 * (j / 4);
+        t.dword[k][16 * lane + j] = static_cast<std::uint8_t>(j % 4 == 0 ? byte : 0x80);
+      }
+    }
+  }
+  for (std::size_t m = 0; m < 256; ++m) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < 8; ++i) {
+      if (((m >> i) & 1) == 0) continue;
+      t.compress[m][2 * n] = static_cast<std::uint8_t>(2 * i);
+      t.compress[m][2 * n + 1] = static_cast<std::uint8_t>(2 * i + 1);
+      ++n;
+    }
+    for (std::size_t j = 2 * n; j < 16; ++j) t.compress[m][j] = 0x80;
+  }
+  return t;
+}
+
+inline constexpr HsAvx2Tables kHsAvx2Tables = make_hs_avx2_tables();
+
+PFOLLOW_HS_AVX2 inline __m256i hs_load32_avx2(const std::array<std::uint8_t, 32>& a) noexcept {
+  return _mm256_load_si256(reinterpret_cast<const __m256i*>(a.data()));
+}
+
+/// Channel c (0, 1, 2) of 32 pixels: lane l of a0, a1, a2 holds bytes 0-15, 16-31, 32-47 of the
+/// 16 pixels of lane l.
+PFOLLOW_HS_AVX2 inline __m256i hs_channel_avx2(__m256i a0, __m256i a1, __m256i a2,
+                                               std::size_t c) noexcept {
+  const HsAvx2Tables& at = kHsAvx2Tables;
+  const __m256i x = _mm256_blendv_epi8(a0, a1, hs_load32_avx2(at.residue[(c + 2) % 3]));
+  const __m256i y = _mm256_blendv_epi8(x, a2, hs_load32_avx2(at.residue[(c + 1) % 3]));
+  return _mm256_shuffle_epi8(y, hs_load32_avx2(at.order[c]));
+}
+
+/// State of the AVX2 counting form: a step's indices go to one of two buffers and are counted
+/// during the next step.
+struct HsCountState {
+  HsCounters counters;
+  std::array<std::uint16_t*, 2> buffer{};  ///< room for 32 entries each
+  std::uint16_t* pending = nullptr;        ///< indices not counted yet
+  int pending_n = 0;
+};
+
+/// The per-configuration values and the constants of the AVX2 kernel, set once a call (the
+/// compiler may not keep them in registers itself: every vector store might alias the tables).
+struct HsAvx2Params {
+  __m256i s_bins;     ///< 16-bit lanes
+  __m256i s_bins256;  ///< s_bins << 8, 16-bit lanes
+  __m256i h_mul;      ///< 16-bit lanes
+  __m256i s_min;      ///< clamped to [0, 256] (S, V <= 255), 16-bit lanes
+  __m256i v_min;
+  __m256i trash;
+  __m256i one8;    ///< 1 in bytes
+  __m256i two8;    ///< 2 in bytes
+  __m256i four8;   ///< 4 in bytes
+  __m256i k180;    ///< 180 in 16-bit lanes
+  __m256i half32;  ///< 2048 in 32-bit lanes
+  __m256 s_num;    ///< 255 << 12
+  __m256 h_num;    ///< 30 << 12
+  __m256i even16;  ///< 1 in 32-bit lanes: vpmaddwd by it sign-extends the even 16-bit lanes
+  __m256i odd16;   ///< 1 << 16 in 32-bit lanes: the same for the odd 16-bit lanes
+  HsCountState* count = nullptr;  ///< the counting form's state (kCount)
+};
+
+PFOLLOW_HS_AVX2 inline HsAvx2Params hs_avx2_params(const HsKernelTables& t) noexcept {
+  const auto clamp256 = [](int x) { return static_cast<short>(x < 0 ? 0 : x > 256 ? 256 : x); };
+  HsAvx2Params c;
+  c.s_bins = _mm256_set1_epi16(static_cast<short>(t.s_bins));
+  c.s_bins256 = _mm256_set1_epi16(static_cast<short>(t.s_bins << 8));
+  c.h_mul = _mm256_set1_epi16(static_cast<short>(t.h_mul));
+  c.s_min = _mm256_set1_epi16(clamp256(t.s_min));
+  c.v_min = _mm256_set1_epi16(clamp256(t.v_min));
+  c.trash = _mm256_set1_epi16(static_cast<short>(t.trash));
+  c.one8 = _mm256_set1_epi8(1);
+  c.two8 = _mm256_set1_epi8(2);
+  c.four8 = _mm256_set1_epi8(4);
+  c.k180 = _mm256_set1_epi16(180);
+  c.half32 = _mm256_set1_epi32(1 << (kHsvShift - 1));
+  c.s_num = _mm256_set1_ps(static_cast<float>(255 << kHsvShift));
+  c.h_num = _mm256_set1_ps(static_cast<float>(30 << kHsvShift));
+  c.even16 = _mm256_set1_epi32(1);
+  c.odd16 = _mm256_set1_epi32(1 << 16);
+  return c;
+}
+
+/// round(num / x) in 32-bit lanes for x in 1..255 (OpenCV's sdiv, num = 255 << 12, and hdiv180,
+/// num = (180 << 12) / 6 = 30 << 12, detail/hsv.hpp), exact in the default rounding mode (round
+/// to nearest, hs_mxcsr_round_to_nearest()): the float quotient q is correctly rounded (relative
+/// error <= 2^-24); no exact quotient num / x is a half-integer (num has 12 or 13 factors of 2, x
+/// at most 7) and each lies at least 1 / (2 x) from one, more than num / x 2^-24 (num < 2^23); so
+/// vcvtps2dq (to nearest) gives the rounded quotient.
+PFOLLOW_HS_AVX2 inline __m256i hs_round_quotient_avx2(__m256 num, __m256i x) noexcept {
+  return _mm256_cvtps_epi32(_mm256_div_ps(num, _mm256_cvtepi32_ps(x)));
+}
+
+/// S and H (OpenCV's formulas of detail/hsv.hpp) of 8 pixels before the final shift, in 32-bit
+/// lanes: ps = diff sdiv[V] + 2048 (< 2^20), ph = h' hdiv[diff] + 2048 (|ph| < 2^20), from the
+/// divisors V and diff with 0 replaced by 1 (whose quotient a zero diff or h' then multiplies),
+/// diff and h'.
+PFOLLOW_HS_AVX2 inline void hs_sh8_avx2(__m256i v_div, __m256i d_div, __m256i diff, __m256i hp,
+                                        const HsAvx2Params& c, __m256i& ps, __m256i& ph) noexcept {
+  const __m256i sdiv = hs_round_quotient_avx2(c.s_num, v_div);
+  const __m256i hdiv = hs_round_quotient_avx2(c.h_num, d_div);
+  ps = _mm256_add_epi32(_mm256_mullo_epi32(diff, sdiv), c.half32);
+  ph = _mm256_add_epi32(_mm256_mullo_epi32(hp, hdiv), c.half32);
+}
+
+/// Bin indices of 32 pixels (channels r, g, b, bytes; lane l holds pixels 16 l .. 16 l + 15):
+/// pixels 0-7 | 16-23 to idx0, 8-15 | 24-31 to idx1, 16-bit lanes. kMul: the hue bin is (H h_mul)
+/// >> 16 (HsKernelTables::h_mul != 0), else h_offset is read with vpgatherdd. kGate: s_min or v_min
+/// is above 0 (else no pixel is gated).
+template <bool kMul, bool kGate>
+PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) void hs_bins32_avx2(
+    __m256i r, __m256i g, __m256i b, const HsAvx2Params& c, const HsKernelTables& t, __m256i& idx0,
+    __m256i& idx1) noexcept {
+  const HsAvx2Tables& at = kHsAvx2Tables;
+  const __m256i zero = _mm256_setzero_si256();
+  const __m256i one8 = c.one8;
+  const __m256i v = _mm256_max_epu8(_mm256_max_epu8(r, g), b);
+  const __m256i diff = _mm256_sub_epi8(v, _mm256_min_epu8(_mm256_min_epu8(r, g), b));
+  const __m256i vr = _mm256_cmpeq_epi8(v, r);
+  const __m256i vg = _mm256_cmpeq_epi8(v, g);
+  // h' = x - y + k diff, (x, y, k) = (G, B, 0) if V == R, else (B, R, 2) if V == G, else (R, G, 4)
+  // (in [-255, 1275]); x + k diff by vpmaddubsw of the byte pairs (x, diff) and (1, k).
+  const __m256i x = _mm256_blendv_epi8(_mm256_blendv_epi8(r, b, vg), g, vr);
+  const __m256i y = _mm256_blendv_epi8(_mm256_blendv_epi8(g, r, vg), b, vr);
+  const __m256i k = _mm256_andnot_si256(vr, _mm256_blendv_epi8(c.four8, c.two8, vg));
+  const __m256i v_div = _mm256_max_epu8(v, one8);
+  const __m256i d_div = _mm256_max_epu8(diff, one8);
+  // Halves hx in 16-bit lanes: [0] pixels 0-7 | 16-23 (unpacklo), [1] pixels 8-15 | 24-31
+  // (unpackhi).
+  const __m256i hp[2] = {// NOLINT: std::array drops the vector type's attributes
+                         _mm256_sub_epi16(_mm256_maddubs_epi16(_mm256_unpacklo_epi8(x, diff),
+                                                               _mm256_unpacklo_epi8(one8, k)),
+                                          _mm256_unpacklo_epi8(y, zero)),
+                         _mm256_sub_epi16(_mm256_maddubs_epi16(_mm256_unpackhi_epi8(x, diff),
+                                                               _mm256_unpackhi_epi8(one8, k)),
+                                          _mm256_unpackhi_epi8(y, zero))};
+  __m256i res[2];  // NOLINT
+  PFOLLOW_UNROLL_2
+  for (int hx = 0; hx < 2; ++hx) {
+    // 32-bit lanes: the even 16-bit lanes of half hx (e), then the odd ones (o); the results go
+    // back to the 16-bit lanes they came from: the low half of x >> 12, the high half of x << 4
+    // (= (x >> 12) << 16 there, |x| < 2^20).
+    const __m256i dm_e = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx)]);
+    const __m256i dm_o = hs_load32_avx2(at.dword[static_cast<std::size_t>(2 * hx + 1)]);
+    __m256i ps_e;
+    __m256i ps_o;
+    __m256i ph_e;
+    __m256i ph_o;
+    hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_e), _mm256_shuffle_epi8(d_div, dm_e),
+                _mm256_shuffle_epi8(diff, dm_e), _mm256_madd_epi16(hp[hx], c.even16), c, ps_e,
+                ph_e);
+    hs_sh8_avx2(_mm256_shuffle_epi8(v_div, dm_o), _mm256_shuffle_epi8(d_div, dm_o),
+                _mm256_shuffle_epi8(diff, dm_o), _mm256_madd_epi16(hp[hx], c.odd16), c, ps_o, ph_o);
+    const __m256i s = _mm256_blend_epi16(_mm256_srli_epi32(ps_e, kHsvShift),  // S <= 255
+                                         _mm256_slli_epi32(ps_o, 4), 0xAA);
+    __m256i h = _mm256_blend_epi16(_mm256_srli_epi32(ph_e, kHsvShift),  // H in [-30, 180)
+                                   _mm256_slli_epi32(ph_o, 4), 0xAA);
+    h = _mm256_min_epu16(h, _mm256_add_epi16(h, c.k180));   // + 180 where negative
+    const __m256i sb = _mm256_mulhi_epu16(s, c.s_bins256);  // (S s_bins) >> 8
+    __m256i bin;
+    if constexpr (kMul) {
+      bin = _mm256_add_epi16(_mm256_mullo_epi16(_mm256_mulhi_epu16(h, c.h_mul), c.s_bins), sb);
+    } else {
+      const __m256i o_lo =
+          _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpacklo_epi16(h, zero), 4);
+      const __m256i o_hi =
+          _mm256_i32gather_epi32(t.h_offset.data(), _mm256_unpackhi_epi16(h, zero), 4);
+      bin = _mm256_add_epi16(_mm256_packus_epi32(o_lo, o_hi), sb);  // h_offset <= trash < 2^16
+    }
+    if constexpr (kGate) {
+      const __m256i v16 = hx == 0 ? _mm256_unpacklo_epi8(v, zero) : _mm256_unpackhi_epi8(v, zero);
+      const __m256i gated =
+          _mm256_or_si256(_mm256_cmpgt_epi16(c.s_min, s), _mm256_cmpgt_epi16(c.v_min, v16));
+      res[hx] = _mm256_blendv_epi8(bin, c.trash, gated);
+    } else {
+      res[hx] = bin;
+    }
+  }
+  idx0 = res[0];
+  idx1 = res[1];
+}
+
+/// 16 bytes at lo in lane 0, 16 at hi in lane 1.
+PFOLLOW_HS_AVX2 inline __m256i hs_load2x16_avx2(const std::uint8_t* lo,
+                                                const std::uint8_t* hi) noexcept {
+  return _mm256_inserti128_si256(
+      _mm256_castsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo))),
+      _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi)), 1);
+}
+
+/// 32 contiguous pixels at p (96 bytes) as hs_channel_avx2 takes them: three loads, two blends
+/// and one lane permutation.
+PFOLLOW_HS_AVX2 inline void hs_load96_avx2(const std::uint8_t* p, __m256i& a0, __m256i& a1,
+                                           __m256i& a2) noexcept {
+  const __m256i l0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  const __m256i l1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32));
+  const __m256i l2 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 64));
+  a0 = _mm256_blend_epi32(l0, l1, 0xF0);         // bytes 0-15 | 48-63
+  a1 = _mm256_permute2x128_si256(l0, l2, 0x21);  // bytes 16-31 | 64-79
+  a2 = _mm256_blend_epi32(l1, l2, 0xF0);         // bytes 32-47 | 80-95
+}
+
+/// One 32-pixel step on the blocks a0, a1, a2 of hs_channel_avx2: writes the indices of the
+/// pixels set in `live` (bit i: pixel i, ascending) to o and returns the new end (o has room for
+/// 32 more); kCount: counts them into c.count (the pending indices of the step before, then these
+/// are pending) and returns its other buffer.
+template <bool kMul, bool kGate, bool kCount>
+PFOLLOW_HS_AVX2 inline __attribute__((always_inline)) std::uint16_t* hs_step_avx2(
+    __m256i a0, __m256i a1, __m256i a2, bool bgr, std::uint32_t live, const HsAvx2Params& c,
+    const HsKernelTables& t, std::uint16_t* o) noexcept {
+  const __m256i c0 = hs_channel_avx2(a0, a1, a2, 0);
+  const __m256i c1 = hs_channel_avx2(a0, a1, a2, 1);
+  const __m256i c2 = hs_channel_avx2(a0, a1, a2, 2);
+  __m256i idx0;
+  __m256i idx1;
+  hs_bins32_avx2<kMul, kGate>(bgr ? c2 : c0, c1, bgr ? c0 : c2, c, t, idx0, idx1);
+  // Pixels 0-7, 8-15, 16-23, 24-31.
+  const __m128i q[4] = {_mm256_castsi256_si128(idx0), _mm256_castsi256_si128(idx1),  // NOLINT
+                        _mm256_extracti128_si256(idx0, 1), _mm256_extracti128_si256(idx1, 1)};
+  std::uint16_t* e = o;
+  if ((live & (live + 1)) == 0) {  // pixels 0 .. n-1 (always so without a mask)
+    for (int j = 0; j < 4; ++j) _mm_storeu_si128(reinterpret_cast<__m128i*>(o + 8 * j), q[j]);
+    e += popcount32(live);
+  } else {
+    for (int j = 0; j < 4; ++j) {
+      const std::uint32_t m = (live >> (8 * j)) & 255u;
+      const __m128i sel =
+          _mm_load_si128(reinterpret_cast<const __m128i*>(kHsAvx2Tables.compress[m].data()));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(e), _mm_shuffle_epi8(q[j], sel));
+      e += popcount32(m);
+    }
+  }
+  if constexpr (kCount) {
+    // Count the previous step's indices (stored long enough ago to be read without waiting on
+    // store forwarding), keep these for the next step, write the next ones to the other buffer.
+    HsCountState& st = *c.count;
+    hs_count_indices(st.pending, st.pending_n, st.counters);
+    st.pending = o;
+    st.pending_n = static_cast<int>(e - o);
+    return o == st.buffer[0] ? st.buffer[1] : st.buffer[0];
+  } else {
+    return e;
+  }
+}
+
+/// Mask bits of 32 (n = 32) or 16 (n = 16) mask bytes at m (bit i: m[i] != 0).
+PFOLLOW_HS_AVX2 inline std::uint32_t hs_mask_bits_avx2(const std::uint8_t* m, int n) noexcept {
+  if (n == 32) {
+    const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(m));
+    return ~static_cast<std::uint32_t>(
+        _mm256_movemask_epi8(_mm256_cmpeq_epi8(x, _mm256_setzero_si256())));
+  }
+  const __m128i x = _mm_loadu_si128(reinterpret_cast<const __m128i*>(m));
+  return ~static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(x, _mm_setzero_si128()))) &
+         0xFFFFu;
+}
+
+/// The AVX2 row kernel for one hue-bin form: 32-pixel steps; the last 1..31 pixels by a step over
+/// the row's last 32 pixels (width >= 32, the ones done before not counted again) or through a
+/// zero-padded copy.
+template <bool kMul, bool kGate, bool kCount>
+[[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_row_avx2_impl(const std::uint8_t* px, int width,
+                                                               bool bgr, const std::uint8_t* mask,
+                                                               const HsAvx2Params& c,
+                                                               const HsKernelTables& t,
+                                                               std::uint16_t* out) noexcept {
+  std::uint16_t* o = out;
+  int i = 0;
+  for (; i + 32 <= width; i += 32) {
+    const std::uint32_t live = mask != nullptr ? hs_mask_bits_avx2(mask + i, 32) : ~0u;
+    if (live == 0) continue;
+    __m256i a0;
+    __m256i a1;
+    __m256i a2;
+    hs_load96_avx2(px + static_cast<std::ptrdiff_t>(i) * 3, a0, a1, a2);
+    o = hs_step_avx2<kMul, kGate, kCount>(a0, a1, a2, bgr, live, c, t, o);
+  }
+  const int rest = width - i;
+  if (rest == 0) return static_cast<int>(o - out);
+  if (width >= 32) {
+    const int i0 = width - 32;
+    std::uint32_t live = ~0u << (32 - rest);
+    if (mask != nullptr) live &= hs_mask_bits_avx2(mask + i0, 32);
+    if (live != 0) {
+      __m256i a0;
+      __m256i a1;
+      __m256i a2;
+      hs_load96_avx2(px + static_cast<std::ptrdiff_t>(i0) * 3, a0, a1, a2);
+      o = hs_step_avx2<kMul, kGate, kCount>(a0, a1, a2, bgr, live, c, t, o);
+    }
+    return static_cast<int>(o - out);
+  }
+  std::uint32_t live = (1u << rest) - 1u;
+  if (mask != nullptr) {
+    std::uint32_t m = 0;
+    for (int k = 0; k < rest; ++k) m |= static_cast<std::uint32_t>(mask[k] != 0) << k;
+    live &= m;
+  }
+  if (live != 0) {
+    alignas(32) std::array<std::uint8_t, 96> tail_px{};
+    std::copy(px, px + 3 * rest, tail_px.begin());
+    __m256i a0;
+    __m256i a1;
+    __m256i a2;
+    hs_load96_avx2(tail_px.data(), a0, a1, a2);
+    o = hs_step_avx2<kMul, kGate, kCount>(a0, a1, a2, bgr, live, c, t, o);
+  }
+  return static_cast<int>(o - out);
 }
 
 /// AVX2 kernel, same contract and output as hs_bins_row_scalar. The CPU must support AVX2.
@@ -235,68 +593,121 @@ PFOLLOW_HS_AVX2 inline __m256i hs_bins8_avx2(__m256i r, __m256i g, __m256i b,
                                                           bool bgr, const std::uint8_t* mask,
                                                           const HsKernelTables& t,
                                                           std::uint16_t* out) noexcept {
+  if (!hs_mxcsr_round_to_nearest()) return hs_bins_row_scalar(px, width, bgr, mask, t, out);
+  const HsAvx2Params c = hs_avx2_params(t);
+  const bool gate = t.s_min > 0 || t.v_min > 0;
+  if (t.h_mul != 0) {
+    return gate ? hs_bins_row_avx2_impl<true, true, false>(px, width, bgr, mask, c, t, out)
+                : hs_bins_row_avx2_impl<true, false, false>(px, width, bgr, mask, c, t, out);
+  }
+  return gate ? hs_bins_row_avx2_impl<false, true, false>(px, width, bgr, mask, c, t, out)
+              : hs_bins_row_avx2_impl<false, false, false>(px, width, bgr, mask, c, t, out);
+}
+
+/// The AVX2 rows kernel for one hue-bin form (hs_bins_rows_avx2).
+template <bool kMul, bool kGate, bool kCount>
+[[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_rows_avx2_impl(
+    const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows, bool bgr,
+    const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsAvx2Params& c,
+    const HsKernelTables& t, std::uint16_t* out) noexcept {
+  const int full = width / 32 * 32;
+  const int tail = width - full;
   std::uint16_t* o = out;
-  alignas(32) std::array<std::uint16_t, 16> tmp;
-  alignas(16) std::array<std::uint8_t, 48> tail_px{};
-  for (int i = 0; i < width; i += 16) {
-    const int n = width - i < 16 ? width - i : 16;
-    std::uint64_t live = n == 16 ? 0xFFFFu : (std::uint64_t{1} << n) - 1;
+  const auto mask_row = [&](int j) { return mask != nullptr ? mask + j * mask_stride : nullptr; };
+  if (tail == 0 || tail > 16 || width < 16 || rows == 1) {
+    for (int j = 0; j < rows; ++j)
+      o += hs_bins_row_avx2_impl<kMul, kGate, kCount>(px + j * stride, width, bgr, mask_row(j), c,
+                                                      t, o);
+    return static_cast<int>(o - out);
+  }
+  // The last 16 pixels of rows j and j + 1 (of which the last `tail` are not done yet) in one
+  // step, lanes 0 and 1.
+  const std::uint32_t tail_bits = (0xFFFFu << (16 - tail)) & 0xFFFFu;
+  const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(width - 16) * 3;
+  for (int j = 0; j < rows; j += 2) {
+    const bool pair = j + 1 < rows;
+    const std::uint8_t* row0 = px + j * stride;
+    const std::uint8_t* row1 = pair ? row0 + stride : row0;
+    if (full > 0) {
+      o += hs_bins_row_avx2_impl<kMul, kGate, kCount>(row0, full, bgr, mask_row(j), c, t, o);
+      if (pair)
+        o += hs_bins_row_avx2_impl<kMul, kGate, kCount>(row1, full, bgr, mask_row(j + 1), c, t, o);
+    }
+    std::uint32_t live = tail_bits | (pair ? tail_bits << 16 : 0u);
     if (mask != nullptr) {
-      std::uint64_t m = 0;
-      if (n == 16) {
-        const __m128i mk = _mm_loadu_si128(reinterpret_cast<const __m128i*>(mask + i));
-        m = ~static_cast<std::uint64_t>(
-                _mm_movemask_epi8(_mm_cmpeq_epi8(mk, _mm_setzero_si128()))) &
-            0xFFFFu;
-      } else {
-        for (int k = 0; k < n; ++k) m |= static_cast<std::uint64_t>(mask[i + k] != 0) << k;
-      }
+      std::uint32_t m = hs_mask_bits_avx2(mask_row(j) + width - 16, 16);
+      if (pair) m |= hs_mask_bits_avx2(mask_row(j + 1) + width - 16, 16) << 16;
       live &= m;
-      if (live == 0) continue;
     }
-    const std::uint8_t* p = px + static_cast<std::ptrdiff_t>(i) * 3;
-    if (n < 16) {
-      tail_px.fill(0);
-      for (int k = 0; k < 3 * n; ++k) tail_px[static_cast<std::size_t>(k)] = p[k];
-      p = tail_px.data();
-    }
-    const __m128i a0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
-    const __m128i a1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16));
-    const __m128i a2 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32));
-    const __m128i c0 = hs_channel_avx2(a0, a1, a2, 0);
-    const __m128i c1 = hs_channel_avx2(a0, a1, a2, 1);
-    const __m128i c2 = hs_channel_avx2(a0, a1, a2, 2);
-    const __m128i r8 = bgr ? c2 : c0;
-    const __m128i b8 = bgr ? c0 : c2;
-    const __m256i lo = hs_bins8_avx2(_mm256_cvtepu8_epi32(r8), _mm256_cvtepu8_epi32(c1),
-                                     _mm256_cvtepu8_epi32(b8), t);
-    const __m256i hi = hs_bins8_avx2(_mm256_cvtepu8_epi32(_mm_srli_si128(r8, 8)),
-                                     _mm256_cvtepu8_epi32(_mm_srli_si128(c1, 8)),
-                                     _mm256_cvtepu8_epi32(_mm_srli_si128(b8, 8)), t);
-    // packus works per 128-bit lane: restore pixel order.
-    const __m256i packed = _mm256_permute4x64_epi64(_mm256_packus_epi32(lo, hi), 0xD8);
-    if (live == 0xFFFFu) {
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), packed);
-      o += 16;
-    } else {
-      _mm256_store_si256(reinterpret_cast<__m256i*>(tmp.data()), packed);
-      o = hs_compress_indices(tmp.data(), live, o);
+    if (live != 0) {
+      const std::uint8_t* p0 = row0 + at;
+      const std::uint8_t* p1 = row1 + at;
+      o = hs_step_avx2<kMul, kGate, kCount>(hs_load2x16_avx2(p0, p1),
+                                            hs_load2x16_avx2(p0 + 16, p1 + 16),
+                                            hs_load2x16_avx2(p0 + 32, p1 + 32), bgr, live, c, t, o);
     }
   }
   return static_cast<int>(o - out);
 }
 
-/// AVX2 form of hs_bins_rows_scalar (same indices, same order): the row kernel row after row.
+/// AVX2 form of hs_bins_rows_scalar (same multiset of indices, not the same order): rows whose
+/// width w has w % 32 <= 16 (and w >= 16) get the last 16 pixels of two rows in one step.
 [[nodiscard]] PFOLLOW_HS_AVX2 inline int hs_bins_rows_avx2(
     const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows, bool bgr,
     const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsKernelTables& t,
     std::uint16_t* out) noexcept {
-  int n = 0;
-  for (int j = 0; j < rows; ++j) {
-    n += hs_bins_row_avx2(px + j * stride, width, bgr,
-                          mask != nullptr ? mask + j * mask_stride : nullptr, t, out + n);
+  if (!hs_mxcsr_round_to_nearest()) {
+    return hs_bins_rows_scalar(px, stride, width, rows, bgr, mask, mask_stride, t, out);
   }
-  return n;
+  const HsAvx2Params c = hs_avx2_params(t);
+  const bool gate = t.s_min > 0 || t.v_min > 0;
+  if (t.h_mul != 0) {
+    return gate ? hs_bins_rows_avx2_impl<true, true, false>(px, stride, width, rows, bgr, mask,
+                                                            mask_stride, c, t, out)
+                : hs_bins_rows_avx2_impl<true, false, false>(px, stride, width, rows, bgr, mask,
+                                                             mask_stride, c, t, out);
+  }
+  return gate ? hs_bins_rows_avx2_impl<false, true, false>(px, stride, width, rows, bgr, mask,
+                                                           mask_stride, c, t, out)
+              : hs_bins_rows_avx2_impl<false, false, false>(px, stride, width, rows, bgr, mask,
+                                                            mask_stride, c, t, out);
+}
+
+/// Counting form of hs_bins_rows_avx2: the same indices counted into k (the per-step counting
+/// overlaps the next step's vector work). Preconditions as hs_bins_rows_scalar.
+PFOLLOW_HS_AVX2 inline void hs_count_rows_avx2(const std::uint8_t* px, std::ptrdiff_t stride,
+                                               int width, int rows, bool bgr,
+                                               const std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                               const HsKernelTables& t,
+                                               const HsCounters& k) noexcept {
+  if (!hs_mxcsr_round_to_nearest()) {
+    std::array<std::uint16_t, kHsRowBuffer> idx;
+    hs_count_indices(
+        idx.data(),
+        hs_bins_rows_scalar(px, stride, width, rows, bgr, mask, mask_stride, t, idx.data()), k);
+    return;
+  }
+  alignas(32) std::array<std::uint16_t, 128> scratch;  // two steps' indices
+  HsCountState st;
+  st.counters = k;
+  st.buffer = {scratch.data(), scratch.data() + 64};
+  st.pending = scratch.data();
+  HsAvx2Params c = hs_avx2_params(t);
+  c.count = &st;
+  std::uint16_t* o = scratch.data();
+  const bool gate = t.s_min > 0 || t.v_min > 0;
+  if (t.h_mul != 0) {
+    static_cast<void>(gate ? hs_bins_rows_avx2_impl<true, true, true>(px, stride, width, rows, bgr,
+                                                                      mask, mask_stride, c, t, o)
+                           : hs_bins_rows_avx2_impl<true, false, true>(px, stride, width, rows, bgr,
+                                                                       mask, mask_stride, c, t, o));
+  } else {
+    static_cast<void>(gate ? hs_bins_rows_avx2_impl<false, true, true>(px, stride, width, rows, bgr,
+                                                                       mask, mask_stride, c, t, o)
+                           : hs_bins_rows_avx2_impl<false, false, true>(
+                                 px, stride, width, rows, bgr, mask, mask_stride, c, t, o));
+  }
+  hs_count_indices(st.pending, st.pending_n, k);
 }
 
 /// 256-entry byte table look-up of 64 byte indices (two vpermi2b, one blend on the top bit).
@@ -763,6 +1174,24 @@ inline void hs_bins16_neon(uint8x16_t r, uint8x16_t g, uint8x16_t b, const HsKer
   }
 }
 
+/// The indices of hs_bins_rows_with(k, ...) counted into c (for SimdKernel::Avx2 by
+/// hs_count_rows_avx2, else through a buffer). Preconditions as hs_bins_rows_with.
+inline void hs_count_rows_with(SimdKernel k, const std::uint8_t* px, std::ptrdiff_t stride,
+                               int width, int rows, bool bgr, const std::uint8_t* mask,
+                               std::ptrdiff_t mask_stride, const HsKernelTables& t,
+                               const HsCounters& c) noexcept {
+#if defined(PFOLLOW_HS_X86_KERNELS)
+  if (k == SimdKernel::Avx2) {
+    hs_count_rows_avx2(px, stride, width, rows, bgr, mask, mask_stride, t, c);
+    return;
+  }
+#endif
+  std::array<std::uint16_t, kHsRowBuffer> idx;
+  hs_count_indices(
+      idx.data(),
+      hs_bins_rows_with(k, px, stride, width, rows, bgr, mask, mask_stride, t, idx.data()), c);
+}
+
 /// The row kernel the library uses: kernel(KernelFamily::Hs) (see the file comment).
 [[nodiscard]] inline int hs_bins_row(const std::uint8_t* px, int width, bool bgr,
                                      const std::uint8_t* mask, const HsKernelTables& t,
@@ -777,6 +1206,14 @@ inline void hs_bins16_neon(uint8x16_t r, uint8x16_t g, uint8x16_t b, const HsKer
                                       std::uint16_t* out) noexcept {
   return hs_bins_rows_with(kernel(KernelFamily::Hs), px, stride, width, rows, bgr, mask,
                            mask_stride, t, out);
+}
+
+/// hs_count_rows_with(kernel(KernelFamily::Hs), ...): the counting the library uses.
+inline void hs_count_rows(const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows,
+                          bool bgr, const std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                          const HsKernelTables& t, const HsCounters& c) noexcept {
+  hs_count_rows_with(kernel(KernelFamily::Hs), px, stride, width, rows, bgr, mask, mask_stride, t,
+                     c);
 }
 
 }  // namespace pfollow::detail
