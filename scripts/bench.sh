@@ -4,7 +4,7 @@
 # in random interleaved order (--benchmark_enable_random_interleaving: the runs of pfollow and of its
 # OpenCV baseline alternate, so slow phases of a shared machine hit both), then builds the
 # `bench-default` preset (a distribution's default flags: -O2, no -march, where pfollow picks its
-# kernels at run time) and runs the library entries of the three kernel families there
+# kernels at run time) and runs the library entries and the kernels below AVX-512 of the three kernel families there
 # (bench_clut, bench_hs_histogram, bench_depth_frame, filtered), and writes the generated part of
 # benchmarks/README.md (scripts/bench_report.py; the hand-written analysis there is kept): one
 # table per kernel family with a row per kernel and a row for the -O2 build, a column per case (hot,
@@ -66,9 +66,12 @@ if [ "$#" -ne 0 ] || [ "${preset}" != bench ]; then
 fi
 report_args=()
 if [ "${PFOLLOW_BENCH_DEFAULT:-1}" != 0 ]; then
-  # The library's entries (run-time kernel choice) and their OpenCV baselines, every case.
-  default_filter='BM_OpenCV_Lut|BM_Pfollow_SegmentClut|BM_OpenCV_HsHistIntersect/[0-9]+/1|'
-  default_filter+='BM_Pfollow_HsHistIntersect/[0-9]+/1|BM_OpenCV_PlayerStats|BM_Pfollow_SegmentPacked'
+  # The library's entries (run-time kernel choice), every kernel below AVX-512 (with -march=native
+  # the compiler may give an AVX2 or SSE kernel AVX-512 encodings; at -O2 they are what an
+  # AVX2-only or SSE-only CPU runs) and their OpenCV baselines, every case.
+  default_filter='BM_OpenCV_Lut|BM_Pfollow_SegmentClut|BM_Pfollow_Kernel/|BM_OpenCV_HsHistIntersect/[0-9]+/1|'
+  default_filter+='BM_Pfollow_HsHistIntersect/[0-9]+/1|BM_OpenCV_HsCounts|BM_Pfollow_HsCounts|'
+  default_filter+='BM_OpenCV_PlayerStats|BM_Pfollow_SegmentPacked|BM_Pfollow_PackedKernel'
   cmake --preset bench-default
   cmake --build --preset bench-default -j "${jobs}" --target bench_clut bench_hs_histogram \
     bench_depth_frame

@@ -11,9 +11,10 @@ keys over all repetitions of one run of one binary, which is what counts on a sh
 The ratio files also carry the rows of the per-kernel tables (bench_common.hpp table_row()): one
 table per kernel family (CLUT, HS, depth), a row per kernel (scalar, SSE2, AVX2, AVX-512, and the
 library's own entry running the run-time choice) and a column per case (hot, cold, real frames), each
-cell the OpenCV formulation's median time over ours. With --default-build, the library rows of that
-build's ratio files (the `bench-default` preset: a distribution's -O2, no -march) are added to each
-table, so both builds show side by side. The header names the machine, its SIMD flags from
+cell the OpenCV formulation's median time over ours. With --default-build, the rows of that build's
+ratio files (the `bench-default` preset: a distribution's -O2, no -march) are added to each table,
+the library's and every kernel below AVX-512 (with -march=native the compiler may give those AVX-512
+encodings; at -O2 they are what an AVX2- or SSE-only CPU runs), so both builds show side by side. The header names the machine, its SIMD flags from
 /proc/cpuinfo, the date, the compilers' flags and the cache and ring sizes of the cold cases.
 Everything between the markers `<!-- generated:begin -->` and `<!-- generated:end -->` is replaced;
 the rest of the README (the hand-written analysis) is kept.
@@ -214,7 +215,7 @@ def main():
             except (OSError, ValueError):
                 continue
             dkernels = dkernels or d.get("kernels", "")
-            drows += [r for r in d.get("table", []) if r["kernel"].startswith("library")]
+            drows += [r for r in d.get("table", []) if not r["kernel"].startswith("Avx512")]
         dflags = " ".join(x for x in [cache_value(default_dir, "CMAKE_BUILD_TYPE"),
                                       cache_value(default_dir, "CMAKE_CXX_FLAGS_RELEASE"),
                                       cache_value(default_dir, "CMAKE_CXX_FLAGS")] if x)
