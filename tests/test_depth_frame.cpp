@@ -981,3 +981,71 @@ TEST_CASE("Packed decode: every SIMD path rejects bad masks like the reference",
     CHECK(ok.background_count == 59);
   }
 }
+
+// Scenes made of runs: each row a sequence of segments (1..90 pixels) of one label and one depth
+// drawn from a few values at and beside the range limits, so that runs of equal depths cross
+// block and row boundaries, switch player at the same depth and are cut by invalid depths.
+Scene run_scene(std::mt19937& rng, int w, int h, const DepthConfig& c) {
+  Scene s(w, h, 0);
+  const int lo = c.min_depth_mm, hi = std::min(c.max_depth_mm, 8191);
+  const int depths[] = {
+      0,  std::max(lo - 1, 0),    lo,  std::min(lo + 1, 8191), (lo + hi) / 2, hi - 1,
+      hi, std::min(hi + 1, 8191), 8191};
+  std::uniform_int_distribution<int> seg_len(1, 90), label(0, 7), depth_pick(0, 8), keep(0, 3);
+  int l = 1, d = lo;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w;) {
+      const int n = seg_len(rng);
+      const int k = keep(rng);  // 0: new label and depth, 1: new label, 2: new depth, 3: both kept
+      if (k == 0 || k == 1) l = label(rng);
+      if (k == 0 || k == 2) d = depths[depth_pick(rng)];
+      for (int i = 0; i < n && u < w; ++i, ++u) s.set(u, v, d, l);
+    }
+  }
+  return s;
+}
+
+TEST_CASE(
+    "Packed decode: runs of equal depths (long runs, every player, range limits) in every kernel",
+    "[depth_frame]") {
+  const std::uint32_t seed = 20261225u;
+  UNSCOPED_INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  auto hist = make_histograms();
+  const auto kernels = packed_kernels();
+  const DepthConfig configs[] = {DepthConfig::default_mode(), DepthConfig{1, 8191, {}},
+                                 DepthConfig{1000, 1000, {}}, DepthConfig{7000, 15191, {}}};
+  std::uniform_int_distribution<int> width(1, 200), height(1, 6);
+  for (int trial = 0; trial < 240; ++trial) {
+    const DepthConfig c = configs[trial % 4];
+    const int w = width(rng);
+    const int h = height(rng);
+    const Scene s = run_scene(rng, w, h, c);
+    const Frames f(s);
+    INFO("trial " << trial << " size " << w << "x" << h << " depth range " << c.min_depth_mm << "-"
+                  << c.max_depth_mm);
+    for (const auto& k : kernels) {
+      INFO("kernel " << k.name);
+      check_against_reference(s, k.fn(f.packed_view(), c, *hist, PlayerMasks{}), c);
+    }
+  }
+  // One depth everywhere: one player over the whole frame, then all six players side by side
+  // (the same depth, six bins), at both range limits.
+  for (const int d : {800, 4000, 2345}) {
+    Scene one(173, 9, d);
+    for (auto& l : one.label) l = 3;
+    Scene six(173, 9, d);
+    for (int v = 0; v < six.h; ++v)
+      for (int u = 0; u < six.w; ++u)
+        six.label[six.idx(u, v)] = static_cast<std::uint8_t>(1 + (u * 6) / six.w);
+    for (const Scene* s : {&one, &six}) {
+      const Frames f(*s);
+      for (const auto& k : kernels) {
+        INFO("kernel " << k.name << " depth " << d);
+        const PlayerSegmentation seg = k.fn(f.packed_view(), DepthConfig{}, *hist, PlayerMasks{});
+        check_against_reference(*s, seg, DepthConfig{});
+        CHECK(seg.player(s == &one ? 3 : 6).median_depth_mm == d);
+      }
+    }
+  }
+}

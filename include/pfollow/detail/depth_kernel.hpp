@@ -14,11 +14,14 @@
 ///   zero-padded copies at row ends.
 /// The SIMD kernels turn the compares into one bit per pixel (PackedBlockMasks) and leave counts,
 /// coordinate sums and boxes to popcounts (accumulate_block()); depth sums, minima and maxima come
-/// from the per-player histograms afterwards (exact, one bin per mm).
+/// from the per-player histograms afterwards (exact, one bin per mm). A vector compare of each
+/// lane's histogram slot with its left neighbour's finds runs of equal depths of one player: a
+/// block of long runs adds each run once (PendingBin), others count pixel by pixel.
 ///
-/// Speed: at 640 x 480 with 44 % player pixels the AVX-512 kernel is about 20x the OpenCV form of
-/// the same statistics and about 30x a read pass (benchmarks/README.md); what remains is the scalar
-/// histogram increment per valid player pixel, which the exact median needs.
+/// Speed: at 640 x 480 with 44 % player pixels and depth noise (few runs) the AVX-512 kernel is
+/// about 20x the OpenCV form of the same statistics and about 50x a read pass
+/// (benchmarks/README.md): what remains is the scalar histogram increment per valid player pixel,
+/// which the exact median needs. Flat depths (runs) cost a small part of that.
 /// segment_packed() runs kernel(KernelFamily::Depth), chosen at run time from the CPU by default
 /// (on AArch64 at compile time: Neon).
 
@@ -58,17 +61,37 @@ inline constexpr int kScratchBin0 = kDepthHistogramBins - 32;
          16 * popcount32(m & 0xFFFF0000u);
 }
 
+/// A histogram increment held back in registers: `count` more for slot `slot` (none while
+/// count == 0). Consecutive valid pixels of one player often have the same depth (a flat surface,
+/// Kinect v1's coarse depth steps far away); adding their run once breaks the chain of
+/// load-increment-store on one bin (store-to-load forwarding per pixel).
+struct PendingBin {
+  std::uint32_t slot = 0;
+  std::uint32_t count = 0;
+};
+
+/// Adds the held-back run to its bin and empties `pend`.
+inline void flush_pending(PendingBin& pend, DepthHistograms& hist) noexcept {
+  if (pend.count != 0)
+    hist.bins[pend.slot >> 13][pend.slot & (kDepthHistogramBins - 1)] += pend.count;
+  pend.count = 0;
+}
+
 /// Adds the n (1..32) pixels of one block (row v, columns u0 + k) to the accumulators: counts,
 /// sums, boxes and depth classes from the masks; the histogram from the slots (`slot`, one per
-/// lane). With `all_lanes` (scratch bins available) blocks with many valid depths count every lane
-/// without a data-dependent loop. Depth sums and extremes come from the histograms afterwards
+/// lane). `same_prev` bit k (k >= 1) may be set only when slot[k] == slot[k - 1]: runs of equal
+/// slots of valid player pixels are added once per run (through `pend`, carried from block to
+/// block) when the block has few runs; otherwise every lane is counted directly. With `all_lanes`
+/// (scratch bins available) blocks with many valid depths count every lane without a
+/// data-dependent loop. Depth sums and extremes come from the histograms afterwards
 /// (finish_players_from_histograms).
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
 inline void
-accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, int n, bool all_lanes,
-                 int u0, int v, LabelAccums& acc, DepthHistograms& hist) noexcept {
+accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, std::uint32_t same_prev,
+                 int n, bool all_lanes, int u0, int v, LabelAccums& acc, DepthHistograms& hist,
+                 PendingBin& pend) noexcept {
   std::uint32_t valid_players = 0;
   for (int p = 1; p <= kMaxPlayers; ++p) {
     const std::uint32_t m = bm.player[static_cast<std::size_t>(p - 1)];
@@ -90,6 +113,29 @@ accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, int n, b
     a.valid += n_valid;
     a.too_near += c - none - far - n_valid;
     valid_players |= m & bm.valid;
+  }
+  if (valid_players == 0) return;
+  // Lane k continues the run of lane k - 1: both valid player lanes with the same slot.
+  const std::uint32_t cont = valid_players & (valid_players << 1) & same_prev;
+  std::uint32_t starts = valid_players & ~cont;
+  const int runs = popcount32(starts);
+  if (4 * runs <= popcount32(valid_players)) {  // runs of 4 lanes or more on average
+    for (; starts != 0; starts &= starts - 1) {
+      const int k = lowest_bit32(starts);
+      // Run length: 1 + the continuing lanes right after k.
+      // (k = 31 shifts all 32 bits out: 64-bit shift, then never 0 in 32 bits.)
+      const auto after = static_cast<std::uint32_t>(~(std::uint64_t{cont} >> (k + 1)));
+      const auto len = static_cast<std::uint32_t>(1 + lowest_bit32(after));
+      const std::uint32_t s = slot[k];
+      if (s == pend.slot) {
+        pend.count += len;
+      } else {
+        flush_pending(pend, hist);
+        pend.slot = s;
+        pend.count = len;
+      }
+    }
+    return;
   }
   const auto bump = [&hist](std::uint16_t s) {
     ++hist.bins[s >> 13][s & (kDepthHistogramBins - 1)];
@@ -175,6 +221,7 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
   alignas(32) std::uint16_t tail[16];
   alignas(32) std::uint16_t slots[16];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
+  PendingBin pend;
   const __m256i slot_bias = _mm256_set1_epi16(static_cast<short>(lo + kDepthHistogramBins));
   const __m256i scratch =
       _mm256_setr_epi16(kScratchBin0, kScratchBin0 + 1, kScratchBin0 + 2, kScratchBin0 + 3,
@@ -250,11 +297,15 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
           _mm256_add_epi16(_mm256_slli_epi16(label, 13), _mm256_sub_epi16(d, slot_bias));
       const __m256i counted =
           _mm256_andnot_si256(_mm256_or_si256(is_bg, is_inv), valid);  // valid player lanes
-      _mm256_store_si256(reinterpret_cast<__m256i*>(slots),
-                         _mm256_blendv_epi8(scratch, s, counted));
-      accumulate_block(bm, slots, n, all_lanes, u0, v, acc, hist);
+      const __m256i sl = _mm256_blendv_epi8(scratch, s, counted);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(slots), sl);
+      // Lane k - 1 beside lane k: [0, s0..s6 | s7, s8..s14].
+      const __m256i prev = _mm256_alignr_epi8(sl, _mm256_permute2x128_si256(sl, sl, 0x08), 14);
+      const std::uint32_t same_prev = depth_bits_avx2(_mm256_cmpeq_epi16(sl, prev));
+      accumulate_block(bm, slots, same_prev, n, all_lanes, u0, v, acc, hist, pend);
     }
   }
+  flush_pending(pend, hist);
   finish_players_from_histograms(acc, hist, lo, hi, out);
   return out;
 }
@@ -281,11 +332,16 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
   const __m512i vhi = _mm512_set1_epi16(static_cast<short>(std::min(hi, 65535)));
   alignas(64) std::uint16_t slots[32];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
+  PendingBin pend;
   const __m512i slot_bias = _mm512_set1_epi16(static_cast<short>(lo + kDepthHistogramBins));
   const __m512i scratch =
       _mm512_add_epi16(_mm512_set1_epi16(kScratchBin0),
                        _mm512_set_epi16(31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17,
                                         16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0));
+  // Lane k takes lane k - 1 (lane 0 itself; never a continuation, see accumulate_block).
+  const __m512i prev_lane =
+      _mm512_set_epi16(30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13, 12,
+                       11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 0);
   for (int v = 0; v < packed.height; ++v) {
     const std::uint16_t* row = packed.row(v);
     std::uint8_t* mask_row[kMaxPlayers];
@@ -332,10 +388,14 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
       const __m512i s =
           _mm512_add_epi16(_mm512_slli_epi16(label, 13), _mm512_sub_epi16(d, slot_bias));
       const __mmask32 counted = valid & static_cast<__mmask32>(~(bg | inv));  // valid player lanes
-      _mm512_store_si512(slots, _mm512_mask_mov_epi16(scratch, counted, s));
-      accumulate_block(bm, slots, n, all_lanes, u0, v, acc, hist);
+      const __m512i sl = _mm512_mask_mov_epi16(scratch, counted, s);
+      _mm512_store_si512(slots, sl);
+      const __mmask32 same_prev =
+          _mm512_cmpeq_epi16_mask(sl, _mm512_permutexvar_epi16(prev_lane, sl));
+      accumulate_block(bm, slots, same_prev, n, all_lanes, u0, v, acc, hist, pend);
     }
   }
+  flush_pending(pend, hist);
   finish_players_from_histograms(acc, hist, lo, hi, out);
   return out;
 }
@@ -383,6 +443,7 @@ inline void depth_store_neon(std::uint8_t* dst, uint8x16_t b, int n) noexcept {
   alignas(16) std::uint16_t tail[16];
   alignas(16) std::uint16_t slots[16];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
+  PendingBin pend;
   const uint16x8_t slot_bias = vdupq_n_u16(static_cast<std::uint16_t>(lo + kDepthHistogramBins));
   alignas(16) static constexpr std::uint16_t kScratch[16] = {
       kScratchBin0,      kScratchBin0 + 1,  kScratchBin0 + 2,  kScratchBin0 + 3,
@@ -455,9 +516,10 @@ inline void depth_store_neon(std::uint8_t* dst, uint8x16_t b, int n) noexcept {
             vbicq_u16(valid[h], vorrq_u16(is_bg[h], is_inv[h]));  // valid player lanes
         vst1q_u16(slots + 8 * h, vbslq_u16(counted, s, scratch[h]));
       }
-      accumulate_block(bm, slots, n, all_lanes, u0, v, acc, hist);
+      accumulate_block(bm, slots, 0, n, all_lanes, u0, v, acc, hist, pend);
     }
   }
+  flush_pending(pend, hist);
   finish_players_from_histograms(acc, hist, lo, hi, out);
   return out;
 }
