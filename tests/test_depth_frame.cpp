@@ -1049,3 +1049,73 @@ TEST_CASE(
     }
   }
 }
+
+namespace {
+
+struct ClosestKernel {
+  const char* name;
+  pfollow::detail::PackedClosestKernel fn;
+};
+
+template <pfollow::SimdKernel K>
+ClosestDepth closest_with(const pfollow::DepthView& packed, const Rect& w, int exclude,
+                          const DepthConfig& c) noexcept {
+  return pfollow::detail::closest_packed_with(K, packed, w, exclude, c);
+}
+
+// Every packed closest-depth kernel this build compiled and this CPU runs, the reference first.
+std::vector<ClosestKernel> closest_kernels() {
+  using pfollow::KernelFamily;
+  using pfollow::SimdKernel;
+  std::vector<ClosestKernel> k{{"Scalar", &pfollow::detail::closest_packed_scalar}};
+  if (pfollow::kernel_available(KernelFamily::Depth, SimdKernel::Avx2))
+    k.push_back({"Avx2", &closest_with<SimdKernel::Avx2>});
+  if (pfollow::kernel_available(KernelFamily::Depth, SimdKernel::Avx512Bw))
+    k.push_back({"Avx512Bw", &closest_with<SimdKernel::Avx512Bw>});
+  k.push_back({"closest_packed (the library's choice)", &pfollow::detail::closest_packed});
+  return k;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "Packed closest depth: every SIMD path equals the brute force (any window, ties, exclusion)",
+    "[depth_frame]") {
+  const std::uint32_t seed = 20261226u;
+  UNSCOPED_INFO("seed " << seed);
+  std::mt19937 rng(seed);
+  const auto kernels = closest_kernels();
+  for (const auto& k : kernels) UNSCOPED_INFO("kernel " << k.name);
+  CHECK(kernels.size() >= 2);
+  const DepthConfig configs[] = {DepthConfig::default_mode(), DepthConfig{1, 8191, {}},
+                                 DepthConfig{1000, 1000, {}}, DepthConfig{7000, 15191, {}}};
+  std::uniform_int_distribution<int> width(1, 150), height(1, 6), ex(0, 6);
+  int found = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const DepthConfig c = configs[trial % 4];
+    const int w = width(rng);
+    const int h = height(rng);
+    // Run scenes have many equal depths (ties: the first in raster order wins).
+    const Scene s = trial % 2 == 0 ? random_scene(rng, w, h) : run_scene(rng, w, h, c);
+    const Frames f(s);
+    std::uniform_int_distribution<int> cu(0, w - 1), cv(0, h - 1);
+    for (int q = 0; q < 6; ++q) {
+      int u0 = cu(rng), u1 = cu(rng), v0 = cv(rng), v1 = cv(rng);
+      if (u0 > u1) std::swap(u0, u1);
+      if (v0 > v1) std::swap(v0, v1);
+      const Rect win = q == 0 ? Rect{0, 0, w, h} : Rect{u0, v0, u1 - u0 + 1, v1 - v0 + 1};
+      const int exclude = ex(rng);
+      INFO("trial " << trial << " size " << w << "x" << h << " window " << win.x << "," << win.y
+                    << " " << win.width << "x" << win.height << " exclude " << exclude);
+      const ClosestDepth r = reference_closest(s, win, exclude, c);
+      found += r.ok();
+      for (const auto& k : kernels) {
+        INFO("kernel " << k.name);
+        const ClosestDepth a = k.fn(f.packed_view(), win, exclude, c);
+        check_closest_equal(a, r);
+        CHECK(a.window == win);
+      }
+    }
+  }
+  CHECK(found > 300);
+}

@@ -466,53 +466,6 @@ template <typename Decoder>
 }
 
 }  // namespace detail
-}  // namespace pfollow
-
-// The SIMD kernels of the packed form and their run-time choice (they use the types above).
-#define PFOLLOW_DEPTH_FRAME_TYPES_DEFINED 1
-#include "pfollow/detail/depth_kernel.hpp"
-
-namespace pfollow {
-
-/// Segments the players of a packed Kinect v1 depth frame ([P2] Sec. 2 and Fig. 2: player index
-/// = pixel AND 0b111, depth = pixel >> 3) and computes their statistics; optionally writes masks
-/// ([P2], Fig. 3) and a label image. noexcept, no allocation; `histograms` is scratch space.
-/// Runs kernel(KernelFamily::Depth) of detail/depth_kernel.hpp (AVX-512, AVX2 or the scalar
-/// reference, chosen from the CPU at run time by default; identical results).
-[[nodiscard]] inline PlayerSegmentation segment_players_packed(
-    const DepthView& packed, const DepthConfig& config, DepthHistograms& histograms,
-    const PlayerMasks& masks = {}) noexcept {
-  PlayerSegmentation out;
-  if (config.validate() != DepthConfigError::Ok) {
-    out.status = PlayerSegmentStatus::InvalidConfig;
-    return out;
-  }
-  if (!packed.valid()) return out;  // InvalidDepth
-  return detail::segment_packed(packed, config, histograms, masks);
-}
-
-/// Same as segment_players_packed() for the separate form: a depth image in mm and an 8-bit
-/// body-index image of the same size numbered by config.body_index. Results equal those of the
-/// packed form of the same scene.
-[[nodiscard]] inline PlayerSegmentation segment_players(const DepthView& depth_mm,
-                                                        const ImageView& body_index,
-                                                        const DepthConfig& config,
-                                                        DepthHistograms& histograms,
-                                                        const PlayerMasks& masks = {}) noexcept {
-  PlayerSegmentation out;
-  if (config.validate() != DepthConfigError::Ok) {
-    out.status = PlayerSegmentStatus::InvalidConfig;
-    return out;
-  }
-  if (!depth_mm.valid()) return out;  // InvalidDepth
-  if (!body_index.valid() || body_index.format != PixelFormat::Gray8 ||
-      body_index.width != depth_mm.width || body_index.height != depth_mm.height) {
-    out.status = PlayerSegmentStatus::InvalidBodyIndex;
-    return out;
-  }
-  return detail::segment_scan(detail::SeparateDecoder{depth_mm, body_index, config.body_index},
-                              depth_mm.width, depth_mm.height, config, histograms, masks);
-}
 
 /// Window and exclusion of closest_depth(). The window is the columns [u0, u1) and rows [v0, v1)
 /// clipped to the image; the default rows are all rows. With exclude_player = p in 1..6, pixels of
@@ -649,10 +602,58 @@ template <typename Decoder>
 }
 
 }  // namespace detail
+}  // namespace pfollow
+
+// The SIMD kernels of the packed form and their run-time choice (they use the types above).
+#define PFOLLOW_DEPTH_FRAME_TYPES_DEFINED 1
+#include "pfollow/detail/depth_kernel.hpp"
+
+namespace pfollow {
+
+/// Segments the players of a packed Kinect v1 depth frame ([P2] Sec. 2 and Fig. 2: player index
+/// = pixel AND 0b111, depth = pixel >> 3) and computes their statistics; optionally writes masks
+/// ([P2], Fig. 3) and a label image. noexcept, no allocation; `histograms` is scratch space.
+/// Runs kernel(KernelFamily::Depth) of detail/depth_kernel.hpp (AVX-512, AVX2 or the scalar
+/// reference, chosen from the CPU at run time by default; identical results).
+[[nodiscard]] inline PlayerSegmentation segment_players_packed(
+    const DepthView& packed, const DepthConfig& config, DepthHistograms& histograms,
+    const PlayerMasks& masks = {}) noexcept {
+  PlayerSegmentation out;
+  if (config.validate() != DepthConfigError::Ok) {
+    out.status = PlayerSegmentStatus::InvalidConfig;
+    return out;
+  }
+  if (!packed.valid()) return out;  // InvalidDepth
+  return detail::segment_packed(packed, config, histograms, masks);
+}
+
+/// Same as segment_players_packed() for the separate form: a depth image in mm and an 8-bit
+/// body-index image of the same size numbered by config.body_index. Results equal those of the
+/// packed form of the same scene.
+[[nodiscard]] inline PlayerSegmentation segment_players(const DepthView& depth_mm,
+                                                        const ImageView& body_index,
+                                                        const DepthConfig& config,
+                                                        DepthHistograms& histograms,
+                                                        const PlayerMasks& masks = {}) noexcept {
+  PlayerSegmentation out;
+  if (config.validate() != DepthConfigError::Ok) {
+    out.status = PlayerSegmentStatus::InvalidConfig;
+    return out;
+  }
+  if (!depth_mm.valid()) return out;  // InvalidDepth
+  if (!body_index.valid() || body_index.format != PixelFormat::Gray8 ||
+      body_index.width != depth_mm.width || body_index.height != depth_mm.height) {
+    out.status = PlayerSegmentStatus::InvalidBodyIndex;
+    return out;
+  }
+  return detail::segment_scan(detail::SeparateDecoder{depth_mm, body_index, config.body_index},
+                              depth_mm.width, depth_mm.height, config, histograms, masks);
+}
 
 /// Closest valid depth (mm) in a window of a packed Kinect v1 frame, and where it is, optionally
 /// skipping one player's pixels (the obstacle rule: anything nearer than the target in the robot's
-/// path). Pixels with invalid label 7 are never excluded. noexcept, no allocation.
+/// path). Pixels with invalid label 7 are never excluded. noexcept, no allocation. Runs
+/// kernel(KernelFamily::Depth) of detail/depth_kernel.hpp (identical results).
 [[nodiscard]] inline ClosestDepth closest_depth_packed(const DepthView& packed,
                                                        const ClosestDepthQuery& query,
                                                        const DepthConfig& config = {}) noexcept {
@@ -664,7 +665,7 @@ template <typename Decoder>
     out.status = s;
     return out;
   }
-  return detail::closest_scan(detail::PackedDecoder{packed}, w, query.exclude_player, config);
+  return detail::closest_packed(packed, w, query.exclude_player, config);
 }
 
 /// Closest valid depth in a window of a depth image in mm (separate form). `body_index` (numbered

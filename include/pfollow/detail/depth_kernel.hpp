@@ -35,6 +35,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "pfollow/detail/simd.hpp"
 
@@ -555,6 +556,235 @@ inline void depth_store_neon(std::uint8_t* dst, uint8x16_t b, int n) noexcept {
                                                        DepthHistograms& hist,
                                                        const PlayerMasks& masks) noexcept {
   return segment_packed_with(kernel(KernelFamily::Depth), packed, config, hist, masks);
+}
+
+// --- Closest valid depth in a window (closest_depth_packed()) -----------------------------------
+
+/// Signature of the packed-form closest-depth kernels: window w already clipped to the image and
+/// non-empty, exclude in 0..6, config validated.
+using PackedClosestKernel = ClosestDepth (*)(const DepthView&, const Rect&, int,
+                                             const DepthConfig&) noexcept;
+
+/// Packed closest depth, one pixel at a time: the reference (detail::closest_scan).
+[[nodiscard]] inline ClosestDepth closest_packed_scalar(const DepthView& packed, const Rect& w,
+                                                        int exclude,
+                                                        const DepthConfig& config) noexcept {
+  return closest_scan(PackedDecoder{packed}, w, exclude, config);
+}
+
+/// The result of a vector scan: counts from the class masks, the closest depth from per-row
+/// minima (the first pixel of a row whose minimum is smaller than every earlier row's).
+struct ClosestCounts {
+  std::int64_t valid = 0, none = 0, far = 0, kept = 0, excluded = 0;
+  /// Adds one block: `keep` the lanes not excluded, the others as in ClosestDepth.
+  void add(std::uint32_t keep, std::uint32_t excl, std::uint32_t zero, std::uint32_t valid_lanes,
+           std::uint32_t far_lanes) noexcept {
+    kept += popcount32(keep);
+    excluded += popcount32(excl);
+    none += popcount32(zero);
+    valid += popcount32(valid_lanes);
+    far += popcount32(far_lanes);
+  }
+  [[nodiscard]] ClosestDepth result(const Rect& w, int best, int u, int v) const noexcept {
+    ClosestDepth out;
+    out.window = w;
+    out.valid_count = valid;
+    out.no_depth_count = none;
+    out.too_far_count = far;
+    out.too_near_count = kept - valid - none - far;
+    out.excluded_count = excluded;
+    if (valid == 0) {
+      out.status = ClosestDepthStatus::NoValidDepth;
+      return out;
+    }
+    out.status = ClosestDepthStatus::Ok;
+    out.depth_mm = static_cast<std::uint16_t>(best);
+    out.u = u;
+    out.v = v;
+    return out;
+  }
+};
+
+#if defined(PFOLLOW_HAVE_AVX2_KERNELS)
+/// Pixels u0 .. u0 + n - 1 (n in 1..16) of a row, zero-padded through `tail` when n < 16.
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i closest_load_avx2(
+    const std::uint16_t* row, int u0, int n, std::uint16_t* tail) noexcept {
+  const std::uint16_t* src = row + u0;
+  if (n < 16) {
+    for (int k = 0; k < 16; ++k) tail[k] = k < n ? src[k] : std::uint16_t{0};
+    src = tail;
+  }
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src));
+}
+
+/// Valid, not excluded depths of x (others 0xFFFF); their lanes (within `lanes`) in *valid_bits.
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i closest_kept_avx2(
+    __m256i x, std::uint32_t lanes, __m256i vex, __m256i vlo, __m256i vhi,
+    std::uint32_t* valid_bits) noexcept {
+  const __m256i excl = _mm256_cmpeq_epi16(_mm256_and_si256(x, _mm256_set1_epi16(7)), vex);
+  const __m256i d = _mm256_srli_epi16(x, kKinectPlayerIndexShift);
+  const __m256i ok =
+      _mm256_andnot_si256(excl, _mm256_and_si256(_mm256_cmpeq_epi16(_mm256_max_epu16(d, vlo), d),
+                                                 _mm256_cmpeq_epi16(_mm256_min_epu16(d, vhi), d)));
+  *valid_bits = depth_bits_avx2(ok) & lanes;
+  return _mm256_blendv_epi8(_mm256_set1_epi16(-1), d, ok);
+}
+
+/// Packed closest depth, 16 pixels per AVX2 instruction: class masks by vector compares, a
+/// per-row vector minimum, then the first pixel of the row at that minimum when it improves.
+/// Precondition: cpu_supports(SimdKernel::Avx2); inputs as closest_packed_scalar.
+[[nodiscard]] PFOLLOW_TARGET_AVX2 inline ClosestDepth closest_packed_avx2(
+    const DepthView& packed, const Rect& w, int exclude, const DepthConfig& config) noexcept {
+  const __m256i seven = _mm256_set1_epi16(7);
+  const __m256i zero = _mm256_setzero_si256();
+  const __m256i none = _mm256_set1_epi16(-1);
+  const __m256i vlo = _mm256_set1_epi16(static_cast<short>(config.min_depth_mm));
+  const __m256i vhi = _mm256_set1_epi16(static_cast<short>(std::min(config.max_depth_mm, 65535)));
+  // Label 8 never occurs: no lane is excluded when exclude == 0.
+  const __m256i vex = _mm256_set1_epi16(static_cast<short>(exclude != 0 ? exclude : 8));
+  alignas(32) std::uint16_t tail[16];
+  ClosestCounts cc;
+  int best = std::numeric_limits<int>::max();
+  int best_u = -1;
+  int best_v = -1;
+  for (int v = w.y; v < w.bottom(); ++v) {
+    const std::uint16_t* row = packed.row(v);
+    __m256i row_min = none;
+    std::uint32_t row_valid = 0;
+    for (int u0 = w.x; u0 < w.right(); u0 += 16) {
+      const int n = std::min(16, w.right() - u0);
+      const std::uint32_t lanes = n == 16 ? 0xFFFFu : (1u << n) - 1u;
+      const __m256i x = closest_load_avx2(row, u0, n, tail);
+      const __m256i d = _mm256_srli_epi16(x, kKinectPlayerIndexShift);
+      const std::uint32_t excl =
+          depth_bits_avx2(_mm256_cmpeq_epi16(_mm256_and_si256(x, seven), vex)) & lanes;
+      const std::uint32_t keep = lanes & ~excl;
+      const std::uint32_t zero_bits = depth_bits_avx2(_mm256_cmpeq_epi16(d, zero)) & keep;
+      const __m256i le_hi = _mm256_cmpeq_epi16(_mm256_min_epu16(d, vhi), d);
+      const std::uint32_t far_bits = ~depth_bits_avx2(le_hi) & keep;
+      std::uint32_t valid_bits = 0;
+      const __m256i kd = closest_kept_avx2(x, lanes, vex, vlo, vhi, &valid_bits);
+      cc.add(keep, excl, zero_bits, valid_bits, far_bits);
+      row_valid |= valid_bits;
+      // Lanes past n are 0 (depth 0, never valid): their kd is 0xFFFF.
+      row_min = _mm256_min_epu16(row_min, kd);
+    }
+    if (row_valid == 0) continue;
+    __m128i m =
+        _mm_min_epu16(_mm256_castsi256_si128(row_min), _mm256_extracti128_si256(row_min, 1));
+    m = _mm_minpos_epu16(m);
+    const int rmin = _mm_extract_epi16(m, 0);
+    if (rmin >= best) continue;
+    best = rmin;
+    best_v = v;
+    const __m256i target = _mm256_set1_epi16(static_cast<short>(rmin));
+    for (int u0 = w.x; u0 < w.right(); u0 += 16) {  // the first pixel at the row minimum
+      const int n = std::min(16, w.right() - u0);
+      const std::uint32_t lanes = n == 16 ? 0xFFFFu : (1u << n) - 1u;
+      std::uint32_t valid_bits = 0;
+      const __m256i kd =
+          closest_kept_avx2(closest_load_avx2(row, u0, n, tail), lanes, vex, vlo, vhi, &valid_bits);
+      const std::uint32_t at = depth_bits_avx2(_mm256_cmpeq_epi16(kd, target)) & valid_bits;
+      if (at != 0) {
+        best_u = u0 + lowest_bit32(at);
+        break;
+      }
+    }
+  }
+  return cc.result(w, best, best_u, best_v);
+}
+#endif  // PFOLLOW_HAVE_AVX2_KERNELS
+
+#if defined(PFOLLOW_HAVE_AVX512BW_KERNELS)
+PFOLLOW_AVX512_WARNINGS_BEGIN
+/// Packed closest depth, 32 pixels per AVX-512 instruction (masked loads at the window's right
+/// edge), otherwise as closest_packed_avx2. Precondition: cpu_supports(SimdKernel::Avx512Bw);
+/// inputs as closest_packed_scalar.
+[[nodiscard]] PFOLLOW_TARGET_AVX512BW inline ClosestDepth closest_packed_avx512(
+    const DepthView& packed, const Rect& w, int exclude, const DepthConfig& config) noexcept {
+  const __m512i seven = _mm512_set1_epi16(7);
+  const __m512i none = _mm512_set1_epi16(-1);
+  const __m512i vlo = _mm512_set1_epi16(static_cast<short>(config.min_depth_mm));
+  const __m512i vhi = _mm512_set1_epi16(static_cast<short>(std::min(config.max_depth_mm, 65535)));
+  const __m512i vex = _mm512_set1_epi16(static_cast<short>(exclude != 0 ? exclude : 8));
+  ClosestCounts cc;
+  int best = std::numeric_limits<int>::max();
+  int best_u = -1;
+  int best_v = -1;
+  for (int v = w.y; v < w.bottom(); ++v) {
+    const std::uint16_t* row = packed.row(v);
+    __m512i row_min = none;
+    std::uint32_t row_valid = 0;
+    for (int u0 = w.x; u0 < w.right(); u0 += 32) {
+      const int n = std::min(32, w.right() - u0);
+      const __mmask32 lanes =
+          n == 32 ? __mmask32{0xFFFFFFFFu} : static_cast<__mmask32>((1u << n) - 1u);
+      const __m512i x =
+          n == 32 ? _mm512_loadu_si512(row + u0) : _mm512_maskz_loadu_epi16(lanes, row + u0);
+      const __mmask32 excl = _mm512_mask_cmpeq_epi16_mask(lanes, _mm512_and_si512(x, seven), vex);
+      const __mmask32 keep = lanes & static_cast<__mmask32>(~excl);
+      const __m512i d = _mm512_srli_epi16(x, kKinectPlayerIndexShift);
+      const __mmask32 zero_bits = _mm512_mask_testn_epi16_mask(keep, d, d);
+      const __mmask32 le_hi = _mm512_mask_cmple_epu16_mask(keep, d, vhi);
+      const __mmask32 valid_bits = _mm512_mask_cmpge_epu16_mask(le_hi, d, vlo);
+      cc.add(keep, excl, zero_bits, valid_bits, keep & static_cast<__mmask32>(~le_hi));
+      row_valid |= valid_bits;
+      row_min = _mm512_mask_min_epu16(row_min, valid_bits, row_min, d);
+    }
+    if (row_valid == 0) continue;
+    const __m256i m256 =
+        _mm256_min_epu16(_mm512_castsi512_si256(row_min), _mm512_extracti64x4_epi64(row_min, 1));
+    const __m128i m = _mm_minpos_epu16(
+        _mm_min_epu16(_mm256_castsi256_si128(m256), _mm256_extracti128_si256(m256, 1)));
+    const int rmin = _mm_extract_epi16(m, 0);
+    if (rmin >= best) continue;
+    best = rmin;
+    best_v = v;
+    const __m512i target = _mm512_set1_epi16(static_cast<short>(rmin));
+    for (int u0 = w.x; u0 < w.right(); u0 += 32) {  // the first pixel at the row minimum
+      const int n = std::min(32, w.right() - u0);
+      const __mmask32 lanes =
+          n == 32 ? __mmask32{0xFFFFFFFFu} : static_cast<__mmask32>((1u << n) - 1u);
+      const __m512i x = _mm512_maskz_loadu_epi16(lanes, row + u0);
+      const __mmask32 excl = _mm512_mask_cmpeq_epi16_mask(lanes, _mm512_and_si512(x, seven), vex);
+      // rmin is a valid depth: equal lanes that are not excluded are valid.
+      const __mmask32 at =
+          _mm512_mask_cmpeq_epi16_mask(lanes & static_cast<__mmask32>(~excl),
+                                       _mm512_srli_epi16(x, kKinectPlayerIndexShift), target);
+      if (at != 0) {
+        best_u = u0 + lowest_bit32(at);
+        break;
+      }
+    }
+  }
+  return cc.result(w, best, best_u, best_v);
+}
+PFOLLOW_AVX512_WARNINGS_END
+#endif  // PFOLLOW_HAVE_AVX512BW_KERNELS
+
+/// The packed closest-depth kernel k (Scalar when this build lacks it, and for Neon).
+/// Precondition: k runs on this CPU; inputs as closest_packed_scalar.
+[[nodiscard]] inline ClosestDepth closest_packed_with(SimdKernel k, const DepthView& packed,
+                                                      const Rect& w, int exclude,
+                                                      const DepthConfig& config) noexcept {
+  switch (k) {
+#if defined(PFOLLOW_HAVE_AVX512BW_KERNELS)
+    case SimdKernel::Avx512Bw:
+      return closest_packed_avx512(packed, w, exclude, config);
+#endif
+#if defined(PFOLLOW_HAVE_AVX2_KERNELS)
+    case SimdKernel::Avx2:
+      return closest_packed_avx2(packed, w, exclude, config);
+#endif
+    default:
+      return closest_packed_scalar(packed, w, exclude, config);
+  }
+}
+
+/// The packed closest-depth kernel the library runs: kernel(KernelFamily::Depth).
+[[nodiscard]] inline ClosestDepth closest_packed(const DepthView& packed, const Rect& w,
+                                                 int exclude, const DepthConfig& config) noexcept {
+  return closest_packed_with(kernel(KernelFamily::Depth), packed, w, exclude, config);
 }
 
 }  // namespace pfollow::detail
