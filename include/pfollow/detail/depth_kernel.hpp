@@ -6,8 +6,8 @@
 ///
 /// Kernels (KernelFamily::Depth, pfollow/detail/simd.hpp), identical results:
 /// - segment_packed_scalar: the one-pixel-at-a-time reference (detail::segment_scan).
-/// - segment_packed_avx2 (SimdKernel::Avx2): 16 pixels per instruction; labels, player masks and
-///   depth classes by vector compares, zero-padded copies at row ends.
+/// - segment_packed_avx2 (SimdKernel::Avx2): 32 pixels per step as two vectors of 16; labels,
+///   player masks and depth classes by vector compares, zero-padded copies at row ends.
 /// - segment_packed_avx512 (SimdKernel::Avx512Bw: AVX-512 F, BW, VL): 32 pixels per instruction,
 ///   masked loads and stores at row ends.
 /// - segment_packed_neon (SimdKernel::Neon, AArch64): 16 pixels per step as two 8-lane vectors,
@@ -198,9 +198,33 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
   return static_cast<std::uint32_t>(_mm_movemask_epi8(depth_bytes_avx2(c)));
 }
 
-/// Packed form, 16 pixels per AVX2 instruction: labels, masks and depth classes by vector compares,
-/// then accumulate_block(). Precondition: cpu_supports(SimdKernel::Avx2); inputs as
-/// segment_packed_scalar.
+/// 32 compare results of two vectors (16-bit lanes, 0 / 0xFFFF; c0 the pixels 0..15) as 32 bytes
+/// 0 / 0xFF in pixel order.
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i depth_bytes32_avx2(
+    __m256i c0, __m256i c1) noexcept {
+  return _mm256_permute4x64_epi64(_mm256_packs_epi16(c0, c1), 0xD8);
+}
+/// One bit per pixel of depth_bytes32_avx2(c0, c1).
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bits32_avx2(
+    __m256i c0, __m256i c1) noexcept {
+  return static_cast<std::uint32_t>(_mm256_movemask_epi8(depth_bytes32_avx2(c0, c1)));
+}
+/// Writes n (1..32) bytes of b to dst.
+PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void depth_store32_avx2(std::uint8_t* dst,
+                                                                                  __m256i b,
+                                                                                  int n) noexcept {
+  if (n == 32) {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), b);
+  } else {
+    alignas(32) std::uint8_t t[32];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(t), b);
+    for (int k = 0; k < n; ++k) dst[k] = t[k];
+  }
+}
+
+/// Packed form, 32 pixels per step as two AVX2 vectors of 16: labels, masks and depth classes by
+/// vector compares, then accumulate_block(). Precondition: cpu_supports(SimdKernel::Avx2); inputs
+/// as segment_packed_scalar.
 [[nodiscard]] PFOLLOW_TARGET_AVX2 inline PlayerSegmentation segment_packed_avx2(
     const DepthView& packed, const DepthConfig& config, DepthHistograms& hist,
     const PlayerMasks& masks) noexcept {
@@ -217,18 +241,18 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
   // Unsigned 16-bit d >= lo as max(d, lo) == d; d <= hi as min(d, hi) == d (lo, hi <= 65535).
   const __m256i vlo = _mm256_set1_epi16(static_cast<short>(lo));
   const __m256i vhi = _mm256_set1_epi16(static_cast<short>(std::min(hi, 65535)));
-  __m256i label_of[kMaxPlayers + 1];
-  for (int p = 0; p <= kMaxPlayers; ++p) label_of[p] = _mm256_set1_epi16(static_cast<short>(p));
-  alignas(32) std::uint16_t tail[16];
-  alignas(32) std::uint16_t slots[16];
+  alignas(32) std::uint16_t tail[32];
+  alignas(32) std::uint16_t slots[32];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
   PendingBin pend;
   const __m256i slot_bias = _mm256_set1_epi16(static_cast<short>(lo + kDepthHistogramBins));
-  const __m256i scratch =
+  const __m256i scratch_lo =
       _mm256_setr_epi16(kScratchBin0, kScratchBin0 + 1, kScratchBin0 + 2, kScratchBin0 + 3,
                         kScratchBin0 + 4, kScratchBin0 + 5, kScratchBin0 + 6, kScratchBin0 + 7,
                         kScratchBin0 + 8, kScratchBin0 + 9, kScratchBin0 + 10, kScratchBin0 + 11,
                         kScratchBin0 + 12, kScratchBin0 + 13, kScratchBin0 + 14, kScratchBin0 + 15);
+  const __m256i scratch[2] = {scratch_lo,  // NOLINT
+                              _mm256_add_epi16(scratch_lo, _mm256_set1_epi16(16))};
   for (int v = 0; v < packed.height; ++v) {
     const std::uint16_t* row = packed.row(v);
     std::uint8_t* mask_row[kMaxPlayers];
@@ -237,32 +261,31 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
       mask_row[p] = m.data != nullptr ? m.row(v) : nullptr;
     }
     std::uint8_t* label_row = masks.labels.data != nullptr ? masks.labels.row(v) : nullptr;
-    for (int u0 = 0; u0 < width; u0 += 16) {
-      const int n = std::min(16, width - u0);
+    for (int u0 = 0; u0 < width; u0 += 32) {
+      const int n = std::min(32, width - u0);
       const std::uint16_t* src = row + u0;
-      if (n < 16) {  // zero-padded copy: the extra lanes are masked off below
-        for (int k = 0; k < 16; ++k) tail[k] = k < n ? src[k] : std::uint16_t{0};
+      if (n < 32) {  // zero-padded copy: the extra lanes are masked off below
+        for (int k = 0; k < 32; ++k) tail[k] = k < n ? src[k] : std::uint16_t{0};
         src = tail;
       }
-      const std::uint32_t lanes = n == 16 ? 0xFFFFu : (1u << n) - 1u;
-      const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src));
-      const __m256i label = _mm256_and_si256(x, seven);
-      const __m256i is_bg = _mm256_cmpeq_epi16(label, zero);
-      const __m256i is_inv = _mm256_cmpeq_epi16(label, seven);
+      const std::uint32_t lanes = n == 32 ? 0xFFFFFFFFu : (1u << n) - 1u;
+      const __m256i x[2] = {_mm256_loadu_si256(reinterpret_cast<const __m256i*>(src)),  // NOLINT
+                            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src + 16))};
+      const __m256i label[2] = {_mm256_and_si256(x[0], seven),  // NOLINT
+                                _mm256_and_si256(x[1], seven)};
+      const __m256i is_bg[2] = {_mm256_cmpeq_epi16(label[0], zero),  // NOLINT
+                                _mm256_cmpeq_epi16(label[1], zero)};
+      const __m256i is_inv[2] = {_mm256_cmpeq_epi16(label[0], seven),  // NOLINT
+                                 _mm256_cmpeq_epi16(label[1], seven)};
       if (label_row != nullptr) {
-        const __m256i l = _mm256_andnot_si256(is_inv, label);
-        const __m128i b =
-            _mm_packus_epi16(_mm256_castsi256_si128(l), _mm256_extracti128_si256(l, 1));
-        if (n == 16) {
-          _mm_storeu_si128(reinterpret_cast<__m128i*>(label_row + u0), b);
-        } else {
-          alignas(16) std::uint8_t t[16];
-          _mm_store_si128(reinterpret_cast<__m128i*>(t), b);
-          for (int k = 0; k < n; ++k) label_row[u0 + k] = t[k];
-        }
+        const __m256i l =
+            _mm256_permute4x64_epi64(_mm256_packus_epi16(_mm256_andnot_si256(is_inv[0], label[0]),
+                                                         _mm256_andnot_si256(is_inv[1], label[1])),
+                                     0xD8);
+        depth_store32_avx2(label_row + u0, l, n);
       }
-      const std::uint32_t bg = depth_bits_avx2(is_bg) & lanes;
-      const std::uint32_t inv = depth_bits_avx2(is_inv) & lanes;
+      const std::uint32_t bg = depth_bits32_avx2(is_bg[0], is_bg[1]) & lanes;
+      const std::uint32_t inv = depth_bits32_avx2(is_inv[0], is_inv[1]) & lanes;
       acc[0].count += popcount32(bg);
       acc[7].count += popcount32(inv);
       const bool any_player = (bg | inv) != lanes;
@@ -270,39 +293,44 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline std::uint32_t depth_bi
       for (int p = 1; p <= kMaxPlayers; ++p) {
         std::uint8_t* mr = mask_row[p - 1];
         if (!any_player) {
-          if (mr != nullptr) std::fill(mr + u0, mr + u0 + n, std::uint8_t{0});
+          if (mr != nullptr) depth_store32_avx2(mr + u0, zero, n);
           continue;
         }
-        const __m128i b = depth_bytes_avx2(_mm256_cmpeq_epi16(label, label_of[p]));
+        const __m256i lp = _mm256_set1_epi16(static_cast<short>(p));
+        const __m256i b =
+            depth_bytes32_avx2(_mm256_cmpeq_epi16(label[0], lp), _mm256_cmpeq_epi16(label[1], lp));
         bm.player[static_cast<std::size_t>(p - 1)] =
-            static_cast<std::uint32_t>(_mm_movemask_epi8(b)) & lanes;
-        if (mr == nullptr) continue;
-        if (n == 16) {
-          _mm_storeu_si128(reinterpret_cast<__m128i*>(mr + u0), b);
-        } else {
-          alignas(16) std::uint8_t t[16];
-          _mm_store_si128(reinterpret_cast<__m128i*>(t), b);
-          for (int k = 0; k < n; ++k) mr[u0 + k] = t[k];
-        }
+            static_cast<std::uint32_t>(_mm256_movemask_epi8(b)) & lanes;
+        if (mr != nullptr) depth_store32_avx2(mr + u0, b, n);
       }
       if (!any_player) continue;
-      const __m256i d = _mm256_srli_epi16(x, kKinectPlayerIndexShift);
-      bm.zero = depth_bits_avx2(_mm256_cmpeq_epi16(d, zero));
-      const __m256i ge_lo = _mm256_cmpeq_epi16(_mm256_max_epu16(d, vlo), d);
-      const __m256i le_hi = _mm256_cmpeq_epi16(_mm256_min_epu16(d, vhi), d);
-      const __m256i valid = _mm256_and_si256(ge_lo, le_hi);
-      bm.valid = depth_bits_avx2(valid);
-      bm.far = depth_bits_avx2(le_hi) ^ 0xFFFFu;
-      // Slots ((label - 1) << 13) + d - lo (16-bit wrap-around is exact for valid player lanes).
-      const __m256i s =
-          _mm256_add_epi16(_mm256_slli_epi16(label, 13), _mm256_sub_epi16(d, slot_bias));
-      const __m256i counted =
-          _mm256_andnot_si256(_mm256_or_si256(is_bg, is_inv), valid);  // valid player lanes
-      const __m256i sl = _mm256_blendv_epi8(scratch, s, counted);
-      _mm256_store_si256(reinterpret_cast<__m256i*>(slots), sl);
-      // Lane k - 1 beside lane k: [0, s0..s6 | s7, s8..s14].
-      const __m256i prev = _mm256_alignr_epi8(sl, _mm256_permute2x128_si256(sl, sl, 0x08), 14);
-      const std::uint32_t same_prev = depth_bits_avx2(_mm256_cmpeq_epi16(sl, prev));
+      __m256i valid[2];  // NOLINT
+      __m256i le_hi[2];  // NOLINT
+      __m256i d[2];      // NOLINT
+      __m256i sl[2];     // NOLINT
+      for (int h = 0; h < 2; ++h) {
+        d[h] = _mm256_srli_epi16(x[h], kKinectPlayerIndexShift);
+        le_hi[h] = _mm256_cmpeq_epi16(_mm256_min_epu16(d[h], vhi), d[h]);
+        valid[h] =
+            _mm256_and_si256(_mm256_cmpeq_epi16(_mm256_max_epu16(d[h], vlo), d[h]), le_hi[h]);
+        // Slots ((label - 1) << 13) + d - lo (16-bit wrap-around is exact for valid player lanes).
+        const __m256i s =
+            _mm256_add_epi16(_mm256_slli_epi16(label[h], 13), _mm256_sub_epi16(d[h], slot_bias));
+        const __m256i counted =  // valid player lanes
+            _mm256_andnot_si256(_mm256_or_si256(is_bg[h], is_inv[h]), valid[h]);
+        sl[h] = _mm256_blendv_epi8(scratch[h], s, counted);
+        _mm256_store_si256(reinterpret_cast<__m256i*>(slots + 16 * h), sl[h]);
+      }
+      bm.zero = depth_bits32_avx2(_mm256_cmpeq_epi16(d[0], zero), _mm256_cmpeq_epi16(d[1], zero));
+      bm.valid = depth_bits32_avx2(valid[0], valid[1]);
+      bm.far = ~depth_bits32_avx2(le_hi[0], le_hi[1]);
+      // Lane k - 1 beside lane k: [0, s0..s6 | s7, s8..s14] and [s15, s16..s22 | s23, s24..s30].
+      const __m256i prev0 =
+          _mm256_alignr_epi8(sl[0], _mm256_permute2x128_si256(sl[0], sl[0], 0x08), 14);
+      const __m256i prev1 =
+          _mm256_alignr_epi8(sl[1], _mm256_permute2x128_si256(sl[0], sl[1], 0x21), 14);
+      const std::uint32_t same_prev =
+          depth_bits32_avx2(_mm256_cmpeq_epi16(sl[0], prev0), _mm256_cmpeq_epi16(sl[1], prev1));
       accumulate_block(bm, slots, same_prev, n, all_lanes, u0, v, acc, hist, pend);
     }
   }
