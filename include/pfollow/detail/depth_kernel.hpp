@@ -150,23 +150,36 @@ accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, std::uin
 }
 
 /// finish_players() after a block scan: each player's depth sum, minimum and maximum come from its
-/// histogram (exact: one bin per mm), then the median as there.
+/// histogram (exact: one bin per mm), then the median as there. The bins are read 16 at a time
+/// (a branch-free OR, vectorised by the compiler) and only non-empty groups bin by bin: a player
+/// occupies few of the 3201 bins of the default range.
 inline void finish_players_from_histograms(LabelAccums& acc, const DepthHistograms& hist, int lo,
                                            int hi, PlayerSegmentation& out) noexcept {
+  constexpr int kGroup = 16;
   const int span = hi - lo + 1;
   for (int p = 1; p <= kMaxPlayers; ++p) {
     LabelAccum& a = acc[static_cast<std::size_t>(p)];
     if (a.valid == 0) continue;
-    const auto& h = hist.bins[static_cast<std::size_t>(p - 1)];
+    const std::uint32_t* h = hist.bins[static_cast<std::size_t>(p - 1)].data();
     int first = -1;
     int last = -1;
     std::int64_t sum = 0;
-    for (int b = 0; b < span; ++b) {
-      const std::uint32_t c = h[static_cast<std::size_t>(b)];
-      if (c == 0) continue;
-      if (first < 0) first = b;
-      last = b;
-      sum += static_cast<std::int64_t>(c) * (lo + b);
+    for (int b0 = 0; b0 < span; b0 += kGroup) {
+      const int b1 = std::min(span, b0 + kGroup);
+      std::uint32_t any = 0;
+      if (b1 - b0 == kGroup) {
+        for (int b = 0; b < kGroup; ++b) any |= h[b0 + b];
+      } else {
+        for (int b = b0; b < b1; ++b) any |= h[b];
+      }
+      if (any == 0) continue;
+      for (int b = b0; b < b1; ++b) {
+        const std::uint32_t c = h[b];
+        if (c == 0) continue;
+        if (first < 0) first = b;
+        last = b;
+        sum += static_cast<std::int64_t>(c) * (lo + b);
+      }
     }
     a.min_d = lo + first;
     a.max_d = lo + last;
@@ -237,6 +250,8 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void depth_store32_avx
   clear_depth_histograms(hist, lo, hi);
   LabelAccums acc{};
   const __m256i seven = _mm256_set1_epi16(7);
+  const __m256i one = _mm256_set1_epi16(1);
+  const __m256i five = _mm256_set1_epi16(5);
   const __m256i zero = _mm256_setzero_si256();
   // Unsigned 16-bit d >= lo as max(d, lo) == d; d <= hi as min(d, hi) == d (lo, hi <= 65535).
   const __m256i vlo = _mm256_set1_epi16(static_cast<short>(lo));
@@ -273,19 +288,16 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void depth_store32_avx
                             _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src + 16))};
       const __m256i label[2] = {_mm256_and_si256(x[0], seven),  // NOLINT
                                 _mm256_and_si256(x[1], seven)};
-      const __m256i is_bg[2] = {_mm256_cmpeq_epi16(label[0], zero),  // NOLINT
-                                _mm256_cmpeq_epi16(label[1], zero)};
-      const __m256i is_inv[2] = {_mm256_cmpeq_epi16(label[0], seven),  // NOLINT
-                                 _mm256_cmpeq_epi16(label[1], seven)};
-      if (label_row != nullptr) {
-        const __m256i l =
-            _mm256_permute4x64_epi64(_mm256_packus_epi16(_mm256_andnot_si256(is_inv[0], label[0]),
-                                                         _mm256_andnot_si256(is_inv[1], label[1])),
-                                     0xD8);
-        depth_store32_avx2(label_row + u0, l, n);
-      }
-      const std::uint32_t bg = depth_bits32_avx2(is_bg[0], is_bg[1]) & lanes;
-      const std::uint32_t inv = depth_bits32_avx2(is_inv[0], is_inv[1]) & lanes;
+      // The 32 labels as bytes in pixel order: one byte compare per player mask.
+      const __m256i label8 =
+          _mm256_permute4x64_epi64(_mm256_packus_epi16(label[0], label[1]), 0xD8);
+      const __m256i seven8 = _mm256_set1_epi8(7);
+      const __m256i inv8 = _mm256_cmpeq_epi8(label8, seven8);
+      if (label_row != nullptr)
+        depth_store32_avx2(label_row + u0, _mm256_andnot_si256(inv8, label8), n);
+      const std::uint32_t bg =
+          static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(label8, zero))) & lanes;
+      const std::uint32_t inv = static_cast<std::uint32_t>(_mm256_movemask_epi8(inv8)) & lanes;
       acc[0].count += popcount32(bg);
       acc[7].count += popcount32(inv);
       const bool any_player = (bg | inv) != lanes;
@@ -296,9 +308,7 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void depth_store32_avx
           if (mr != nullptr) depth_store32_avx2(mr + u0, zero, n);
           continue;
         }
-        const __m256i lp = _mm256_set1_epi16(static_cast<short>(p));
-        const __m256i b =
-            depth_bytes32_avx2(_mm256_cmpeq_epi16(label[0], lp), _mm256_cmpeq_epi16(label[1], lp));
+        const __m256i b = _mm256_cmpeq_epi8(label8, _mm256_set1_epi8(static_cast<char>(p)));
         bm.player[static_cast<std::size_t>(p - 1)] =
             static_cast<std::uint32_t>(_mm256_movemask_epi8(b)) & lanes;
         if (mr != nullptr) depth_store32_avx2(mr + u0, b, n);
@@ -316,8 +326,10 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void depth_store32_avx
         // Slots ((label - 1) << 13) + d - lo (16-bit wrap-around is exact for valid player lanes).
         const __m256i s =
             _mm256_add_epi16(_mm256_slli_epi16(label[h], 13), _mm256_sub_epi16(d[h], slot_bias));
-        const __m256i counted =  // valid player lanes
-            _mm256_andnot_si256(_mm256_or_si256(is_bg[h], is_inv[h]), valid[h]);
+        const __m256i counted =  // valid player lanes: labels 1..6 (label - 1 below 6, unsigned)
+            _mm256_and_si256(valid[h], _mm256_cmpeq_epi16(
+                                           _mm256_min_epu16(_mm256_sub_epi16(label[h], one), five),
+                                           _mm256_sub_epi16(label[h], one)));
         sl[h] = _mm256_blendv_epi8(scratch[h], s, counted);
         _mm256_store_si256(reinterpret_cast<__m256i*>(slots + 16 * h), sl[h]);
       }
