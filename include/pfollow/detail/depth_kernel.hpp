@@ -78,8 +78,29 @@ inline void flush_pending(PendingBin& pend, DepthHistograms& hist) noexcept {
   pend.count = 0;
 }
 
-/// Adds the n (1..32) pixels of one block (row v, columns u0 + k) to the accumulators: counts,
-/// sums, boxes and depth classes from the masks; the histogram from the slots (`slot`, one per
+/// Row statistics of a block scan, once per row: the players seen in row v (their count grew)
+/// get v in their row span and v times their new pixels in sum_v.
+struct RowSpans {
+  std::array<std::int64_t, kMaxPlayers + 1> count_before{};
+  void begin(const LabelAccums& acc) noexcept {
+    for (int p = 1; p <= kMaxPlayers; ++p)
+      count_before[static_cast<std::size_t>(p)] = acc[static_cast<std::size_t>(p)].count;
+  }
+  void end(LabelAccums& acc, int v) const noexcept {
+    for (int p = 1; p <= kMaxPlayers; ++p) {
+      LabelAccum& a = acc[static_cast<std::size_t>(p)];
+      const std::int64_t added = a.count - count_before[static_cast<std::size_t>(p)];
+      if (added == 0) continue;
+      a.sum_v += static_cast<std::int64_t>(v) * added;
+      a.min_v = std::min(a.min_v, v);
+      a.max_v = std::max(a.max_v, v);
+    }
+  }
+};
+
+/// Adds the n (1..32) pixels of one block (columns u0 + k) to the accumulators: counts, column
+/// sums, columns of the boxes and depth classes from the masks (rows: RowSpans; too_near: at the
+/// end, finish_players_from_histograms); the histogram from the slots (`slot`, one per
 /// lane). `same_prev` bit k (k >= 1) may be set only when slot[k] == slot[k - 1]: runs of equal
 /// slots of valid player pixels are added once per run (through `pend`, carried from block to
 /// block) when the block has few runs; otherwise every lane is counted directly. With `all_lanes`
@@ -91,7 +112,7 @@ __attribute__((always_inline))
 #endif
 inline void
 accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, std::uint32_t same_prev,
-                 int n, bool all_lanes, int u0, int v, LabelAccums& acc, DepthHistograms& hist,
+                 int n, bool all_lanes, int u0, LabelAccums& acc, DepthHistograms& hist,
                  PendingBin& pend) noexcept {
   std::uint32_t valid_players = 0;
   for (int p = 1; p <= kMaxPlayers; ++p) {
@@ -101,18 +122,11 @@ accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, std::uin
     const int c = popcount32(m);
     a.count += c;
     a.sum_u += static_cast<std::int64_t>(u0) * c + bit_index_sum(m);
-    a.sum_v += static_cast<std::int64_t>(v) * c;
     a.min_u = std::min(a.min_u, u0 + lowest_bit32(m));
     a.max_u = std::max(a.max_u, u0 + highest_bit32(m));
-    a.min_v = std::min(a.min_v, v);
-    a.max_v = std::max(a.max_v, v);
-    const int none = popcount32(m & bm.zero);
-    const int far = popcount32(m & bm.far);
-    const int n_valid = popcount32(m & bm.valid);
-    a.none += none;
-    a.too_far += far;
-    a.valid += n_valid;
-    a.too_near += c - none - far - n_valid;
+    a.none += popcount32(m & bm.zero);
+    a.too_far += popcount32(m & bm.far);
+    a.valid += popcount32(m & bm.valid);
     valid_players |= m & bm.valid;
   }
   if (valid_players == 0) return;
@@ -184,6 +198,10 @@ inline void finish_players_from_histograms(LabelAccums& acc, const DepthHistogra
     a.min_d = lo + first;
     a.max_d = lo + last;
     a.sum_d = sum;
+  }
+  for (int p = 1; p <= kMaxPlayers; ++p) {
+    LabelAccum& a = acc[static_cast<std::size_t>(p)];
+    a.too_near = a.count - a.none - a.too_far - a.valid;
   }
   finish_players(acc, hist, lo, out);
 }
@@ -260,6 +278,7 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void depth_store32_avx
   alignas(32) std::uint16_t slots[32];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
   PendingBin pend;
+  RowSpans rows;
   const __m256i slot_bias = _mm256_set1_epi16(static_cast<short>(lo + kDepthHistogramBins));
   const __m256i scratch_lo =
       _mm256_setr_epi16(kScratchBin0, kScratchBin0 + 1, kScratchBin0 + 2, kScratchBin0 + 3,
@@ -276,6 +295,7 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void depth_store32_avx
       mask_row[p] = m.data != nullptr ? m.row(v) : nullptr;
     }
     std::uint8_t* label_row = masks.labels.data != nullptr ? masks.labels.row(v) : nullptr;
+    rows.begin(acc);
     for (int u0 = 0; u0 < width; u0 += 32) {
       const int n = std::min(32, width - u0);
       const std::uint16_t* src = row + u0;
@@ -343,8 +363,9 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void depth_store32_avx
           _mm256_alignr_epi8(sl[1], _mm256_permute2x128_si256(sl[0], sl[1], 0x21), 14);
       const std::uint32_t same_prev =
           depth_bits32_avx2(_mm256_cmpeq_epi16(sl[0], prev0), _mm256_cmpeq_epi16(sl[1], prev1));
-      accumulate_block(bm, slots, same_prev, n, all_lanes, u0, v, acc, hist, pend);
+      accumulate_block(bm, slots, same_prev, n, all_lanes, u0, acc, hist, pend);
     }
+    rows.end(acc, v);
   }
   flush_pending(pend, hist);
   finish_players_from_histograms(acc, hist, lo, hi, out);
@@ -374,6 +395,7 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
   alignas(64) std::uint16_t slots[32];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
   PendingBin pend;
+  RowSpans rows;
   const __m512i slot_bias = _mm512_set1_epi16(static_cast<short>(lo + kDepthHistogramBins));
   const __m512i scratch =
       _mm512_add_epi16(_mm512_set1_epi16(kScratchBin0),
@@ -391,6 +413,7 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
       mask_row[p] = m.data != nullptr ? m.row(v) : nullptr;
     }
     std::uint8_t* label_row = masks.labels.data != nullptr ? masks.labels.row(v) : nullptr;
+    rows.begin(acc);
     for (int u0 = 0; u0 < width; u0 += 32) {
       const int n = std::min(32, width - u0);
       const __mmask32 lanes =
@@ -433,8 +456,9 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
       _mm512_store_si512(slots, sl);
       const __mmask32 same_prev =
           _mm512_cmpeq_epi16_mask(sl, _mm512_permutexvar_epi16(prev_lane, sl));
-      accumulate_block(bm, slots, same_prev, n, all_lanes, u0, v, acc, hist, pend);
+      accumulate_block(bm, slots, same_prev, n, all_lanes, u0, acc, hist, pend);
     }
+    rows.end(acc, v);
   }
   flush_pending(pend, hist);
   finish_players_from_histograms(acc, hist, lo, hi, out);
@@ -485,6 +509,7 @@ inline void depth_store_neon(std::uint8_t* dst, uint8x16_t b, int n) noexcept {
   alignas(16) std::uint16_t slots[16];
   const bool all_lanes = hi - lo + 1 <= kScratchBin0;
   PendingBin pend;
+  RowSpans rows;
   const uint16x8_t slot_bias = vdupq_n_u16(static_cast<std::uint16_t>(lo + kDepthHistogramBins));
   alignas(16) static constexpr std::uint16_t kScratch[16] = {
       kScratchBin0,      kScratchBin0 + 1,  kScratchBin0 + 2,  kScratchBin0 + 3,
@@ -500,6 +525,7 @@ inline void depth_store_neon(std::uint8_t* dst, uint8x16_t b, int n) noexcept {
       mask_row[p] = m.data != nullptr ? m.row(v) : nullptr;
     }
     std::uint8_t* label_row = masks.labels.data != nullptr ? masks.labels.row(v) : nullptr;
+    rows.begin(acc);
     for (int u0 = 0; u0 < width; u0 += 16) {
       const int n = std::min(16, width - u0);
       const std::uint16_t* src = row + u0;
@@ -557,8 +583,9 @@ inline void depth_store_neon(std::uint8_t* dst, uint8x16_t b, int n) noexcept {
             vbicq_u16(valid[h], vorrq_u16(is_bg[h], is_inv[h]));  // valid player lanes
         vst1q_u16(slots + 8 * h, vbslq_u16(counted, s, scratch[h]));
       }
-      accumulate_block(bm, slots, 0, n, all_lanes, u0, v, acc, hist, pend);
+      accumulate_block(bm, slots, 0, n, all_lanes, u0, acc, hist, pend);
     }
+    rows.end(acc, v);
   }
   flush_pending(pend, hist);
   finish_players_from_histograms(acc, hist, lo, hi, out);
