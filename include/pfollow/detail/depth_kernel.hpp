@@ -673,15 +673,27 @@ struct ClosestCounts {
 };
 
 #if defined(PFOLLOW_HAVE_AVX2_KERNELS)
-/// Pixels u0 .. u0 + n - 1 (n in 1..16) of a row, zero-padded through `tail` when n < 16.
+/// The 16 pixels of the step at column u0 of a window [u0_w, u1) of a row: loaded from *base
+/// (u0; for a short last step of a window at least 16 wide u1 - 16, the lanes already scanned
+/// masked off; in a narrower window a copy zero-padded through `tail`), the window's lanes in
+/// *lanes (bit k: pixel *base + k).
 PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i closest_load_avx2(
-    const std::uint16_t* row, int u0, int n, std::uint16_t* tail) noexcept {
-  const std::uint16_t* src = row + u0;
-  if (n < 16) {
-    for (int k = 0; k < 16; ++k) tail[k] = k < n ? src[k] : std::uint16_t{0};
-    src = tail;
+    const std::uint16_t* row, int u0, int u0_w, int u1, std::uint16_t* tail, int* base,
+    std::uint32_t* lanes) noexcept {
+  const int n = std::min(16, u1 - u0);
+  *base = u0;
+  if (n == 16) {
+    *lanes = 0xFFFFu;
+    return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + u0));
   }
-  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src));
+  if (u1 - u0_w >= 16) {
+    *base = u1 - 16;
+    *lanes = (0xFFFFu << (16 - n)) & 0xFFFFu;
+    return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + *base));
+  }
+  *lanes = (1u << n) - 1u;
+  for (int k = 0; k < 16; ++k) tail[k] = k < n ? row[u0 + k] : std::uint16_t{0};
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(tail));
 }
 
 /// Valid, not excluded depths of x (others 0xFFFF); their lanes (within `lanes`) in *valid_bits.
@@ -698,7 +710,8 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i closest_kept_a
 }
 
 /// Packed closest depth, 16 pixels per AVX2 instruction: class masks by vector compares, a
-/// per-row vector minimum, then the first pixel of the row at that minimum when it improves.
+/// per-row vector minimum, then the first pixel of the row at that minimum when it improves; the
+/// last step of a row overlaps the one before (closest_load_avx2()).
 /// Precondition: cpu_supports(SimdKernel::Avx2); inputs as closest_packed_scalar.
 [[nodiscard]] PFOLLOW_TARGET_AVX2 inline ClosestDepth closest_packed_avx2(
     const DepthView& packed, const Rect& w, int exclude, const DepthConfig& config) noexcept {
@@ -719,9 +732,9 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i closest_kept_a
     __m256i row_min = none;
     std::uint32_t row_valid = 0;
     for (int u0 = w.x; u0 < w.right(); u0 += 16) {
-      const int n = std::min(16, w.right() - u0);
-      const std::uint32_t lanes = n == 16 ? 0xFFFFu : (1u << n) - 1u;
-      const __m256i x = closest_load_avx2(row, u0, n, tail);
+      int base = 0;
+      std::uint32_t lanes = 0;
+      const __m256i x = closest_load_avx2(row, u0, w.x, w.right(), tail, &base, &lanes);
       const __m256i d = _mm256_srli_epi16(x, kKinectPlayerIndexShift);
       const std::uint32_t excl =
           depth_bits_avx2(_mm256_cmpeq_epi16(_mm256_and_si256(x, seven), vex)) & lanes;
@@ -733,7 +746,7 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i closest_kept_a
       const __m256i kd = closest_kept_avx2(x, lanes, vex, vlo, vhi, &valid_bits);
       cc.add(keep, excl, zero_bits, valid_bits, far_bits);
       row_valid |= valid_bits;
-      // Lanes past n are 0 (depth 0, never valid): their kd is 0xFFFF.
+      // Lanes outside `lanes` are padding (depth 0: kd 0xFFFF) or window pixels already seen.
       row_min = _mm256_min_epu16(row_min, kd);
     }
     if (row_valid == 0) continue;
@@ -746,14 +759,14 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i closest_kept_a
     best_v = v;
     const __m256i target = _mm256_set1_epi16(static_cast<short>(rmin));
     for (int u0 = w.x; u0 < w.right(); u0 += 16) {  // the first pixel at the row minimum
-      const int n = std::min(16, w.right() - u0);
-      const std::uint32_t lanes = n == 16 ? 0xFFFFu : (1u << n) - 1u;
+      int base = 0;
+      std::uint32_t lanes = 0;
+      const __m256i x = closest_load_avx2(row, u0, w.x, w.right(), tail, &base, &lanes);
       std::uint32_t valid_bits = 0;
-      const __m256i kd =
-          closest_kept_avx2(closest_load_avx2(row, u0, n, tail), lanes, vex, vlo, vhi, &valid_bits);
+      const __m256i kd = closest_kept_avx2(x, lanes, vex, vlo, vhi, &valid_bits);
       const std::uint32_t at = depth_bits_avx2(_mm256_cmpeq_epi16(kd, target)) & valid_bits;
       if (at != 0) {
-        best_u = u0 + lowest_bit32(at);
+        best_u = base + lowest_bit32(at);
         break;
       }
     }
@@ -764,8 +777,27 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i closest_kept_a
 
 #if defined(PFOLLOW_HAVE_AVX512BW_KERNELS)
 PFOLLOW_AVX512_WARNINGS_BEGIN
-/// Packed closest depth, 32 pixels per AVX-512 instruction (masked loads at the window's right
-/// edge), otherwise as closest_packed_avx2. Precondition: cpu_supports(SimdKernel::Avx512Bw);
+/// closest_load_avx2() with 32 lanes: a short last step of a window at least 32 wide is a plain
+/// load of the last 32 pixels (a masked load is slower from memory, Zen 4), else a masked load.
+PFOLLOW_TARGET_AVX512BW __attribute__((always_inline)) inline __m512i closest_load_avx512(
+    const std::uint16_t* row, int u0, int u0_w, int u1, int* base, __mmask32* lanes) noexcept {
+  const int n = std::min(32, u1 - u0);
+  *base = u0;
+  if (n == 32) {
+    *lanes = 0xFFFFFFFFu;
+    return _mm512_loadu_si512(row + u0);
+  }
+  if (u1 - u0_w >= 32) {
+    *base = u1 - 32;
+    *lanes = static_cast<__mmask32>(0xFFFFFFFFu << (32 - n));
+    return _mm512_loadu_si512(row + *base);
+  }
+  *lanes = static_cast<__mmask32>((1u << n) - 1u);
+  return _mm512_maskz_loadu_epi16(*lanes, row + u0);
+}
+
+/// Packed closest depth, 32 pixels per AVX-512 instruction (closest_load_avx512() at the window's
+/// right edge), otherwise as closest_packed_avx2. Precondition: cpu_supports(SimdKernel::Avx512Bw);
 /// inputs as closest_packed_scalar.
 [[nodiscard]] PFOLLOW_TARGET_AVX512BW inline ClosestDepth closest_packed_avx512(
     const DepthView& packed, const Rect& w, int exclude, const DepthConfig& config) noexcept {
@@ -783,11 +815,9 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
     __m512i row_min = none;
     std::uint32_t row_valid = 0;
     for (int u0 = w.x; u0 < w.right(); u0 += 32) {
-      const int n = std::min(32, w.right() - u0);
-      const __mmask32 lanes =
-          n == 32 ? __mmask32{0xFFFFFFFFu} : static_cast<__mmask32>((1u << n) - 1u);
-      const __m512i x =
-          n == 32 ? _mm512_loadu_si512(row + u0) : _mm512_maskz_loadu_epi16(lanes, row + u0);
+      int base = 0;
+      __mmask32 lanes = 0;
+      const __m512i x = closest_load_avx512(row, u0, w.x, w.right(), &base, &lanes);
       const __mmask32 excl = _mm512_mask_cmpeq_epi16_mask(lanes, _mm512_and_si512(x, seven), vex);
       const __mmask32 keep = lanes & static_cast<__mmask32>(~excl);
       const __m512i d = _mm512_srli_epi16(x, kKinectPlayerIndexShift);
@@ -809,17 +839,16 @@ PFOLLOW_AVX512_WARNINGS_BEGIN
     best_v = v;
     const __m512i target = _mm512_set1_epi16(static_cast<short>(rmin));
     for (int u0 = w.x; u0 < w.right(); u0 += 32) {  // the first pixel at the row minimum
-      const int n = std::min(32, w.right() - u0);
-      const __mmask32 lanes =
-          n == 32 ? __mmask32{0xFFFFFFFFu} : static_cast<__mmask32>((1u << n) - 1u);
-      const __m512i x = _mm512_maskz_loadu_epi16(lanes, row + u0);
+      int base = 0;
+      __mmask32 lanes = 0;
+      const __m512i x = closest_load_avx512(row, u0, w.x, w.right(), &base, &lanes);
       const __mmask32 excl = _mm512_mask_cmpeq_epi16_mask(lanes, _mm512_and_si512(x, seven), vex);
       // rmin is a valid depth: equal lanes that are not excluded are valid.
       const __mmask32 at =
           _mm512_mask_cmpeq_epi16_mask(lanes & static_cast<__mmask32>(~excl),
                                        _mm512_srli_epi16(x, kKinectPlayerIndexShift), target);
       if (at != 0) {
-        best_u = u0 + lowest_bit32(at);
+        best_u = base + lowest_bit32(at);
         break;
       }
     }
