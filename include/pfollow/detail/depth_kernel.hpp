@@ -1,6 +1,7 @@
 /// @file
 /// SIMD kernels of the packed Kinect v1 depth decode and player segmentation
-/// (pfollow/depth_frame.hpp's segment_players_packed()), and their choice. Internal; part of
+/// (pfollow/depth_frame.hpp's segment_players_packed()) and of the closest depth in a window
+/// (closest_depth_packed()), and their choice. Internal; part of
 /// pfollow/depth_frame.hpp, which includes this file after the types the kernels use (including
 /// this file alone includes depth_frame.hpp).
 ///
@@ -24,6 +25,10 @@
 /// which the exact median needs. Flat depths (runs) cost a small part of that.
 /// segment_packed() runs kernel(KernelFamily::Depth), chosen at run time from the CPU by default
 /// (on AArch64 at compile time: Neon).
+///
+/// Closest depth (closest_packed(), the same kernel choice; identical results):
+/// closest_packed_scalar (detail::closest_scan), closest_packed_avx2 and closest_packed_avx512
+/// (vector class masks and a per-row minimum); on AArch64 the scalar reference.
 
 // Included first: depth_frame.hpp defines the types, then includes this file again.
 #if !defined(PFOLLOW_DEPTH_FRAME_TYPES_DEFINED)

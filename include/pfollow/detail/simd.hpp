@@ -206,9 +206,10 @@ enum class SimdIsa : std::uint8_t {
 
 /// The kernel families, each with its own choice of kernel.
 enum class KernelFamily : std::uint8_t {
-  Clut,   ///< CLUT segmentation of [P1] (clut_tracker.hpp, detail/clut_kernel.hpp)
-  Hs,     ///< hue-saturation bin indices of [P2] (hs_histogram.hpp, detail/hs_kernel.hpp)
-  Depth,  ///< packed Kinect v1 depth segmentation (depth_frame.hpp, detail/depth_kernel.hpp)
+  Clut,            ///< CLUT segmentation of [P1] (clut_tracker.hpp, detail/clut_kernel.hpp)
+  Hs,              ///< hue-saturation bin indices of [P2] (hs_histogram.hpp, detail/hs_kernel.hpp)
+  Depth,           ///< packed Kinect v1 segmentation and closest depth (depth_frame.hpp,
+                   ///< detail/depth_kernel.hpp)
   HsIntersection,  ///< histogram intersection sums of [P2] Eq. (2) (hs_histogram.hpp,
                    ///< detail/hs_intersection_kernel.hpp)
 };
