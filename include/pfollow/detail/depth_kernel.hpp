@@ -40,6 +40,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "pfollow/detail/simd.hpp"
@@ -161,7 +162,16 @@ accumulate_block(const PackedBlockMasks& bm, const std::uint16_t* slot, std::uin
     ++hist.bins[s >> 13][s & (kDepthHistogramBins - 1)];
   };
   if (all_lanes && popcount32(valid_players) >= 8) {
-    for (int k = 0; k < n; ++k) bump(slot[k]);
+    int k = 0;
+    for (; k + 4 <= n; k += 4) {  // four slots per load (fewer loads from the just-stored slots)
+      std::uint64_t w;
+      std::memcpy(&w, slot + k, 8);
+      bump(static_cast<std::uint16_t>(w));
+      bump(static_cast<std::uint16_t>(w >> 16));
+      bump(static_cast<std::uint16_t>(w >> 32));
+      bump(static_cast<std::uint16_t>(w >> 48));
+    }
+    for (; k < n; ++k) bump(slot[k]);
   } else {
     for (; valid_players != 0; valid_players &= valid_players - 1)
       bump(slot[lowest_bit32(valid_players)]);
