@@ -1,6 +1,8 @@
 // Fuzz target: depth decoding (pfollow/depth_frame.hpp): player segmentation of packed and
 // separate frames and the closest-depth queries with windows anywhere in the int range.
-// Invariants: an Ok closest depth lies in the valid range, inside the window, inside the image.
+// Invariants: an Ok closest depth lies in the valid range, inside the window, inside the image;
+// the library's packed segmentation and closest depth (its SIMD kernel) equal the scalar
+// references.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -34,8 +36,25 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (in.byte() % 2)
     masks.labels = MutableImageView::packed(labels.data(), w, h, PixelFormat::Gray8);
   const PlayerSegmentation p = segment_players_packed(dv, cfg, *hist, masks);
+  if (p.ok()) {
+    static std::unique_ptr<DepthHistograms> ref_hist = std::make_unique<DepthHistograms>();
+    const PlayerSegmentation r = detail::segment_packed_scalar(dv, cfg, *ref_hist, PlayerMasks{});
+    require(r.ok() && r.background_count == p.background_count &&
+                r.invalid_label_count == p.invalid_label_count,
+            "packed kernel: label counts as the reference");
+    for (int k = 1; k <= kMaxPlayers; ++k) {
+      const PlayerStats& a = p.player(k);
+      const PlayerStats& b = r.player(k);
+      require(a.pixel_count == b.pixel_count && a.valid_depth_count == b.valid_depth_count &&
+                  a.no_depth_count == b.no_depth_count && a.too_near_count == b.too_near_count &&
+                  a.too_far_count == b.too_far_count && a.median_depth_mm == b.median_depth_mm &&
+                  a.min_depth_mm == b.min_depth_mm && a.max_depth_mm == b.max_depth_mm &&
+                  a.sum_depth_mm == b.sum_depth_mm && a.bounding_box == b.bounding_box &&
+                  a.sum_u == b.sum_u && a.sum_v == b.sum_v,
+              "packed kernel: player statistics as the reference");
+    }
+  }
   const PlayerSegmentation s = segment_players(dv, bv, cfg, *hist);
-  (void)p;
   (void)s;
   for (int q = 0; q < 4 && !in.empty(); ++q) {
     ClosestDepthQuery query;
@@ -45,8 +64,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     else
       query = ClosestDepthQuery{in.any_int(), in.any_int(), in.any_int(), in.any_int(),
                                 in.int_in(-1, 8)};
-    for (const ClosestDepth& c :
-         {closest_depth_packed(dv, query, cfg), closest_depth(dv, query, cfg, bv)}) {
+    const ClosestDepth cp = closest_depth_packed(dv, query, cfg);
+    if (cp.ok() || cp.status == ClosestDepthStatus::NoValidDepth) {
+      const ClosestDepth r =
+          detail::closest_packed_scalar(dv, cp.window, query.exclude_player, cfg);
+      require(r.status == cp.status && r.depth_mm == cp.depth_mm && r.u == cp.u && r.v == cp.v &&
+                  r.valid_count == cp.valid_count && r.no_depth_count == cp.no_depth_count &&
+                  r.too_near_count == cp.too_near_count && r.too_far_count == cp.too_far_count &&
+                  r.excluded_count == cp.excluded_count,
+              "packed closest-depth kernel as the reference");
+    }
+    for (const ClosestDepth& c : {cp, closest_depth(dv, query, cfg, bv)}) {
       if (!c.ok()) continue;
       require(c.window.x >= 0 && c.window.y >= 0 && c.window.right() <= w && c.window.bottom() <= h,
               "window inside the image");
