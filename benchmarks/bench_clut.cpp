@@ -185,7 +185,8 @@ std::vector<std::pair<std::string, KernelFn>> kernels() {
   return {{"Scalar", &clut_with<SimdKernel::Scalar>},
           {"Sse2", if_available(SimdKernel::Sse2, &clut_with<SimdKernel::Sse2>)},
           {"Avx2", if_available(SimdKernel::Avx2, &clut_with<SimdKernel::Avx2>)},
-          {"Avx512Vnni", if_available(SimdKernel::Avx512Vnni, &clut_with<SimdKernel::Avx512Vnni>)}};
+          {"Avx512Vnni", if_available(SimdKernel::Avx512Vnni, &clut_with<SimdKernel::Avx512Vnni>)},
+          {"Sse41", if_available(SimdKernel::Sse41, &clut_with<SimdKernel::Sse41>)}};
 }
 
 Sums run_kernel(KernelFn fn, const Case& c, std::size_t i) {
@@ -344,9 +345,9 @@ BENCHMARK(BM_OpenCV_Lut)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OpenCV_BackProject)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ReadPass)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_SegmentClut)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
-// range(1): 0 Scalar, 1 Sse2, 2 Avx2, 3 Avx512Vnni (skipped where the CPU lacks it).
+// range(1): 0 Scalar, 1 Sse2, 2 Avx2, 3 Avx512Vnni, 4 Sse41 (skipped where the CPU lacks it).
 BENCHMARK(BM_Pfollow_Kernel)
-    ->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2, 3}})
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2, 3, 4}})
     ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
@@ -374,7 +375,7 @@ int main(int argc, char** argv) {
     reg("BM_OpenCV_Lut", BM_OpenCV_Lut)->Arg(4);
     reg("BM_ReadPass", BM_ReadPass)->Arg(4);
     reg("BM_Pfollow_SegmentClut", BM_Pfollow_SegmentClut)->Arg(4);
-    reg("BM_Pfollow_Kernel", BM_Pfollow_Kernel)->ArgsProduct({{4}, {0, 1, 2, 3}});
+    reg("BM_Pfollow_Kernel", BM_Pfollow_Kernel)->ArgsProduct({{4}, {0, 1, 2, 3, 4}});
   }
   return pfollow::bench::run(argc, argv);
 }

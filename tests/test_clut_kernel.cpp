@@ -442,8 +442,8 @@ TEST_CASE(
   std::uniform_int_distribution<int> byte(0, 255);
   using pfollow::SimdKernel;
   std::vector<SimdKernel> kernels;
-  for (const SimdKernel k : {SimdKernel::Scalar, SimdKernel::Sse2, SimdKernel::Avx2,
-                             SimdKernel::Avx512Vnni, SimdKernel::Neon})
+  for (const SimdKernel k : {SimdKernel::Scalar, SimdKernel::Sse2, SimdKernel::Sse41,
+                             SimdKernel::Avx2, SimdKernel::Avx512Vnni, SimdKernel::Neon})
     if (pfollow::kernel_available(pfollow::KernelFamily::Clut, k)) kernels.push_back(k);
   // 0 runs, 1 and 2 runs (threshold kernels), many runs (their division fallback).
   std::array<std::uint8_t, 256> many{};

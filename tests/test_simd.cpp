@@ -27,8 +27,8 @@ constexpr std::array<KernelFamily, 4> kFamilies = {
 std::vector<SimdKernel> ranked(KernelFamily f) {
   switch (f) {
     case KernelFamily::Clut:
-      return {SimdKernel::Avx512Vnni, SimdKernel::Avx2, SimdKernel::Sse2, SimdKernel::Neon,
-              SimdKernel::Scalar};
+      return {SimdKernel::Avx512Vnni, SimdKernel::Avx2, SimdKernel::Sse41,
+              SimdKernel::Sse2,       SimdKernel::Neon, SimdKernel::Scalar};
     case KernelFamily::Hs:
       return {SimdKernel::Avx512Vbmi, SimdKernel::Avx2, SimdKernel::Neon, SimdKernel::Scalar};
     case KernelFamily::Depth:

@@ -104,7 +104,7 @@ TEST_CASE("Every to_string(enum) gives each enumerator its distinct identifier",
   PFOLLOW_CHECK_NAMES(DepthPeopleStatus, InvalidLabels);
   PFOLLOW_CHECK_NAMES(SimdIsa, Avx512);
   PFOLLOW_CHECK_NAMES(KernelFamily, HsIntersection);
-  PFOLLOW_CHECK_NAMES(SimdKernel, Neon);
+  PFOLLOW_CHECK_NAMES(SimdKernel, Sse41);
   PFOLLOW_CHECK_NAMES(LostTargetPolicy, Search);
   PFOLLOW_CHECK_NAMES(FollowConfigError, InvalidSearch);
   PFOLLOW_CHECK_NAMES(FollowState, InvalidTime);

@@ -36,6 +36,8 @@ detail::ClutSums clut_with(const ImageView& image, const Rect& w, const std::uin
 inline std::vector<ClutKernelPath> clut_kernel_paths(bool with_choice = true) {
   std::vector<ClutKernelPath> k{{"Scalar", &detail::clut_segment_scalar},
                                 {"Sse2 (blocked loop)", &detail::clut_segment_sse2}};
+  if (kernel_available(KernelFamily::Clut, SimdKernel::Sse41))
+    k.push_back({"Sse41", &clut_with<SimdKernel::Sse41>});
   if (kernel_available(KernelFamily::Clut, SimdKernel::Avx2))
     k.push_back({"Avx2", &clut_with<SimdKernel::Avx2>});
   if (kernel_available(KernelFamily::Clut, SimdKernel::Avx512Vnni))

@@ -3,6 +3,12 @@
 /// chromaticity, per-pixel classification, pixel count and coordinate sums, chromaticity
 /// histograms. Internal; the public API is pfollow/clut_tracker.hpp.
 ///
+/// Kernels (SimdKernel, chosen by kernel(KernelFamily::Clut)): Scalar, the reference; Sse2, blocks
+/// of 64 pixels with r8 / g8 by SSE2 divisions and table look-ups (any x86-64 CPU); and the
+/// threshold kernels, which test the run boundaries of the CLUTs by exact integer signs (below):
+/// Sse41 (SSSE3 + SSE4.1 in 128 bits, no AVX instruction: CPUs without AVX2 such as the Atom /
+/// Celeron / Pentium of the Goldmont family), Avx2, Avx512Vnni and Neon (AArch64).
+///
 /// Every kernel returns, besides the count and the coordinate sums, the sums of the squared
 /// coordinates (ClutSums), exactly in int64, unless called with second_moments false (then 0).
 /// Range: the largest per-pixel term is (image width - 1)^2 < 2^62, and the totals fit int64
@@ -303,7 +309,7 @@ template <ClutKernel K = ClutKernel::Blocked>
   }
 }
 
-// ---- Threshold kernels (AVX2, AVX-512, Neon)
+// ---- Threshold kernels (SSE4.1, AVX2, AVX-512, Neon)
 // -------------------------------------------------------------
 //
 // For S > 0 and x = 255 R / S (exact), the float pipeline's r8 is the nearest integer to x unless x
@@ -316,7 +322,7 @@ template <ClutKernel K = ClutKernel::Blocked>
 // D_a >= e_a && D_{b+1} < e_{b+1}: a sign test, no division, no table lookup. D_a - e_a is one
 // pmaddwd (AVX-512: one vpdpwssd, which also subtracts e_a) on the 16-bit pair (G + B, R), itself
 // one pmaddubsw on the bytes (G, B, R, 0). CLUTs with more than kMaxClutRuns runs in r or g use the
-// division kernel (clut_scan_blocked).
+// division kernel (clut_scan_blocked). The SSE4.1 kernel is the AVX2 one in 128 bits.
 
 /// Runs (maximal ranges of non-zero entries) of a CLUT that the threshold kernels handle per
 /// channel.
@@ -738,6 +744,279 @@ template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMom
 }
 
 #endif  // PFOLLOW_HAVE_AVX2_KERNELS
+
+#if defined(PFOLLOW_HAVE_SSE41_KERNELS)
+
+/// Double steps (16 pixels) per segment of clut_scan_sse41_runs: the running sums of a segment of
+/// n double steps reach n (n + 1) (n + 2) / 6 per lane, below 2^15 for n <= 57.
+inline constexpr int kClutSse41SegmentSteps = 57;
+
+/// pshufb control of the SSE4.1 threshold kernel: dword k gets the bytes (B, G, R, B) of pixel k,
+/// whose bytes start at byte base + 3 k of the 16 loaded ones (k = 0..3).
+PFOLLOW_TARGET_SSE41 inline __m128i clut_sse41_shuffle(int base, int ro, int go, int bo) noexcept {
+  alignas(16) std::int8_t s[16];
+  for (int p = 0; p < 4; ++p) {
+    const int o = base + 3 * p;
+    const int channel[4] = {bo, go, ro, bo};
+    for (int c = 0; c < 4; ++c) s[4 * p + c] = static_cast<std::int8_t>(o + channel[c]);
+  }
+  return _mm_load_si128(reinterpret_cast<const __m128i*>(s));
+}
+
+/// Constants of the SSE4.1 threshold kernel, as those of the AVX2 one (ClutAvx2Consts) in 128 bits,
+/// with the pshufb controls for pixels at bytes 0 .. 11 (sh0) and 4 .. 15 (sh4) of a load.
+struct ClutSse41Consts {
+  __m128i sh0, sh4, pick_r, pick_g, ones16, min_minus_1;
+  __m128i r_lo[kMaxClutRuns], r_hi[kMaxClutRuns], g_lo[kMaxClutRuns], g_hi[kMaxClutRuns];
+  __m128i r_lo_e[kMaxClutRuns], r_hi_e[kMaxClutRuns], g_lo_e[kMaxClutRuns],
+      g_hi_e[kMaxClutRuns];  // e - 1
+};
+
+/// The 16-bit pairs (G + B, R) and (G, R + B) of 4 pixels, dword k = pixel k.
+struct ClutSse41Pairs {
+  __m128i wr, wg;
+};
+
+PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline ClutSse41Pairs clut4_pairs_sse41(
+    __m128i v, __m128i shuf, const ClutSse41Consts& k) noexcept {
+  const __m128i x = _mm_shuffle_epi8(v, shuf);
+  return {_mm_maddubs_epi16(x, k.pick_r), _mm_maddubs_epi16(x, k.pick_g)};
+}
+
+/// x >= e for the pmaddwd values of the 4-pixel groups a and b with weights w, packed to int16
+/// (packssdw saturates: the sign and 0, 1 are kept): all ones per 16-bit lane.
+PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline __m128i clut_ge16_sse41(
+    __m128i a, __m128i b, __m128i weights, __m128i e_minus_1) noexcept {
+  return _mm_cmpgt_epi16(_mm_packs_epi32(_mm_madd_epi16(a, weights), _mm_madd_epi16(b, weights)),
+                         e_minus_1);
+}
+
+/// Target mask of 8 pixels (a: pixels 0..3, b: pixels 4..7): all ones per 16-bit lane, lane k =
+/// pixel k.
+template <int NR, int NG>
+PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline __m128i clut8_hits_sse41(
+    const ClutSse41Pairs& a, const ClutSse41Pairs& b, const ClutSse41Consts& k) noexcept {
+  const __m128i fg = clut_ge16_sse41(a.wr, b.wr, k.ones16, k.min_minus_1);  // S >= min_sum
+  __m128i in_r = _mm_andnot_si128(clut_ge16_sse41(a.wr, b.wr, k.r_hi[0], k.r_hi_e[0]),
+                                  clut_ge16_sse41(a.wr, b.wr, k.r_lo[0], k.r_lo_e[0]));
+  if constexpr (NR == 2)
+    in_r =
+        _mm_or_si128(in_r, _mm_andnot_si128(clut_ge16_sse41(a.wr, b.wr, k.r_hi[1], k.r_hi_e[1]),
+                                            clut_ge16_sse41(a.wr, b.wr, k.r_lo[1], k.r_lo_e[1])));
+  __m128i in_g = _mm_andnot_si128(clut_ge16_sse41(a.wg, b.wg, k.g_hi[0], k.g_hi_e[0]),
+                                  clut_ge16_sse41(a.wg, b.wg, k.g_lo[0], k.g_lo_e[0]));
+  if constexpr (NG == 2)
+    in_g =
+        _mm_or_si128(in_g, _mm_andnot_si128(clut_ge16_sse41(a.wg, b.wg, k.g_hi[1], k.g_hi_e[1]),
+                                            clut_ge16_sse41(a.wg, b.wg, k.g_lo[1], k.g_lo_e[1])));
+  return _mm_and_si128(fg, _mm_and_si128(in_r, in_g));
+}
+
+/// Target masks of the 16 pixels at p (48 bytes read): lo = pixels 0..7, hi = pixels 8..15. Three
+/// loads; palignr brings pixels 4..7 and 8..11 to bytes 0..11, pixels 12..15 are bytes 4..15 of
+/// the third load.
+template <int NR, int NG>
+PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline void clut16_hits_sse41(
+    const std::uint8_t* p, const ClutSse41Consts& k, __m128i& lo, __m128i& hi) noexcept {
+  const __m128i v0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  const __m128i v1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16));
+  const __m128i v2 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32));
+  lo = clut8_hits_sse41<NR, NG>(clut4_pairs_sse41(v0, k.sh0, k),
+                                clut4_pairs_sse41(_mm_alignr_epi8(v1, v0, 12), k.sh0, k), k);
+  hi = clut8_hits_sse41<NR, NG>(clut4_pairs_sse41(_mm_alignr_epi8(v2, v1, 8), k.sh0, k),
+                                clut4_pairs_sse41(v2, k.sh4, k), k);
+}
+
+/// Sum of the 4 int32 lanes of x, each read as unsigned, in int64.
+PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline std::int64_t clut_hsum_u32_sse41(
+    __m128i x) noexcept {
+  const __m128i s = _mm_add_epi64(_mm_cvtepu32_epi64(x), _mm_cvtepu32_epi64(_mm_srli_si128(x, 8)));
+  return _mm_cvtsi128_si64(_mm_add_epi64(s, _mm_unpackhi_epi64(s, s)));
+}
+
+/// Sum of the 4 int32 lanes of x (non-negative, total below 2^31).
+PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline int clut_hsum_small_sse41(
+    __m128i x) noexcept {
+  const __m128i t = _mm_add_epi32(x, _mm_unpackhi_epi64(x, x));
+  return _mm_cvtsi128_si32(_mm_add_epi32(t, _mm_srli_epi64(t, 32)));
+}
+
+/// Lane sums of segments of clut_scan_sse41_runs, as ClutAvx2Sums (int32 lanes).
+struct ClutSse41Sums {
+  __m128i c, kc, kkc, d1, kd1, d2;
+};
+
+/// Adds a segment's 16-bit running sums of the low (columns 0..7 of a double step) and high
+/// (8..15) halves to s; returns the segment's hits per int32 lane.
+template <bool SecondMoments>
+PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline __m128i clut_add_segment_sse41(
+    ClutSse41Sums& s, const __m128i (&c)[2], const __m128i (&r1)[2], const __m128i (&r2)[2],
+    __m128i ones16, const __m128i (&lane_k)[2], const __m128i (&lane_kk)[2]) noexcept {
+  const __m128i count = _mm_add_epi32(_mm_madd_epi16(c[0], ones16), _mm_madd_epi16(c[1], ones16));
+  s.c = _mm_add_epi32(s.c, count);
+  s.kc = _mm_add_epi32(
+      s.kc, _mm_add_epi32(_mm_madd_epi16(c[0], lane_k[0]), _mm_madd_epi16(c[1], lane_k[1])));
+  s.d1 = _mm_add_epi32(s.d1,
+                       _mm_add_epi32(_mm_madd_epi16(r1[0], ones16), _mm_madd_epi16(r1[1], ones16)));
+  if constexpr (SecondMoments) {
+    s.kkc = _mm_add_epi32(
+        s.kkc, _mm_add_epi32(_mm_madd_epi16(c[0], lane_kk[0]), _mm_madd_epi16(c[1], lane_kk[1])));
+    s.kd1 = _mm_add_epi32(
+        s.kd1, _mm_add_epi32(_mm_madd_epi16(r1[0], lane_k[0]), _mm_madd_epi16(r1[1], lane_k[1])));
+    s.d2 = _mm_add_epi32(
+        s.d2, _mm_add_epi32(_mm_madd_epi16(r2[0], ones16), _mm_madd_epi16(r2[1], ones16)));
+  }
+  return count;
+}
+
+/// clut_flush_avx2 for the SSE4.1 lane sums (same algebra: lane k of double step t is column
+/// 16 t + k of its segment).
+template <bool SecondMoments>
+PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline void clut_flush_sse41(
+    ClutSse41Sums& s, int n, std::int64_t c0, std::int64_t& sum_i, std::int64_t& sum_ii) noexcept {
+  const std::int64_t m = n;
+  const std::int64_t c = clut_hsum_u32_sse41(s.c);
+  const std::int64_t kc = clut_hsum_u32_sse41(s.kc);
+  const std::int64_t d1 = clut_hsum_u32_sse41(s.d1);
+  const std::int64_t s1 = 16 * m * c + kc - 16 * d1;
+  sum_i += s1 + c0 * c;
+  if constexpr (SecondMoments) {
+    const std::int64_t kkc = clut_hsum_u32_sse41(s.kkc);
+    const std::int64_t kd1 = clut_hsum_u32_sse41(s.kd1);
+    const std::int64_t d2 = clut_hsum_u32_sse41(s.d2);
+    const std::int64_t s2 =
+        256 * m * m * c + 32 * m * kc + kkc - (512 * m + 256) * d1 - 32 * kd1 + 512 * d2;
+    sum_ii += s2 + 2 * c0 * s1 + c0 * c0 * c;
+  }
+  const __m128i zero = _mm_setzero_si128();
+  s = ClutSse41Sums{zero, zero, zero, zero, zero, zero};
+}
+
+/// Threshold kernel, SSSE3 + SSE4.1 only (no AVX instruction): the AVX2 kernel in 128 bits.
+/// A double step is 16 pixels (48 bytes): three loads, two palignr, and per 4 pixels one pshufb
+/// (bytes (B, G, R, B) per pixel) and two pmaddubsw (pairs (G + B, R) and (G, R + B)); per run
+/// boundary one pmaddwd per 4 pixels gives D_a (and one S), packed to int16 (packssdw saturates:
+/// the sign and 0, 1 are kept) and compared 8 lanes at a time. The last 1..15 pixels of a row go
+/// through a zero-padded copy (black = background): no load past the row. Column sums as in
+/// clut_scan_avx2_runs: per 16-bit lane (lane k of the low half is column 16 t + k, of the high
+/// half 16 t + 8 + k) c counts the hits, r1 += c and r2 += r1 after every double step, int16
+/// exactly over a segment of at most kClutSse41SegmentSteps double steps; pmaddwd with the lane
+/// weights 1, k, k^2 at a segment's end, reduced to int64 once per group of rows or per segment
+/// of a wider row. SecondMoments false: sum_uu and sum_vv are 0.
+template <int RO, int GO, int BO, bool WriteMask, int NR, int NG, bool SecondMoments = true>
+[[nodiscard]] PFOLLOW_TARGET_SSE41 inline ClutSums clut_scan_sse41_runs(
+    const std::uint8_t* data, std::ptrdiff_t stride, const Rect& w, int min_sum,
+    const ClutRuns& runs_r, const ClutRuns& runs_g, std::uint8_t* mask,
+    std::ptrdiff_t mask_stride) noexcept {
+  const auto swap_words = [](std::int32_t x) {
+    const std::uint32_t u = static_cast<std::uint32_t>(x);
+    return static_cast<std::int32_t>((u >> 16) | (u << 16));
+  };
+  const auto e16 = [](int e) { return static_cast<std::int16_t>(e - 1); };
+  ClutSse41Consts k;
+  k.sh0 = clut_sse41_shuffle(0, RO, GO, BO);
+  k.sh4 = clut_sse41_shuffle(4, RO, GO, BO);
+  k.pick_r = _mm_set1_epi32(0x00010101);  // bytes (1, 1, 1, 0)
+  k.pick_g = _mm_set1_epi32(0x01010100);  // bytes (0, 1, 1, 1)
+  k.ones16 = _mm_set1_epi16(1);
+  // S <= 765: a larger threshold selects nothing, as 766 does.
+  k.min_minus_1 = _mm_set1_epi16(e16(std::min(min_sum, 766)));
+  for (int q = 0; q < kMaxClutRuns; ++q) {
+    const std::size_t u = static_cast<std::size_t>(q);
+    k.r_lo[q] = _mm_set1_epi32(runs_r.lower[u]);
+    k.r_hi[q] = _mm_set1_epi32(runs_r.upper[u]);
+    k.g_lo[q] = _mm_set1_epi32(swap_words(runs_g.lower[u]));
+    k.g_hi[q] = _mm_set1_epi32(swap_words(runs_g.upper[u]));
+    k.r_lo_e[q] = _mm_set1_epi16(e16(runs_r.lower_e[u]));
+    k.r_hi_e[q] = _mm_set1_epi16(e16(runs_r.upper_e[u]));
+    k.g_lo_e[q] = _mm_set1_epi16(e16(runs_g.lower_e[u]));
+    k.g_hi_e[q] = _mm_set1_epi16(e16(runs_g.upper_e[u]));
+  }
+  const int width = w.width;
+  const int full = width / 16;         // double steps without a copy
+  const int rest = width - 16 * full;  // pixels of the padded last double step (0..15)
+  const int n2 = full + (rest > 0 ? 1 : 0);
+  alignas(16) std::uint8_t padded[48] = {};  // the last pixels of a row, then zeros (background)
+  const bool one_segment = n2 <= kClutSse41SegmentSteps;
+  // A row adds to an int32 lane (four 16-bit lanes, columns {2 l, 2 l + 1, 8 + 2 l, 9 + 2 l}:
+  // sum k <= 42, sum k^2 <= 506) at most 506 n2 (k^2 C), 21 n2 (n2 + 1) (k D1) or
+  // 2 n2 (n2 + 1) (n2 + 2) / 3 (D2): a group of rows keeps every lane below 2^31.
+  const std::int64_t m2 = n2;
+  const std::int64_t per_row =
+      std::max({506 * m2, 21 * m2 * (m2 + 1), (2 * m2 * (m2 + 1) * (m2 + 2) + 2) / 3});
+  const int rows_per_group =
+      one_segment ? static_cast<int>(((std::int64_t{1} << 31) - 1) / per_row) : 1;
+  const __m128i lane_k[2] = {_mm_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7),
+                             _mm_setr_epi16(8, 9, 10, 11, 12, 13, 14, 15)};
+  const __m128i lane_kk[2] = {_mm_mullo_epi16(lane_k[0], lane_k[0]),
+                              _mm_mullo_epi16(lane_k[1], lane_k[1])};
+  ClutSums acc;
+  std::int64_t sum_i = 0;   // window-local columns
+  std::int64_t sum_ii = 0;  // and their squares
+  const __m128i zero = _mm_setzero_si128();
+  ClutSse41Sums g{zero, zero, zero, zero, zero, zero};
+  int group_rows = 0;
+  for (int j = 0; j < w.height; ++j) {
+    const int v = w.y + j;
+    const std::uint8_t* row =
+        data + static_cast<std::ptrdiff_t>(v) * stride + static_cast<std::ptrdiff_t>(w.x) * 3;
+    std::uint8_t* m = nullptr;
+    if constexpr (WriteMask) m = mask + static_cast<std::ptrdiff_t>(j) * mask_stride;
+    if (rest > 0)  // the bytes past 3 rest stay zero: every row has the same rest
+      __builtin_memcpy(padded, row + 48 * static_cast<std::ptrdiff_t>(full),
+                       static_cast<std::size_t>(3 * rest));
+    std::int64_t row_count = 0;
+    for (int s0 = 0; s0 < n2; s0 += kClutSse41SegmentSteps) {
+      const int s1 = std::min(n2, s0 + kClutSse41SegmentSteps);
+      __m128i c[2] = {zero, zero};
+      __m128i r1[2] = {zero, zero};
+      __m128i r2[2] = {zero, zero};
+      for (int t = s0; t < s1; ++t) {
+        const std::uint8_t* p = t < full ? row + 48 * static_cast<std::ptrdiff_t>(t) : padded;
+        __m128i lo;
+        __m128i hi;
+        clut16_hits_sse41<NR, NG>(p, k, lo, hi);
+        c[0] = _mm_sub_epi16(c[0], lo);
+        c[1] = _mm_sub_epi16(c[1], hi);
+        r1[0] = _mm_add_epi16(r1[0], c[0]);
+        r1[1] = _mm_add_epi16(r1[1], c[1]);
+        if constexpr (SecondMoments) {
+          r2[0] = _mm_add_epi16(r2[0], r1[0]);
+          r2[1] = _mm_add_epi16(r2[1], r1[1]);
+        }
+        if constexpr (WriteMask) {
+          const __m128i bytes = _mm_packs_epi16(lo, hi);
+          if (t < full) {
+            _mm_storeu_si128(reinterpret_cast<__m128i*>(m + 16 * t), bytes);
+          } else {
+            alignas(16) std::uint8_t b[16];
+            _mm_store_si128(reinterpret_cast<__m128i*>(b), bytes);
+            for (int i = 0; i < rest; ++i) m[16 * t + i] = b[i];
+          }
+        }
+      }
+      const __m128i count =
+          clut_add_segment_sse41<SecondMoments>(g, c, r1, r2, k.ones16, lane_k, lane_kk);
+      row_count += clut_hsum_small_sse41(count);
+      if (!one_segment)
+        clut_flush_sse41<SecondMoments>(g, s1 - s0, 16 * std::int64_t{s0}, sum_i, sum_ii);
+    }
+    if (one_segment && (++group_rows == rows_per_group || j + 1 == w.height)) {
+      clut_flush_sse41<SecondMoments>(g, n2, 0, sum_i, sum_ii);
+      group_rows = 0;
+    }
+    const std::int64_t y = v;
+    acc.count += row_count;
+    acc.sum_v += y * row_count;
+    if constexpr (SecondMoments) acc.sum_vv += y * y * row_count;
+  }
+  const std::int64_t x = w.x;
+  acc.sum_u = sum_i + x * acc.count;
+  if constexpr (SecondMoments) acc.sum_uu = sum_ii + 2 * x * sum_i + x * x * acc.count;
+  return acc;
+}
+
+#endif  // PFOLLOW_HAVE_SSE41_KERNELS
 
 #if defined(PFOLLOW_HAVE_AVX512_KERNELS)
 PFOLLOW_AVX512_WARNINGS_BEGIN
@@ -1170,6 +1449,23 @@ struct ClutAvx2Kernel {
   }
 };
 #endif
+#if defined(PFOLLOW_HAVE_SSE41_KERNELS)
+template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
+struct ClutSse41Kernel {
+  static ClutSums run(const std::uint8_t* d, std::ptrdiff_t st, const Rect& w, int min_sum,
+                      const ClutRuns& rr, const ClutRuns& rg, std::uint8_t* m,
+                      std::ptrdiff_t ms) noexcept {
+    return clut_scan_sse41_runs<RO, GO, BO, WriteMask, NR, NG, true>(d, st, w, min_sum, rr, rg, m,
+                                                                     ms);
+  }
+  static ClutSums run_first(const std::uint8_t* d, std::ptrdiff_t st, const Rect& w, int min_sum,
+                            const ClutRuns& rr, const ClutRuns& rg, std::uint8_t* m,
+                            std::ptrdiff_t ms) noexcept {
+    return clut_scan_sse41_runs<RO, GO, BO, WriteMask, NR, NG, false>(d, st, w, min_sum, rr, rg, m,
+                                                                      ms);
+  }
+};
+#endif
 #if defined(PFOLLOW_HAVE_AVX512_KERNELS)
 template <int RO, int GO, int BO, bool WriteMask, int NR, int NG>
 struct ClutAvx512Kernel {
@@ -1266,6 +1562,26 @@ struct ClutNeonKernel {
 }
 #endif
 
+#if defined(PFOLLOW_HAVE_SSE41_KERNELS)
+/// Threshold kernel, SSSE3 + SSE4.1 only (no AVX instruction): 4 pixels per pmaddwd, 8 per
+/// comparison. Precondition: cpu_supports(SimdKernel::Sse41).
+[[nodiscard]] inline ClutSums clut_segment_sse41(const ImageView& image, const Rect& w,
+                                                 const std::uint8_t* lut_r,
+                                                 const std::uint8_t* lut_g, int min_sum,
+                                                 std::uint8_t* mask, std::ptrdiff_t mask_stride,
+                                                 bool second_moments) noexcept {
+  return clut_segment_runs<ClutSse41Kernel>(image, w, lut_r, lut_g, min_sum, mask, mask_stride,
+                                            second_moments);
+}
+[[nodiscard]] inline ClutSums clut_segment_sse41(const ImageView& image, const Rect& w,
+                                                 const std::uint8_t* lut_r,
+                                                 const std::uint8_t* lut_g, int min_sum,
+                                                 std::uint8_t* mask,
+                                                 std::ptrdiff_t mask_stride) noexcept {
+  return clut_segment_sse41(image, w, lut_r, lut_g, min_sum, mask, mask_stride, true);
+}
+#endif
+
 #if defined(PFOLLOW_HAVE_AVX512_KERNELS)
 /// Threshold kernel, 16 pixels per AVX-512 instruction (with VNNI's vpdpwssd), masked loads and
 /// stores at row ends. Precondition: cpu_supports(SimdKernel::Avx512Vnni).
@@ -1322,6 +1638,10 @@ struct ClutNeonKernel {
 #if defined(PFOLLOW_HAVE_AVX2_KERNELS)
     case SimdKernel::Avx2:
       return clut_segment_avx2(image, w, lut_r, lut_g, min_sum, mask, mask_stride, second_moments);
+#endif
+#if defined(PFOLLOW_HAVE_SSE41_KERNELS)
+    case SimdKernel::Sse41:
+      return clut_segment_sse41(image, w, lut_r, lut_g, min_sum, mask, mask_stride, second_moments);
 #endif
 #if defined(PFOLLOW_HAVE_SSE2)
     case SimdKernel::Sse2:

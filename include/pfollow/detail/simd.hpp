@@ -2,7 +2,7 @@
 /// Which SIMD kernels pfollow runs, and the machinery to compile and choose them.
 ///
 /// Four kernel families (KernelFamily) choose their kernel (SimdKernel) independently:
-/// - Clut (detail/clut_kernel.hpp): Avx512Vnni, Avx2, Sse2, Neon, Scalar;
+/// - Clut (detail/clut_kernel.hpp): Avx512Vnni, Avx2, Sse41, Sse2, Neon, Scalar;
 /// - Hs (detail/hs_kernel.hpp): Avx512Vbmi, Avx2, Neon, Scalar;
 /// - Depth (detail/depth_kernel.hpp): Avx512Bw, Avx2, Neon, Scalar;
 /// - HsIntersection (detail/hs_intersection_kernel.hpp): Avx512Bw, Avx2, Sse2, Scalar.
@@ -46,6 +46,8 @@
 #define PFOLLOW_HAVE_AVX2_KERNELS 1
 #define PFOLLOW_HAVE_AVX512_KERNELS 1
 #define PFOLLOW_HAVE_AVX512BW_KERNELS 1
+#define PFOLLOW_HAVE_SSE41_KERNELS 1
+#define PFOLLOW_TARGET_SSE41 __attribute__((target("ssse3,sse4.1")))
 #define PFOLLOW_TARGET_AVX2 __attribute__((target("avx2,fma,bmi,bmi2,popcnt")))
 #define PFOLLOW_TARGET_AVX512                                                   \
   __attribute__((                                                               \
@@ -63,6 +65,8 @@
 #if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
 #define PFOLLOW_HAVE_AVX512BW_KERNELS 1
 #endif
+#define PFOLLOW_HAVE_SSE41_KERNELS 1
+#define PFOLLOW_TARGET_SSE41
 #define PFOLLOW_TARGET_AVX2
 #define PFOLLOW_TARGET_AVX512
 #define PFOLLOW_TARGET_AVX512BW
@@ -104,6 +108,9 @@
 #endif
 #if defined(__AVX2__) && (defined(__FMA__) || defined(_MSC_VER))
 #define PFOLLOW_TARGETS_AVX2 1
+#endif
+#if (defined(__SSSE3__) && defined(__SSE4_1__)) || defined(PFOLLOW_TARGETS_AVX2)
+#define PFOLLOW_TARGETS_SSE41 1
 #endif
 
 // The compile-time choice of the CLUT family (simd_isa()).
@@ -237,6 +244,7 @@ enum class SimdKernel : std::uint8_t {
   Avx512Vnni,  ///< AVX-512 F, BW, VL, DQ, VNNI: Cascade Lake, Ice Lake and later, Zen 4 (Clut)
   Avx512Vbmi,  ///< AVX-512 F, BW, VBMI: Ice Lake and later, Zen 4 (Hs)
   Neon,        ///< AArch64 Advanced SIMD, every AArch64 CPU (Clut, Hs, Depth; AArch64 builds only)
+  Sse41,  ///< SSSE3 + SSE4.1, no AVX: e.g. Atom / Celeron / Pentium of the Goldmont family (Clut)
 };
 
 [[nodiscard]] constexpr const char* to_string(SimdKernel k) noexcept {
@@ -255,12 +263,14 @@ enum class SimdKernel : std::uint8_t {
       return "Avx512Vbmi";
     case SimdKernel::Neon:
       return "Neon";
+    case SimdKernel::Sse41:
+      return "Sse41";
   }
   return "Unknown";
 }
 
 /// Number of SimdKernel values (for loops over all of them).
-inline constexpr int kSimdKernelCount = 7;
+inline constexpr int kSimdKernelCount = 8;
 
 /// True when the kernels are chosen at run time from the CPU (the default on GCC / Clang for x86),
 /// false when they are fixed at compile time (PFOLLOW_COMPILE_TIME_DISPATCH, PFOLLOW_FORCE_SCALAR,
@@ -282,6 +292,9 @@ inline constexpr bool kRuntimeKernelDispatch =
     case KernelFamily::Clut:
 #if defined(PFOLLOW_HAVE_SSE2)
       if (k == SimdKernel::Sse2) return true;
+#endif
+#if defined(PFOLLOW_HAVE_SSE41_KERNELS)
+      if (k == SimdKernel::Sse41) return true;
 #endif
 #if defined(PFOLLOW_HAVE_AVX2_KERNELS)
       if (k == SimdKernel::Avx2) return true;
@@ -326,6 +339,12 @@ inline constexpr bool kRuntimeKernelDispatch =
       return true;
     case SimdKernel::Sse2:
 #if defined(__SSE2__) || defined(_M_X64) || (defined(_M_IX86_FP) && _M_IX86_FP >= 2)
+      return true;
+#else
+      return false;
+#endif
+    case SimdKernel::Sse41:
+#if defined(PFOLLOW_TARGETS_SSE41)
       return true;
 #else
       return false;
@@ -379,6 +398,8 @@ inline constexpr bool kRuntimeKernelDispatch =
       return true;
     case SimdKernel::Sse2:
       return __builtin_cpu_supports("sse2");
+    case SimdKernel::Sse41:
+      return __builtin_cpu_supports("ssse3") && __builtin_cpu_supports("sse4.1");
     case SimdKernel::Avx2:
       return avx2;
     case SimdKernel::Avx512Bw:
@@ -403,14 +424,16 @@ inline constexpr bool kRuntimeKernelDispatch =
 
 /// The kernel of family f that the compiler flags select: the best one compiled and targeted.
 [[nodiscard]] constexpr SimdKernel compile_time_kernel(KernelFamily f) noexcept {
-  const auto pick = [f](SimdKernel a, SimdKernel b, SimdKernel c, SimdKernel d) {
-    for (const SimdKernel k : {a, b, c, d})
+  const auto pick = [f](SimdKernel a, SimdKernel b, SimdKernel c, SimdKernel d,
+                        SimdKernel e = SimdKernel::Scalar) {
+    for (const SimdKernel k : {a, b, c, d, e})
       if (kernel_compiled(f, k) && compiler_targets(k)) return k;
     return SimdKernel::Scalar;
   };
   switch (f) {
     case KernelFamily::Clut:
-      return pick(SimdKernel::Avx512Vnni, SimdKernel::Avx2, SimdKernel::Sse2, SimdKernel::Neon);
+      return pick(SimdKernel::Avx512Vnni, SimdKernel::Avx2, SimdKernel::Sse41, SimdKernel::Sse2,
+                  SimdKernel::Neon);
     case KernelFamily::Hs:
       return pick(SimdKernel::Avx512Vbmi, SimdKernel::Avx2, SimdKernel::Neon, SimdKernel::Scalar);
     case KernelFamily::Depth:
@@ -426,12 +449,14 @@ namespace detail {
 /// The best kernel of family f that this CPU runs (asks the CPU: call once and cache).
 [[nodiscard]] inline SimdKernel best_available_kernel(KernelFamily f) noexcept {
   // Best first; Neon (AArch64) and the x86 kernels are never in one build.
-  SimdKernel order[4] = {SimdKernel::Neon, SimdKernel::Neon, SimdKernel::Neon, SimdKernel::Neon};
+  SimdKernel order[5] = {SimdKernel::Neon, SimdKernel::Neon, SimdKernel::Neon, SimdKernel::Neon,
+                         SimdKernel::Neon};
   switch (f) {
     case KernelFamily::Clut:
       order[0] = SimdKernel::Avx512Vnni;
       order[1] = SimdKernel::Avx2;
-      order[2] = SimdKernel::Sse2;
+      order[2] = SimdKernel::Sse41;
+      order[3] = SimdKernel::Sse2;
       break;
     case KernelFamily::Hs:
       order[0] = SimdKernel::Avx512Vbmi;
