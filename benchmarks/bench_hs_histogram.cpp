@@ -237,7 +237,8 @@ double run_opencv_counts(const Case& c, std::size_t i, OpenCvScratch& s) {
 std::vector<std::pair<std::string, pfollow::SimdKernel>> kernels() {
   return {{"Scalar", pfollow::SimdKernel::Scalar},
           {"Avx2", pfollow::SimdKernel::Avx2},
-          {"Avx512Vbmi", pfollow::SimdKernel::Avx512Vbmi}};
+          {"Avx512Vbmi", pfollow::SimdKernel::Avx512Vbmi},
+          {"Sse41", pfollow::SimdKernel::Sse41}};
 }
 
 // Agreement on input i of c: intersections (1e-5), every kernel's bins against calcHist (1e-6).
@@ -392,10 +393,11 @@ BENCHMARK(BM_OpenCV_HsHistIntersect)
 BENCHMARK(BM_Pfollow_HsHistIntersect)
     ->ArgsProduct({{0, 1, 2, 3}, {0, 1}})
     ->Unit(benchmark::kMicrosecond);
-// Fully masked only; range(1): 0 Scalar, 1 Avx2, 2 Avx512Vbmi (skipped where the CPU lacks it).
+// Fully masked only; range(1): 0 Scalar, 1 Avx2, 2 Avx512Vbmi, 3 Sse41 (skipped where the CPU
+// lacks it).
 BENCHMARK(BM_OpenCV_HsCounts)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Pfollow_HsCounts)
-    ->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2}})
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2, 3}})
     ->Unit(benchmark::kMicrosecond);
 
 // Eq. (2) alone on two 30 x 32 histograms (the target's and the region's): compareHist's

@@ -66,6 +66,8 @@ TEST_CASE("the library runs the best HS kernel available", "[hs_kernel]") {
   if (pfollow::cpu_supports(SimdKernel::Avx512Vbmi)) CHECK(k == SimdKernel::Avx512Vbmi);
   if (!pfollow::cpu_supports(SimdKernel::Avx512Vbmi) && pfollow::cpu_supports(SimdKernel::Avx2))
     CHECK(k == SimdKernel::Avx2);
+  if (!pfollow::cpu_supports(SimdKernel::Avx2) && pfollow::cpu_supports(SimdKernel::Sse41))
+    CHECK(k == SimdKernel::Sse41);
 #endif
 #if defined(PFOLLOW_HAVE_NEON_KERNELS)
   CHECK(k == SimdKernel::Neon);
@@ -166,6 +168,8 @@ TEST_CASE("multi-row kernels give the scalar reference's indices (as a multiset)
   using pfollow::SimdKernel;
   std::vector<std::pair<const char*, RowsKernel>> kernels{
       {"hs_bins_rows (the library's choice)", &detail::hs_bins_rows}};
+  if (pfollow::kernel_available(KernelFamily::Hs, SimdKernel::Sse41))
+    kernels.emplace_back("Sse41", &rows_with<SimdKernel::Sse41>);
   if (pfollow::kernel_available(KernelFamily::Hs, SimdKernel::Avx2))
     kernels.emplace_back("Avx2", &rows_with<SimdKernel::Avx2>);
   if (pfollow::kernel_available(KernelFamily::Hs, SimdKernel::Avx512Vbmi))
@@ -367,7 +371,8 @@ TEST_CASE("SIMD kernels equal the scalar reference in every floating-point round
     std::vector<std::uint32_t> want(slots, 0);
     for (int i = 0; i < n_ref; ++i) ++want[ref[static_cast<std::size_t>(i)]];
     for (const pfollow::SimdKernel k :
-         {pfollow::SimdKernel::Avx2, pfollow::SimdKernel::Avx512Vbmi, pfollow::SimdKernel::Neon}) {
+         {pfollow::SimdKernel::Sse41, pfollow::SimdKernel::Avx2, pfollow::SimdKernel::Avx512Vbmi,
+          pfollow::SimdKernel::Neon}) {
       if (!pfollow::kernel_available(pfollow::KernelFamily::Hs, k)) continue;
       INFO("counting with " << pfollow::to_string(k));
       std::vector<std::uint32_t> counted(slots, 0);
@@ -389,7 +394,8 @@ TEST_CASE("counting forms count the scalar reference's indices", "[hs_kernel]") 
   using pfollow::KernelFamily;
   using pfollow::SimdKernel;
   std::vector<SimdKernel> kernels{SimdKernel::Scalar};
-  for (const SimdKernel k : {SimdKernel::Avx2, SimdKernel::Avx512Vbmi, SimdKernel::Neon})
+  for (const SimdKernel k :
+       {SimdKernel::Sse41, SimdKernel::Avx2, SimdKernel::Avx512Vbmi, SimdKernel::Neon})
     if (pfollow::kernel_available(KernelFamily::Hs, k)) kernels.push_back(k);
   std::vector<detail::HsKernelTables> tables{
       kernel_tables(make_histogrammer(30, 32)),

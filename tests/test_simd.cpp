@@ -30,7 +30,8 @@ std::vector<SimdKernel> ranked(KernelFamily f) {
       return {SimdKernel::Avx512Vnni, SimdKernel::Avx2, SimdKernel::Sse41,
               SimdKernel::Sse2,       SimdKernel::Neon, SimdKernel::Scalar};
     case KernelFamily::Hs:
-      return {SimdKernel::Avx512Vbmi, SimdKernel::Avx2, SimdKernel::Neon, SimdKernel::Scalar};
+      return {SimdKernel::Avx512Vbmi, SimdKernel::Avx2, SimdKernel::Sse41, SimdKernel::Neon,
+              SimdKernel::Scalar};
     case KernelFamily::Depth:
       return {SimdKernel::Avx512Bw, SimdKernel::Avx2, SimdKernel::Neon, SimdKernel::Scalar};
     case KernelFamily::HsIntersection:

@@ -54,6 +54,8 @@ int hs_row_with(const std::uint8_t* px, int width, bool bgr, const std::uint8_t*
 /// The SIMD row kernels this CPU can run (the scalar reference is not in the list).
 inline std::vector<NamedHsKernel> hs_simd_kernels() {
   std::vector<NamedHsKernel> k;
+  if (kernel_available(KernelFamily::Hs, SimdKernel::Sse41))
+    k.push_back({"Sse41", &hs_row_with<SimdKernel::Sse41>});
   if (kernel_available(KernelFamily::Hs, SimdKernel::Avx2))
     k.push_back({"Avx2", &hs_row_with<SimdKernel::Avx2>});
   if (kernel_available(KernelFamily::Hs, SimdKernel::Avx512Vbmi))

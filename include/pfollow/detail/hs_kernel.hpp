@@ -3,7 +3,7 @@
 /// 8-bit RGB / BGR pixels -> one flat bin index per pixel, OpenCV's 8-bit HSV (detail/hsv.hpp) and
 /// cv::calcHist's bins. Internal; the public API is pfollow/hs_histogram.hpp.
 ///
-/// Four implementations with identical output (tested on all 2^24 colours against OpenCV, random
+/// Five implementations with identical output (tested on all 2^24 colours against OpenCV, random
 /// rows of every length 1..200 and more, with and without mask, gating, RGB and BGR):
 /// - hs_bins_row_scalar: the portable reference, detail::rgb_to_hsv8 and look-up tables per pixel.
 /// - hs_bins_row_avx2 (x86 AVX2, 32 pixels a step, no table read per pixel): the channels
@@ -14,6 +14,10 @@
 ///   lanes with the hue bin as (H h_mul) >> 16, a multiplier found and checked at table build
 ///   (hs_hue_multiplier; h_offset read with vpgatherdd for tables that have none). Needs the
 ///   default MXCSR rounding (to nearest): it runs the scalar reference otherwise.
+/// - hs_bins_row_sse41 (x86 SSSE3 + SSE4.1, no AVX, e.g. Goldmont Atom / Celeron; 16 pixels a
+///   step): the AVX2 kernel's steps on one 128-bit lane (pblendvb, pshufb, pmaddubsw, divps,
+///   pmulld), the same tables. Tables without a hue multiplier (h_mul == 0) and a rounding mode
+///   other than to nearest run the scalar reference.
 /// - hs_bins_row_avx512 (x86 AVX-512 F + BW + VBMI, 64 pixels a step): the channels deinterleaved
 ///   with vpermi2b, every 256-entry byte table looked up in registers (two vpermi2b and a blend),
 ///   the fixed-point products in 16-bit lanes (even and odd pixels in the low and high bytes of the
@@ -24,14 +28,15 @@
 /// The hs_bins_rows_* forms take several rows at once (same multiset of indices, any order); the
 /// AVX-512 one packs the short tails (width % 64 <= 21 pixels) of several rows into one step, the
 /// AVX2 one the last 16 pixels of two rows (width % 32 <= 16), which matters for narrow regions
-/// such as 80 x 120 clothing boxes. hs_count_rows_with() / hs_count_rows() count the indices into
-/// four interleaved sub-histograms (HsCounters); the AVX2 form counts each step's indices during
-/// the next step (hs_count_rows_avx2), so that the scalar increments overlap the vector work.
-/// On GCC and Clang for x86 both SIMD kernels are always compiled (function target attributes), so
-/// one test binary compares all of them on any build; call a SIMD kernel only when the CPU runs it
-/// (kernel_available(KernelFamily::Hs, ...)). hs_bins_row() / hs_bins_rows() are the ones the
-/// library uses: kernel(KernelFamily::Hs) (detail/simd.hpp), by default the best the CPU runs,
-/// chosen once at run time (SimdKernel::Avx512Vbmi, Avx2, Scalar); with
+/// such as 80 x 120 clothing boxes; the SSE4.1 one goes row by row. hs_count_rows_with() /
+/// hs_count_rows() count the indices into four interleaved sub-histograms (HsCounters); the AVX2
+/// form counts each step's indices during the next step (hs_count_rows_avx2), so that the scalar
+/// increments overlap the vector work (the others count from a buffer).
+/// On GCC and Clang for x86 the three SIMD kernels are always compiled (function target
+/// attributes), so one test binary compares all of them on any build; call a SIMD kernel only when
+/// the CPU runs it (kernel_available(KernelFamily::Hs, ...)). hs_bins_row() / hs_bins_rows() are
+/// the ones the library uses: kernel(KernelFamily::Hs) (detail/simd.hpp), by default the best the
+/// CPU runs, chosen once at run time (SimdKernel::Avx512Vbmi, Avx2, Sse41, Scalar); with
 /// PFOLLOW_COMPILE_TIME_DISPATCH the best the compiler flags target (on AArch64: Neon);
 /// PFOLLOW_FORCE_SCALAR selects the scalar reference everywhere. The choice costs one switch per
 /// call (a row, or a few rows).
@@ -55,7 +60,7 @@
 
 #if defined(PFOLLOW_HAVE_TARGET_ATTRIBUTES)
 #include <immintrin.h>
-#define PFOLLOW_HS_X86_KERNELS 1  ///< hs_bins_row_avx2 / hs_bins_row_avx512 are declared
+#define PFOLLOW_HS_X86_KERNELS 1  ///< hs_bins_row_sse41 / _avx2 / _avx512 are declared
 #endif
 
 namespace pfollow::detail {
@@ -710,6 +715,246 @@ PFOLLOW_HS_AVX2 inline void hs_count_rows_avx2(const std::uint8_t* px, std::ptrd
   hs_count_indices(st.pending, st.pending_n, k);
 }
 
+/// The per-configuration values of the SSE4.1 kernel (as HsAvx2Params, 128-bit).
+struct HsSse41Params {
+  __m128i s_bins;     ///< 16-bit lanes
+  __m128i s_bins256;  ///< s_bins << 8, 16-bit lanes
+  __m128i h_mul;      ///< 16-bit lanes
+  __m128i s_min;      ///< clamped to [0, 256] (S, V <= 255), 16-bit lanes
+  __m128i v_min;
+  __m128i trash;
+  __m128i one8;    ///< 1 in bytes
+  __m128i two8;    ///< 2 in bytes
+  __m128i four8;   ///< 4 in bytes
+  __m128i k180;    ///< 180 in 16-bit lanes
+  __m128i half32;  ///< 2048 in 32-bit lanes
+  __m128 s_num;    ///< 255 << 12
+  __m128 h_num;    ///< 30 << 12
+  __m128i even16;  ///< 1 in 32-bit lanes (pmaddwd: sign-extends the even 16-bit lanes)
+  __m128i odd16;   ///< 1 << 16 in 32-bit lanes (the odd 16-bit lanes)
+};
+
+PFOLLOW_TARGET_SSE41 inline HsSse41Params hs_sse41_params(const HsKernelTables& t) noexcept {
+  const auto clamp256 = [](int x) { return static_cast<short>(x < 0 ? 0 : x > 256 ? 256 : x); };
+  HsSse41Params c;
+  c.s_bins = _mm_set1_epi16(static_cast<short>(t.s_bins));
+  c.s_bins256 = _mm_set1_epi16(static_cast<short>(t.s_bins << 8));
+  c.h_mul = _mm_set1_epi16(static_cast<short>(t.h_mul));
+  c.s_min = _mm_set1_epi16(clamp256(t.s_min));
+  c.v_min = _mm_set1_epi16(clamp256(t.v_min));
+  c.trash = _mm_set1_epi16(static_cast<short>(t.trash));
+  c.one8 = _mm_set1_epi8(1);
+  c.two8 = _mm_set1_epi8(2);
+  c.four8 = _mm_set1_epi8(4);
+  c.k180 = _mm_set1_epi16(180);
+  c.half32 = _mm_set1_epi32(1 << (kHsvShift - 1));
+  c.s_num = _mm_set1_ps(static_cast<float>(255 << kHsvShift));
+  c.h_num = _mm_set1_ps(static_cast<float>(30 << kHsvShift));
+  c.even16 = _mm_set1_epi32(1);
+  c.odd16 = _mm_set1_epi32(1 << 16);
+  return c;
+}
+
+/// The first 16 bytes of an HsAvx2Tables row (its 128-bit lanes are alike).
+PFOLLOW_TARGET_SSE41 inline __m128i hs_load16_sse41(const std::uint8_t* a) noexcept {
+  return _mm_load_si128(reinterpret_cast<const __m128i*>(a));
+}
+
+/// Channel c (0, 1, 2) of 16 pixels from their 48 bytes a0, a1, a2 (hs_channel_avx2, one lane).
+PFOLLOW_TARGET_SSE41 inline __m128i hs_channel_sse41(__m128i a0, __m128i a1, __m128i a2,
+                                                     std::size_t c) noexcept {
+  const HsAvx2Tables& at = kHsAvx2Tables;
+  const __m128i x = _mm_blendv_epi8(a0, a1, hs_load16_sse41(at.residue[(c + 2) % 3].data()));
+  const __m128i y = _mm_blendv_epi8(x, a2, hs_load16_sse41(at.residue[(c + 1) % 3].data()));
+  return _mm_shuffle_epi8(y, hs_load16_sse41(at.order[c].data()));
+}
+
+/// round(num / x) in 32-bit lanes (hs_round_quotient_avx2; same proof, round to nearest).
+PFOLLOW_TARGET_SSE41 inline __m128i hs_round_quotient_sse41(__m128 num, __m128i x) noexcept {
+  return _mm_cvtps_epi32(_mm_div_ps(num, _mm_cvtepi32_ps(x)));
+}
+
+/// Bin indices of 16 pixels (channels r, g, b, bytes): pixels 0-7 to idx0, 8-15 to idx1, 16-bit
+/// lanes; the hue bin is (H h_mul) >> 16 (HsKernelTables::h_mul != 0). kGate: s_min or v_min is
+/// above 0. The steps of hs_bins32_avx2 on one 128-bit lane.
+template <bool kGate>
+PFOLLOW_TARGET_SSE41 inline __attribute__((always_inline)) void hs_bins16_sse41(
+    __m128i r, __m128i g, __m128i b, const HsSse41Params& c, __m128i& idx0,
+    __m128i& idx1) noexcept {
+  const HsAvx2Tables& at = kHsAvx2Tables;
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i one8 = c.one8;
+  const __m128i v = _mm_max_epu8(_mm_max_epu8(r, g), b);
+  const __m128i diff = _mm_sub_epi8(v, _mm_min_epu8(_mm_min_epu8(r, g), b));
+  const __m128i vr = _mm_cmpeq_epi8(v, r);
+  const __m128i vg = _mm_cmpeq_epi8(v, g);
+  // h' = x - y + k diff (see hs_bins32_avx2), x + k diff by pmaddubsw.
+  const __m128i x = _mm_blendv_epi8(_mm_blendv_epi8(r, b, vg), g, vr);
+  const __m128i y = _mm_blendv_epi8(_mm_blendv_epi8(g, r, vg), b, vr);
+  const __m128i k = _mm_andnot_si128(vr, _mm_blendv_epi8(c.four8, c.two8, vg));
+  const __m128i v_div = _mm_max_epu8(v, one8);
+  const __m128i d_div = _mm_max_epu8(diff, one8);
+  const __m128i hp[2] = {
+      // NOLINT: [0] pixels 0-7, [1] pixels 8-15
+      _mm_sub_epi16(_mm_maddubs_epi16(_mm_unpacklo_epi8(x, diff), _mm_unpacklo_epi8(one8, k)),
+                    _mm_unpacklo_epi8(y, zero)),
+      _mm_sub_epi16(_mm_maddubs_epi16(_mm_unpackhi_epi8(x, diff), _mm_unpackhi_epi8(one8, k)),
+                    _mm_unpackhi_epi8(y, zero))};
+  __m128i res[2];  // NOLINT
+  PFOLLOW_UNROLL_2
+  for (int hx = 0; hx < 2; ++hx) {
+    const __m128i dm_e = hs_load16_sse41(at.dword[static_cast<std::size_t>(2 * hx)].data());
+    const __m128i dm_o = hs_load16_sse41(at.dword[static_cast<std::size_t>(2 * hx + 1)].data());
+    const __m128i sdiv_e = hs_round_quotient_sse41(c.s_num, _mm_shuffle_epi8(v_div, dm_e));
+    const __m128i sdiv_o = hs_round_quotient_sse41(c.s_num, _mm_shuffle_epi8(v_div, dm_o));
+    const __m128i hdiv_e = hs_round_quotient_sse41(c.h_num, _mm_shuffle_epi8(d_div, dm_e));
+    const __m128i hdiv_o = hs_round_quotient_sse41(c.h_num, _mm_shuffle_epi8(d_div, dm_o));
+    const __m128i ps_e =
+        _mm_add_epi32(_mm_mullo_epi32(_mm_shuffle_epi8(diff, dm_e), sdiv_e), c.half32);
+    const __m128i ps_o =
+        _mm_add_epi32(_mm_mullo_epi32(_mm_shuffle_epi8(diff, dm_o), sdiv_o), c.half32);
+    const __m128i ph_e =
+        _mm_add_epi32(_mm_mullo_epi32(_mm_madd_epi16(hp[hx], c.even16), hdiv_e), c.half32);
+    const __m128i ph_o =
+        _mm_add_epi32(_mm_mullo_epi32(_mm_madd_epi16(hp[hx], c.odd16), hdiv_o), c.half32);
+    const __m128i s = _mm_blend_epi16(_mm_srli_epi32(ps_e, kHsvShift),  // S <= 255
+                                      _mm_slli_epi32(ps_o, 4), 0xAA);
+    __m128i h = _mm_blend_epi16(_mm_srli_epi32(ph_e, kHsvShift),  // H in [-30, 180)
+                                _mm_slli_epi32(ph_o, 4), 0xAA);
+    h = _mm_min_epu16(h, _mm_add_epi16(h, c.k180));      // + 180 where negative
+    const __m128i sb = _mm_mulhi_epu16(s, c.s_bins256);  // (S s_bins) >> 8
+    const __m128i bin = _mm_add_epi16(_mm_mullo_epi16(_mm_mulhi_epu16(h, c.h_mul), c.s_bins), sb);
+    if constexpr (kGate) {
+      const __m128i v16 = hx == 0 ? _mm_unpacklo_epi8(v, zero) : _mm_unpackhi_epi8(v, zero);
+      const __m128i gated =
+          _mm_or_si128(_mm_cmpgt_epi16(c.s_min, s), _mm_cmpgt_epi16(c.v_min, v16));
+      res[hx] = _mm_blendv_epi8(bin, c.trash, gated);
+    } else {
+      res[hx] = bin;
+    }
+  }
+  idx0 = res[0];
+  idx1 = res[1];
+}
+
+/// Number of set bits of each byte value (the SSE4.1 kernel's target has no POPCNT: the builtin
+/// would call libgcc).
+[[nodiscard]] constexpr std::array<std::uint8_t, 256> make_hs_popcount8() noexcept {
+  std::array<std::uint8_t, 256> t{};
+  for (std::size_t m = 0; m < 256; ++m) {
+    t[m] = static_cast<std::uint8_t>((m & 1) + t[m >> 1]);
+  }
+  return t;
+}
+
+inline constexpr std::array<std::uint8_t, 256> kHsPopcount8 = make_hs_popcount8();
+
+/// One 16-pixel step on the 48 bytes at p: writes the indices of the pixels set in `live` (bit i:
+/// pixel i, ascending; live != 0) to o and returns the new end (o has room for 16 more).
+template <bool kGate>
+PFOLLOW_TARGET_SSE41 inline __attribute__((always_inline)) std::uint16_t* hs_step_sse41(
+    const std::uint8_t* p, bool bgr, std::uint32_t live, const HsSse41Params& c,
+    std::uint16_t* o) noexcept {
+  const __m128i a0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  const __m128i a1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16));
+  const __m128i a2 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32));
+  const __m128i c0 = hs_channel_sse41(a0, a1, a2, 0);
+  const __m128i c1 = hs_channel_sse41(a0, a1, a2, 1);
+  const __m128i c2 = hs_channel_sse41(a0, a1, a2, 2);
+  __m128i q[2];  // NOLINT: pixels 0-7, 8-15
+  hs_bins16_sse41<kGate>(bgr ? c2 : c0, c1, bgr ? c0 : c2, c, q[0], q[1]);
+  if ((live & (live + 1)) == 0) {  // pixels 0 .. n-1 (always so without a mask)
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(o), q[0]);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(o + 8), q[1]);
+    return o + highest_bit32(live) + 1;  // live != 0
+  }
+  for (int j = 0; j < 2; ++j) {
+    const std::uint32_t m = (live >> (8 * j)) & 255u;
+    const __m128i sel = hs_load16_sse41(kHsAvx2Tables.compress[m].data());
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(o), _mm_shuffle_epi8(q[j], sel));
+    o += kHsPopcount8[m];
+  }
+  return o;
+}
+
+/// Mask bits of the 16 mask bytes at m (bit i: m[i] != 0).
+PFOLLOW_TARGET_SSE41 inline std::uint32_t hs_mask_bits_sse41(const std::uint8_t* m) noexcept {
+  const __m128i x = _mm_loadu_si128(reinterpret_cast<const __m128i*>(m));
+  return ~static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(x, _mm_setzero_si128()))) &
+         0xFFFFu;
+}
+
+/// The SSE4.1 row kernel: 16-pixel steps; the last 1..15 pixels by a step over the row's last 16
+/// pixels (width >= 16, the ones done before not counted again) or through a zero-padded copy.
+template <bool kGate>
+[[nodiscard]] PFOLLOW_TARGET_SSE41 inline int hs_bins_row_sse41_impl(const std::uint8_t* px,
+                                                                     int width, bool bgr,
+                                                                     const std::uint8_t* mask,
+                                                                     const HsSse41Params& c,
+                                                                     std::uint16_t* out) noexcept {
+  std::uint16_t* o = out;
+  int i = 0;
+  for (; i + 16 <= width; i += 16) {
+    const std::uint32_t live = mask != nullptr ? hs_mask_bits_sse41(mask + i) : 0xFFFFu;
+    if (live == 0) continue;
+    o = hs_step_sse41<kGate>(px + static_cast<std::ptrdiff_t>(i) * 3, bgr, live, c, o);
+  }
+  const int rest = width - i;
+  if (rest == 0) return static_cast<int>(o - out);
+  if (width >= 16) {
+    const int i0 = width - 16;
+    std::uint32_t live = (0xFFFFu << (16 - rest)) & 0xFFFFu;
+    if (mask != nullptr) live &= hs_mask_bits_sse41(mask + i0);
+    if (live != 0)
+      o = hs_step_sse41<kGate>(px + static_cast<std::ptrdiff_t>(i0) * 3, bgr, live, c, o);
+    return static_cast<int>(o - out);
+  }
+  std::uint32_t live = (1u << rest) - 1u;
+  if (mask != nullptr) {
+    std::uint32_t m = 0;
+    for (int k = 0; k < rest; ++k) m |= static_cast<std::uint32_t>(mask[k] != 0) << k;
+    live &= m;
+  }
+  if (live != 0) {
+    alignas(16) std::array<std::uint8_t, 48> tail_px{};
+    std::copy(px, px + 3 * rest, tail_px.begin());
+    o = hs_step_sse41<kGate>(tail_px.data(), bgr, live, c, o);
+  }
+  return static_cast<int>(o - out);
+}
+
+/// SSSE3 + SSE4.1 kernel (no AVX), same contract and output as hs_bins_row_scalar: the AVX2
+/// kernel's steps on 16 pixels. Runs the scalar reference for tables without a hue multiplier
+/// (h_mul == 0) and when MXCSR does not round to nearest. The CPU must support SSSE3 and SSE4.1.
+[[nodiscard]] PFOLLOW_TARGET_SSE41 inline int hs_bins_row_sse41(const std::uint8_t* px, int width,
+                                                                bool bgr, const std::uint8_t* mask,
+                                                                const HsKernelTables& t,
+                                                                std::uint16_t* out) noexcept {
+  if (t.h_mul == 0 || !hs_mxcsr_round_to_nearest())
+    return hs_bins_row_scalar(px, width, bgr, mask, t, out);
+  const HsSse41Params c = hs_sse41_params(t);
+  return t.s_min > 0 || t.v_min > 0 ? hs_bins_row_sse41_impl<true>(px, width, bgr, mask, c, out)
+                                    : hs_bins_row_sse41_impl<false>(px, width, bgr, mask, c, out);
+}
+
+/// SSE4.1 form of hs_bins_rows_scalar (same indices, same order): the row kernel row after row.
+[[nodiscard]] PFOLLOW_TARGET_SSE41 inline int hs_bins_rows_sse41(
+    const std::uint8_t* px, std::ptrdiff_t stride, int width, int rows, bool bgr,
+    const std::uint8_t* mask, std::ptrdiff_t mask_stride, const HsKernelTables& t,
+    std::uint16_t* out) noexcept {
+  if (t.h_mul == 0 || !hs_mxcsr_round_to_nearest())
+    return hs_bins_rows_scalar(px, stride, width, rows, bgr, mask, mask_stride, t, out);
+  const HsSse41Params c = hs_sse41_params(t);
+  const bool gate = t.s_min > 0 || t.v_min > 0;
+  std::uint16_t* o = out;
+  for (int j = 0; j < rows; ++j) {
+    const std::uint8_t* m = mask != nullptr ? mask + j * mask_stride : nullptr;
+    o += gate ? hs_bins_row_sse41_impl<true>(px + j * stride, width, bgr, m, c, o)
+              : hs_bins_row_sse41_impl<false>(px + j * stride, width, bgr, m, c, o);
+  }
+  return static_cast<int>(o - out);
+}
+
 /// 256-entry byte table look-up of 64 byte indices (two vpermi2b, one blend on the top bit).
 PFOLLOW_HS_AVX512 inline __m512i hs_lut256_avx512(__m512i idx, const std::uint8_t* table) noexcept {
   const __m512i t0 = _mm512_load_si512(table);
@@ -1142,6 +1387,8 @@ inline void hs_bins16_neon(uint8x16_t r, uint8x16_t g, uint8x16_t b, const HsKer
       return hs_bins_row_avx512(px, width, bgr, mask, t, out);
     case SimdKernel::Avx2:
       return hs_bins_row_avx2(px, width, bgr, mask, t, out);
+    case SimdKernel::Sse41:
+      return hs_bins_row_sse41(px, width, bgr, mask, t, out);
 #endif
 #if defined(PFOLLOW_HAVE_NEON_KERNELS)
     case SimdKernel::Neon:
@@ -1164,6 +1411,8 @@ inline void hs_bins16_neon(uint8x16_t r, uint8x16_t g, uint8x16_t b, const HsKer
       return hs_bins_rows_avx512(px, stride, width, rows, bgr, mask, mask_stride, t, out);
     case SimdKernel::Avx2:
       return hs_bins_rows_avx2(px, stride, width, rows, bgr, mask, mask_stride, t, out);
+    case SimdKernel::Sse41:
+      return hs_bins_rows_sse41(px, stride, width, rows, bgr, mask, mask_stride, t, out);
 #endif
 #if defined(PFOLLOW_HAVE_NEON_KERNELS)
     case SimdKernel::Neon:

@@ -3,7 +3,7 @@
 ///
 /// Four kernel families (KernelFamily) choose their kernel (SimdKernel) independently:
 /// - Clut (detail/clut_kernel.hpp): Avx512Vnni, Avx2, Sse41, Sse2, Neon, Scalar;
-/// - Hs (detail/hs_kernel.hpp): Avx512Vbmi, Avx2, Neon, Scalar;
+/// - Hs (detail/hs_kernel.hpp): Avx512Vbmi, Avx2, Sse41, Neon, Scalar;
 /// - Depth (detail/depth_kernel.hpp): Avx512Bw, Avx2, Neon, Scalar;
 /// - HsIntersection (detail/hs_intersection_kernel.hpp): Avx512Bw, Avx2, Sse2, Scalar.
 /// Every kernel of a family gives bit-identical results (the tests compare each with Scalar).
@@ -245,7 +245,8 @@ enum class SimdKernel : std::uint8_t {
   Avx512Vnni,  ///< AVX-512 F, BW, VL, DQ, VNNI: Cascade Lake, Ice Lake and later, Zen 4 (Clut)
   Avx512Vbmi,  ///< AVX-512 F, BW, VBMI: Ice Lake and later, Zen 4 (Hs)
   Neon,        ///< AArch64 Advanced SIMD, every AArch64 CPU (Clut, Hs, Depth; AArch64 builds only)
-  Sse41,  ///< SSSE3 + SSE4.1, no AVX: e.g. Atom / Celeron / Pentium of the Goldmont family (Clut)
+  Sse41,  ///< SSSE3 + SSE4.1, no AVX: e.g. Atom / Celeron / Pentium of the Goldmont family (Clut,
+          ///< Hs)
 };
 
 [[nodiscard]] constexpr const char* to_string(SimdKernel k) noexcept {
@@ -306,7 +307,7 @@ inline constexpr bool kRuntimeKernelDispatch =
       return false;
     case KernelFamily::Hs:
 #if defined(PFOLLOW_HAVE_TARGET_ATTRIBUTES)
-      return k == SimdKernel::Avx2 || k == SimdKernel::Avx512Vbmi;
+      return k == SimdKernel::Sse41 || k == SimdKernel::Avx2 || k == SimdKernel::Avx512Vbmi;
 #else
       return false;
 #endif
@@ -436,7 +437,7 @@ inline constexpr bool kRuntimeKernelDispatch =
       return pick(SimdKernel::Avx512Vnni, SimdKernel::Avx2, SimdKernel::Sse41, SimdKernel::Sse2,
                   SimdKernel::Neon);
     case KernelFamily::Hs:
-      return pick(SimdKernel::Avx512Vbmi, SimdKernel::Avx2, SimdKernel::Neon, SimdKernel::Scalar);
+      return pick(SimdKernel::Avx512Vbmi, SimdKernel::Avx2, SimdKernel::Sse41, SimdKernel::Neon);
     case KernelFamily::Depth:
       return pick(SimdKernel::Avx512Bw, SimdKernel::Avx2, SimdKernel::Neon, SimdKernel::Scalar);
     case KernelFamily::HsIntersection:
@@ -462,6 +463,7 @@ namespace detail {
     case KernelFamily::Hs:
       order[0] = SimdKernel::Avx512Vbmi;
       order[1] = SimdKernel::Avx2;
+      order[2] = SimdKernel::Sse41;
       break;
     case KernelFamily::Depth:
       order[0] = SimdKernel::Avx512Bw;
