@@ -88,7 +88,7 @@ FAMILY_TITLES = {"Clut": "CLUT segmentation + centre of mass vs the OpenCV LUT f
                  "Hs": "HS histogram vs cvtColor + calcHist (+ normalize; the library rows also "
                        "intersect, vs compareHist), fully masked",
                  "Depth": "packed depth decode + player statistics vs the OpenCV form"}
-KERNEL_ORDER = ["Scalar", "Sse2", "Avx2", "Avx512Bw", "Avx512Vnni", "Avx512Vbmi"]
+KERNEL_ORDER = ["Scalar", "Sse2", "Sse41", "Avx2", "Avx512Bw", "Avx512Vnni", "Avx512Vbmi"]
 
 
 def kernel_tables(rows_by_build):
