@@ -19,8 +19,8 @@
 /// lane's histogram slot with its left neighbour's finds runs of equal depths of one player: a
 /// block of long runs adds each run once (PendingBin), others count pixel by pixel.
 ///
-/// Speed: at 640 x 480 with 44 % player pixels and depth noise (few runs) the AVX-512 kernel is
-/// about 20x the OpenCV form of the same statistics and about 50x a read pass
+/// Speed: at 640 x 480 with 44 % player pixels and depth noise (few runs) the AVX-512 and AVX2
+/// kernels are about 23x and 22x the OpenCV form of the same statistics and about 50x a read pass
 /// (benchmarks/README.md): what remains is the scalar histogram increment per valid player pixel,
 /// which the exact median needs. Flat depths (runs) cost a small part of that.
 /// segment_packed() runs kernel(KernelFamily::Depth), chosen at run time from the CPU by default
