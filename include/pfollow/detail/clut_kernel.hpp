@@ -528,6 +528,23 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut_add_segme
   return count;
 }
 
+/// The column sums of segments of n double steps (16 pixels each) from the lane sums of
+/// clut_flush_avx2 / clut_flush_sse41 (the algebra there), added to sum_i and (SecondMoments)
+/// sum_ii.
+template <bool SecondMoments>
+inline void clut_add_segments(int n, std::int64_t c0, std::int64_t c, std::int64_t kc,
+                              std::int64_t d1, std::int64_t kkc, std::int64_t kd1, std::int64_t d2,
+                              std::int64_t& sum_i, std::int64_t& sum_ii) noexcept {
+  const std::int64_t m = n;
+  const std::int64_t s1 = 16 * m * c + kc - 16 * d1;
+  sum_i += s1 + c0 * c;
+  if constexpr (SecondMoments) {
+    const std::int64_t s2 =
+        256 * m * m * c + 32 * m * kc + kkc - (512 * m + 256) * d1 - 32 * kd1 + 512 * d2;
+    sum_ii += s2 + 2 * c0 * s1 + c0 * c0 * c;
+  }
+}
+
 /// Adds segments of n double steps each, starting at column c0 (0 for a group of rows), to the
 /// window-local column sums and clears s. Per lane k, over the hits with double step t and
 /// d = n - t, column x = 16 t + k: sum x = (16 n + k) C - 16 D1 and
@@ -535,20 +552,14 @@ PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline __m256i clut_add_segme
 template <bool SecondMoments>
 PFOLLOW_TARGET_AVX2 __attribute__((always_inline)) inline void clut_flush_avx2(
     ClutAvx2Sums& s, int n, std::int64_t c0, std::int64_t& sum_i, std::int64_t& sum_ii) noexcept {
-  const std::int64_t m = n;
   const std::int64_t c = clut_hsum_u32_avx2(s.c);
   const std::int64_t kc = clut_hsum_u32_avx2(s.kc);
   const std::int64_t d1 = clut_hsum_u32_avx2(s.d1);
-  const std::int64_t s1 = 16 * m * c + kc - 16 * d1;
-  sum_i += s1 + c0 * c;
-  if constexpr (SecondMoments) {
-    const std::int64_t kkc = clut_hsum_u32_avx2(s.kkc);
-    const std::int64_t kd1 = clut_hsum_u32_avx2(s.kd1);
-    const std::int64_t d2 = clut_hsum_u32_avx2(s.d2);
-    const std::int64_t s2 =
-        256 * m * m * c + 32 * m * kc + kkc - (512 * m + 256) * d1 - 32 * kd1 + 512 * d2;
-    sum_ii += s2 + 2 * c0 * s1 + c0 * c0 * c;
-  }
+  if constexpr (SecondMoments)
+    clut_add_segments<true>(n, c0, c, kc, d1, clut_hsum_u32_avx2(s.kkc), clut_hsum_u32_avx2(s.kd1),
+                            clut_hsum_u32_avx2(s.d2), sum_i, sum_ii);
+  else
+    clut_add_segments<false>(n, c0, c, kc, d1, 0, 0, 0, sum_i, sum_ii);
   s = ClutAvx2Sums{_mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256(),
                    _mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256()};
 }
@@ -874,20 +885,14 @@ PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline __m128i clut_add_segm
 template <bool SecondMoments>
 PFOLLOW_TARGET_SSE41 __attribute__((always_inline)) inline void clut_flush_sse41(
     ClutSse41Sums& s, int n, std::int64_t c0, std::int64_t& sum_i, std::int64_t& sum_ii) noexcept {
-  const std::int64_t m = n;
   const std::int64_t c = clut_hsum_u32_sse41(s.c);
   const std::int64_t kc = clut_hsum_u32_sse41(s.kc);
   const std::int64_t d1 = clut_hsum_u32_sse41(s.d1);
-  const std::int64_t s1 = 16 * m * c + kc - 16 * d1;
-  sum_i += s1 + c0 * c;
-  if constexpr (SecondMoments) {
-    const std::int64_t kkc = clut_hsum_u32_sse41(s.kkc);
-    const std::int64_t kd1 = clut_hsum_u32_sse41(s.kd1);
-    const std::int64_t d2 = clut_hsum_u32_sse41(s.d2);
-    const std::int64_t s2 =
-        256 * m * m * c + 32 * m * kc + kkc - (512 * m + 256) * d1 - 32 * kd1 + 512 * d2;
-    sum_ii += s2 + 2 * c0 * s1 + c0 * c0 * c;
-  }
+  if constexpr (SecondMoments)
+    clut_add_segments<true>(n, c0, c, kc, d1, clut_hsum_u32_sse41(s.kkc),
+                            clut_hsum_u32_sse41(s.kd1), clut_hsum_u32_sse41(s.d2), sum_i, sum_ii);
+  else
+    clut_add_segments<false>(n, c0, c, kc, d1, 0, 0, 0, sum_i, sum_ii);
   const __m128i zero = _mm_setzero_si128();
   s = ClutSse41Sums{zero, zero, zero, zero, zero, zero};
 }
